@@ -1,0 +1,1 @@
+"""HTTP layer: routers per resource, schemas, dependencies, error handling."""

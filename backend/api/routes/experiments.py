@@ -1,0 +1,181 @@
+"""Experiments: upload a slim-tube log, list, read, read the derived series, delete."""
+
+from __future__ import annotations
+
+import json
+from datetime import date
+from typing import Annotated, Any, Literal
+
+import orjson
+from fastapi import APIRouter, File, Form, HTTPException, Query, Request, Response, UploadFile, status
+
+from backend.api.deps import SessionDep, SettingsDep
+from backend.api.schemas.common import Page
+from backend.api.schemas.experiments import ExperimentOut, PermeabilitySeries
+from backend.api.series_format import build_columns, to_csv, units_of
+from backend.crud import experiments as crud
+from backend.db import series_store
+from backend.db.models import Experiment
+from backend.ingest.darcy import FLAG_BITS
+from backend.ingest.errors import IngestError
+
+router = APIRouter(prefix="/experiments", tags=["experiments"])
+
+M2_PER_MD = 9.8692e-16
+
+
+def to_out(experiment: Experiment) -> ExperimentOut:
+    return ExperimentOut(
+        id=experiment.id,
+        name=experiment.name,
+        test_date=experiment.test_date,
+        temperature_c=experiment.temperature_c,
+        created_at=experiment.created_at,
+        raw_filename=experiment.raw_filename,
+        raw_sha256=experiment.raw_sha256,
+        raw_size_bytes=experiment.raw_size_bytes,
+        n_points=experiment.n_points,
+        k0_m2=experiment.k0_m2,
+        k0_md=experiment.k0_m2 / M2_PER_MD,
+        final_k_over_k0=experiment.final_k_over_k0,
+        pvi_end=experiment.pvi_end,
+        metadata=experiment.metadata_json,
+        summary=experiment.summary_json,
+        parse=experiment.parse_json,
+        permeability_url=f"/api/v1/experiments/{experiment.id}/permeability",
+    )
+
+
+def get_or_404(session: SessionDep, experiment_id: int) -> Experiment:
+    experiment = session.get(Experiment, experiment_id)
+    if experiment is None:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, f"experiment {experiment_id} not found")
+    return experiment
+
+
+def _parse_metadata_field(text: str | None) -> dict[str, Any]:
+    if text is None or not text.strip():
+        return {}
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise IngestError(
+            f"metadata is not valid JSON: {exc.msg} at character {exc.pos}",
+            field="metadata", expected="a JSON object of test metadata",
+        ) from None
+    if not isinstance(value, dict):
+        raise IngestError("metadata must be a JSON object", field="metadata",
+                          expected='a JSON object such as {"name": "Run 7"}')
+    return value
+
+
+@router.post(
+    "",
+    status_code=status.HTTP_201_CREATED,
+    response_model=ExperimentOut,
+    operation_id="create_experiment",
+    responses={
+        200: {"model": ExperimentOut, "description": "Identical upload already stored"},
+        413: {"description": "File over the configured size limit"},
+        415: {"description": "Unreadable encoding"},
+        422: {"description": "The log or metadata cannot be used; detail names line/field"},
+    },
+)
+def create_experiment(
+    session: SessionDep,
+    response: Response,
+    file: Annotated[UploadFile, File(description="The pressure log as exported by the lab")],
+    metadata: Annotated[
+        str | None, Form(description="JSON object of test metadata (name, rate, viscosity...)")
+    ] = None,
+) -> ExperimentOut:
+    """Upload a log with its metadata; the permeability curve is derived at once.
+
+    The same file with the same metadata returns the stored record (200) instead of a copy.
+    """
+    user_metadata = _parse_metadata_field(metadata)
+    raw = file.file.read()  # the size limit was enforced while the body streamed in
+    experiment, created = crud.create_from_upload(
+        session, raw, filename=file.filename or "upload", content_type=file.content_type,
+        user_metadata=user_metadata,
+    )
+    if not created:
+        response.status_code = status.HTTP_200_OK
+    response.headers["Location"] = f"/api/v1/experiments/{experiment.id}"
+    return to_out(experiment)
+
+
+@router.get("", response_model=Page[ExperimentOut], operation_id="list_experiments")
+def list_experiments(
+    session: SessionDep,
+    settings: SettingsDep,
+    limit: Annotated[int, Query(ge=1, le=1000)] = 50,
+    offset: Annotated[int, Query(ge=0)] = 0,
+    name: Annotated[str | None, Query(max_length=200, description="Substring of the name")] = None,
+    date_from: Annotated[date | None, Query(description="Test date on or after")] = None,
+    date_to: Annotated[date | None, Query(description="Test date on or before")] = None,
+) -> Page[ExperimentOut]:
+    limit = min(limit, settings.page_size_max)
+    rows, total = crud.list_experiments(session, limit=limit, offset=offset, name=name,
+                                        date_from=date_from, date_to=date_to)
+    return Page(items=[to_out(r) for r in rows], total=total, limit=limit, offset=offset)
+
+
+@router.get("/{experiment_id}", response_model=ExperimentOut, operation_id="get_experiment")
+def get_experiment(session: SessionDep, experiment_id: int) -> ExperimentOut:
+    return to_out(get_or_404(session, experiment_id))
+
+
+@router.get(
+    "/{experiment_id}/permeability",
+    operation_id="get_experiment_permeability",
+    response_model=PermeabilitySeries,
+    responses={200: {"content": {"text/csv": {}}, "description": "JSON (default) or CSV"}},
+)
+def get_permeability(
+    session: SessionDep,
+    request: Request,
+    experiment_id: int,
+    format: Annotated[Literal["json", "csv"] | None, Query(description="Overrides Accept")] = None,
+) -> Response:
+    """Per-point series: time, pore volumes injected, dP, rate, K (m2, mD), K/K0, flags."""
+    experiment = get_or_404(session, experiment_id)
+    columns = build_columns(series_store.load(session, experiment.id))
+    wants_csv = format == "csv" or (
+        format is None and "text/csv" in request.headers.get("accept", "")
+    )
+    if wants_csv:
+        filename = f"experiment-{experiment.id}-permeability.csv"
+        return Response(to_csv(columns), media_type="text/csv",
+                        headers={"Content-Disposition": f'attachment; filename="{filename}"'})
+    body = {
+        "experiment_id": experiment.id,
+        "n_points": experiment.n_points,
+        "columns": list(columns),
+        "units": units_of(columns),
+        "flag_bits": FLAG_BITS,
+        "data": columns,
+    }
+    # orjson writes numpy arrays natively and NaN as null: fast for 100,000 points.
+    return Response(orjson.dumps(body, option=orjson.OPT_SERIALIZE_NUMPY),
+                    media_type="application/json")
+
+
+@router.delete("/{experiment_id}", status_code=status.HTTP_204_NO_CONTENT,
+               operation_id="delete_experiment")
+def delete_experiment(session: SessionDep, experiment_id: int) -> Response:
+    """Delete an experiment with its raw file, series, jobs and fits."""
+    crud.delete_experiment(session, get_or_404(session, experiment_id).id)
+    return Response(status_code=status.HTTP_204_NO_CONTENT)
+
+
+@router.get("/{experiment_id}/raw", operation_id="get_experiment_raw_file",
+            responses={200: {"content": {"application/octet-stream": {}}}})
+def get_raw_file(session: SessionDep, experiment_id: int) -> Response:
+    """The uploaded file, byte for byte (its SHA-256 is in the experiment's record)."""
+    experiment = get_or_404(session, experiment_id)
+    raw = crud.raw_file(session, experiment.id)
+    return Response(raw.content, media_type="application/octet-stream", headers={
+        "Content-Disposition": f'attachment; filename="{experiment.raw_filename}"',
+        "X-Content-SHA256": experiment.raw_sha256,
+    })

@@ -1,0 +1,66 @@
+"""Jobs: status and progress of queued work, and cancellation."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import APIRouter, HTTPException, Query, status
+from sqlalchemy import select
+
+from backend.api.deps import SessionDep, SettingsDep
+from backend.api.schemas.common import Page
+from backend.api.schemas.jobs import JobOut
+from backend.crud import jobs as crud
+from backend.db.models import FitResult, Job, JobStatus
+
+router = APIRouter(prefix="/jobs", tags=["jobs"])
+
+
+def job_out(session: SessionDep, job: Job) -> JobOut:
+    out = JobOut.model_validate(job)
+    if job.kind == "fit" and job.status == JobStatus.succeeded.value:
+        fit_id = session.scalar(select(FitResult.id).where(FitResult.job_id == job.id))
+        if fit_id is not None:
+            out.result_url = f"/api/v1/fits/{fit_id}"
+    return out
+
+
+def get_job_or_404(session: SessionDep, job_id: int) -> Job:
+    job = session.get(Job, job_id)
+    if job is None:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, f"job {job_id} not found")
+    return job
+
+
+@router.get("", response_model=Page[JobOut], operation_id="list_jobs")
+def list_jobs(
+    session: SessionDep,
+    settings: SettingsDep,
+    limit: Annotated[int, Query(ge=1, le=1000)] = 50,
+    offset: Annotated[int, Query(ge=0)] = 0,
+    status_: Annotated[JobStatus | None, Query(alias="status")] = None,
+    kind: Annotated[str | None, Query(max_length=32)] = None,
+    experiment_id: int | None = None,
+) -> Page[JobOut]:
+    limit = min(limit, settings.page_size_max)
+    rows, total = crud.list_jobs(session, limit=limit, offset=offset,
+                                 status=status_.value if status_ else None, kind=kind,
+                                 experiment_id=experiment_id)
+    return Page(items=[job_out(session, j) for j in rows], total=total, limit=limit,
+                offset=offset)
+
+
+@router.get("/{job_id}", response_model=JobOut, operation_id="get_job")
+def get_job(session: SessionDep, job_id: int) -> JobOut:
+    return job_out(session, get_job_or_404(session, job_id))
+
+
+@router.post("/{job_id}/cancel", response_model=JobOut, operation_id="cancel_job",
+             responses={409: {"description": "The job has already finished"}})
+def cancel_job(session: SessionDep, job_id: int) -> JobOut:
+    """Cancel a queued job at once, or ask a running one to stop at its next check."""
+    job = get_job_or_404(session, job_id)
+    if JobStatus(job.status).is_final:
+        raise HTTPException(status.HTTP_409_CONFLICT,
+                            f"job {job_id} has already finished with status {job.status}")
+    return job_out(session, crud.request_cancel(session, job))

@@ -1,0 +1,43 @@
+"""Experiment resource."""
+
+from __future__ import annotations
+
+from datetime import date, datetime
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class ExperimentOut(BaseModel):
+    """An experiment's metadata and summary, without its per-point series."""
+
+    model_config = ConfigDict(from_attributes=True)
+
+    id: int
+    name: str
+    test_date: date | None
+    temperature_c: float | None
+    created_at: datetime
+    raw_filename: str
+    raw_sha256: str
+    raw_size_bytes: int
+    n_points: int
+    k0_m2: float = Field(description="Baseline permeability K0, m2")
+    k0_md: float = Field(description="Baseline permeability K0, mD")
+    final_k_over_k0: float | None
+    pvi_end: float | None = Field(description="Pore volumes injected at the last point")
+    metadata: dict[str, Any] = Field(description="Test metadata as used, SI units")
+    summary: dict[str, Any]
+    parse: dict[str, Any] = Field(description="How the file was read: delimiter, columns, units")
+    permeability_url: str
+
+
+class PermeabilitySeries(BaseModel):
+    """Per-point derived series, column-wise; NaN (e.g. K where dP <= 0) is null."""
+
+    experiment_id: int
+    n_points: int
+    columns: list[str]
+    units: dict[str, str]
+    flag_bits: dict[str, int]
+    data: dict[str, list[float | None]]

@@ -1,0 +1,106 @@
+"""Fit requests and results.
+
+A request names a model of ``worker.models`` and how to fit it; it is checked against the
+model's declared parameters at submission, so bad options are a 422, not a failed job.
+"""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from worker.models import MODELS, get_model
+
+XVariable = Literal["time", "pvi"]
+Loss = Literal["linear", "soft_l1", "huber", "cauchy", "arctan"]
+
+
+class FitRequest(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    model: str = Field(description=f"One of: {', '.join(sorted(MODELS))}", examples=["slim_tube"])
+    x: XVariable = Field(
+        default="time",
+        description="Independent variable: elapsed time (s) or pore volumes injected (PV)",
+    )
+    T: Literal["fixed", "free"] = Field(
+        default="fixed",
+        description="Front transit time T: fixed from the experiment (time at one pore volume "
+        "injected, or 1 PV when x is pvi) or fitted. Ignored by models without T.",
+    )
+    fixed: dict[str, float] = Field(default_factory=dict, description="Parameters held at values")
+    free: list[str] = Field(default_factory=list, description="Parameters freed (e.g. alpha)")
+    initial: dict[str, float] = Field(default_factory=dict, description="Starting values")
+    bounds: dict[str, tuple[float, float]] = Field(default_factory=dict)
+    loss: Loss = Field(default="linear", description="Least-squares loss; robust ones for outliers")
+
+    @model_validator(mode="after")
+    def _check_against_model(self) -> FitRequest:
+        try:
+            model = get_model(self.model)
+        except KeyError:
+            raise ValueError(
+                f"model: unknown model {self.model!r}; expected one of {sorted(MODELS)}"
+            ) from None
+        names = {p.name for p in model.parameters}
+        for field in ("fixed", "free", "initial", "bounds"):
+            for name in getattr(self, field):
+                if name not in names:
+                    raise ValueError(
+                        f"{field}: {self.model} has no parameter {name!r}; "
+                        f"expected one of {sorted(names)}"
+                    )
+        for name, (low, high) in self.bounds.items():
+            if not low < high:
+                raise ValueError(f"bounds.{name}: lower bound {low} must be below upper {high}")
+        for name in set(self.fixed) & set(self.free):
+            raise ValueError(f"fixed/free: parameter {name!r} cannot be both fixed and free")
+        if "T" in names and self.T == "free" and "T" in self.fixed:
+            raise ValueError("T: T is 'free' but also given in 'fixed'")
+        free = {
+            p.name
+            for p in model.parameters
+            if (p.name not in model.fixed_by_default or p.name in self.free)
+            and p.name not in self.fixed
+            and not (p.name == "T" and self.T == "fixed")
+        }
+        if not free:
+            raise ValueError("fixed: every parameter is fixed; nothing is left to fit")
+        return self
+
+    def fit_kwargs(self, transit_time: float | None) -> dict[str, Any]:
+        """Arguments for ``worker.models.fit_model``, with T resolved from the experiment."""
+        model = get_model(self.model)
+        fixed = dict(self.fixed)
+        initial = dict(self.initial)
+        has_t = any(p.name == "T" for p in model.parameters)
+        if has_t and transit_time is not None:
+            if self.T == "fixed" and "T" not in fixed:
+                fixed["T"] = transit_time
+            initial.setdefault("T", transit_time)
+        return {
+            "fixed": fixed,
+            "free": list(self.free),
+            "initial": initial,
+            "bounds": {k: tuple(v) for k, v in self.bounds.items()},
+            "loss": self.loss,
+            "x_unit": "s" if self.x == "time" else "PV",
+        }
+
+
+class FitOut(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+
+    id: int
+    job_id: int
+    experiment_id: int
+    model: str
+    x_variable: str
+    success: bool
+    rmse: float | None
+    aic: float | None
+    bic: float | None
+    created_at: datetime
+    report: dict[str, Any]

@@ -1,0 +1,69 @@
+"""Per-point series as column-wise JSON or CSV, with lab units added on the fly."""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+
+from backend.api.schemas.experiments import PermeabilitySeries  # noqa: F401 (documents shape)
+
+PA_PER_PSI = 6894.757293168
+PA_PER_BAR = 1e5
+M2_PER_MD = 9.8692e-16
+M3_S_PER_CM3_H = 1e-6 / 3600.0
+
+# name: (unit, stored source array, factor dividing the stored SI value)
+COLUMNS: dict[str, tuple[str, str, float]] = {
+    "time_s": ("s", "time_s", 1.0),
+    "time_h": ("h", "time_s", 3600.0),
+    "pvi": ("pore volumes", "pvi", 1.0),
+    "p_in_pa": ("Pa", "p_in_pa", 1.0),
+    "p_out_pa": ("Pa", "p_out_pa", 1.0),
+    "dp_pa": ("Pa", "dp_pa", 1.0),
+    "dp_psi": ("psi", "dp_pa", PA_PER_PSI),
+    "dp_bar": ("bar", "dp_pa", PA_PER_BAR),
+    "rate_m3_s": ("m3/s", "rate_m3_s", 1.0),
+    "rate_cm3_h": ("cm3/h", "rate_m3_s", M3_S_PER_CM3_H),
+    "k_m2": ("m2", "k_m2", 1.0),
+    "k_md": ("mD", "k_m2", M2_PER_MD),
+    "k_over_k0": ("1", "k_over_k0", 1.0),
+    "flags": ("bitmask", "flags", 1.0),
+    "source_line": ("line of the uploaded file", "source_line", 1.0),
+}
+
+
+def build_columns(stored: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    out = {}
+    for name, (_unit, source, factor) in COLUMNS.items():
+        if source in stored:
+            values = stored[source]
+            out[name] = values / factor if factor != 1.0 else values
+    return out
+
+
+def units_of(columns: dict[str, np.ndarray]) -> dict[str, str]:
+    return {name: COLUMNS[name][0] for name in columns}
+
+
+def to_csv(columns: dict[str, np.ndarray]) -> str:
+    """CSV with a header row; NaN cells are left empty; integers written as integers."""
+    names = list(columns)
+    text_columns = []
+    for name in names:
+        values = columns[name]
+        if np.issubdtype(values.dtype, np.integer):
+            text = values.astype(str)
+        else:
+            text = np.char.mod("%.10g", values.astype(np.float64))
+            text[~np.isfinite(values)] = ""
+        text_columns.append(text)
+    buffer = io.StringIO()
+    buffer.write(",".join(names) + "\n")
+    if text_columns and text_columns[0].size:
+        rows = text_columns[0].astype(object)
+        for text in text_columns[1:]:
+            rows = rows + "," + text.astype(object)
+        buffer.write("\n".join(rows.tolist()))
+        buffer.write("\n")
+    return buffer.getvalue()

@@ -1,0 +1,1 @@
+"""Database operations per resource, shared by routers and tasks."""

@@ -1,0 +1,190 @@
+"""Experiments: store an ingested upload atomically and idempotently, read it back."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Mapping
+from dataclasses import asdict, is_dataclass
+from datetime import date
+from typing import Any
+
+import numpy as np
+from sqlalchemy import delete, func, select
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import Session
+
+from backend.db import series_store
+from backend.db.models import Experiment, FitResult, Job, RawFile, SeriesArray
+from backend.ingest.pipeline import IngestResult, ingest
+
+M2_PER_MD = 9.8692e-16
+
+# Per-point arrays kept for every experiment, all SI; lab units are derived on read.
+STORED_SERIES = ("time_s", "source_line", "p_in_pa", "p_out_pa", "dp_pa", "rate_m3_s",
+                 "k_m2", "k_over_k0", "pvi", "flags")
+
+
+def identity_sha256(raw_sha256: str, user_metadata: Mapping[str, Any]) -> str:
+    """Same file with the same metadata gives the same key, whatever the JSON key order."""
+    canonical = json.dumps(user_metadata, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(f"{raw_sha256}\n{canonical}".encode()).hexdigest()
+
+
+def find_by_identity(session: Session, key: str) -> Experiment | None:
+    return session.scalar(select(Experiment).where(Experiment.identity_sha256 == key))
+
+
+def create_from_upload(
+    session: Session,
+    raw: bytes,
+    *,
+    filename: str,
+    content_type: str | None,
+    user_metadata: Mapping[str, Any],
+) -> tuple[Experiment, bool]:
+    """Parse, derive and store one upload; return ``(experiment, created)``.
+
+    Raises ``IngestError`` before anything is written, so a rejected upload stores nothing.
+    An identical earlier upload (same bytes, same metadata) is returned instead of a copy.
+    """
+    raw_sha = hashlib.sha256(raw).hexdigest()
+    key = identity_sha256(raw_sha, user_metadata)
+    existing = find_by_identity(session, key)
+    if existing is not None:
+        return existing, False
+
+    result = ingest(raw, user_metadata)
+    experiment = _experiment_row(result, raw, raw_sha, key, filename, dict(user_metadata))
+    experiment.raw_file = RawFile(content=raw, content_type=content_type)
+    session.add(experiment)
+    try:
+        session.flush()
+        session.add_all(series_store.to_rows(experiment.id, _series_arrays(result)))
+        session.commit()
+    except IntegrityError:
+        session.rollback()
+        existing = find_by_identity(session, key)
+        if existing is None:
+            raise
+        return existing, False
+    return experiment, True
+
+
+def _series_arrays(result: IngestResult) -> dict[str, np.ndarray]:
+    parsed, derived = result.parsed, result.derived
+    arrays = {
+        "time_s": parsed.time_s,
+        "source_line": parsed.source_line,
+        "p_in_pa": parsed.p_in_pa,
+        "p_out_pa": parsed.p_out_pa,
+        "dp_pa": derived.dp_pa,
+        "rate_m3_s": derived.rate_m3_s,
+        "k_m2": derived.k_m2,
+        "k_over_k0": derived.k_over_k0,
+        "pvi": derived.pvi,
+        "flags": derived.flags,
+    }
+    return {name: np.asarray(arr) for name, arr in arrays.items() if arr is not None}
+
+
+def front_transit_time_s(time_s: np.ndarray, pvi: np.ndarray, pore_volume_m3: float,
+                         rate_m3_s: np.ndarray) -> float:
+    """Time for the injected front to cross the tube: when one pore volume is injected.
+
+    With a varying rate this is where PVI reaches 1; for a log that ends earlier it is
+    extrapolated as ``V_pore / mean(q)``.
+    """
+    if pvi.size and np.nanmax(pvi) >= 1.0:
+        return float(np.interp(1.0, pvi, time_s))
+    return float(pore_volume_m3 / np.nanmean(rate_m3_s))
+
+
+def _jsonable(value: Any) -> Any:
+    if is_dataclass(value):
+        value = asdict(value)
+    if hasattr(value, "model_dump"):
+        value = value.model_dump(mode="json")
+    return json.loads(json.dumps(value, default=_json_default))
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        v = value.item()
+        return None if isinstance(v, float) and not np.isfinite(v) else v
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, date):
+        return value.isoformat()
+    return str(value)
+
+
+def _finite_or_none(value: Any) -> float | None:
+    if value is None:
+        return None
+    value = float(value)
+    return value if np.isfinite(value) else None
+
+
+def _experiment_row(result: IngestResult, raw: bytes, raw_sha: str, key: str, filename: str,
+                    user_metadata: dict[str, Any]) -> Experiment:
+    meta, parsed, derived = result.metadata, result.parsed, result.derived
+    summary = _jsonable(result.summary)
+    summary["front_transit_time_s"] = front_transit_time_s(
+        parsed.time_s, derived.pvi, meta.pore_volume_m3, derived.rate_m3_s
+    )
+    parse_info = {
+        "encoding": parsed.encoding,
+        "delimiter": parsed.delimiter,
+        "decimal_separator": parsed.decimal_separator,
+        "start_time": parsed.start_time.isoformat() if parsed.start_time else None,
+        "header": parsed.header,
+        "columns": [_jsonable(c) for c in parsed.columns],
+    }
+    return Experiment(
+        name=meta.name,
+        test_date=meta.test_date,
+        temperature_c=meta.temperature_c,
+        identity_sha256=key,
+        raw_sha256=raw_sha,
+        raw_filename=filename[:255],
+        raw_size_bytes=len(raw),
+        n_points=int(parsed.time_s.size),
+        k0_m2=float(summary["k0_m2"]),
+        final_k_over_k0=_finite_or_none(summary.get("final_k_over_k0")),
+        pvi_end=_finite_or_none(summary.get("pvi_end")),
+        metadata_json=_jsonable(meta),
+        user_metadata_json=_jsonable(user_metadata),
+        parse_json=_jsonable(parse_info),
+        summary_json=summary,
+    )
+
+
+def list_experiments(
+    session: Session, *, limit: int, offset: int, name: str | None = None,
+    date_from: date | None = None, date_to: date | None = None,
+) -> tuple[list[Experiment], int]:
+    query = select(Experiment)
+    if name:
+        query = query.where(Experiment.name.ilike(f"%{name}%"))
+    if date_from:
+        query = query.where(Experiment.test_date >= date_from)
+    if date_to:
+        query = query.where(Experiment.test_date <= date_to)
+    total = session.scalar(select(func.count()).select_from(query.subquery())) or 0
+    rows = session.scalars(
+        query.order_by(Experiment.created_at.desc(), Experiment.id.desc()).limit(limit).offset(offset)
+    ).all()
+    return list(rows), total
+
+
+def raw_file(session: Session, experiment_id: int) -> RawFile:
+    return session.get_one(RawFile, experiment_id)
+
+
+def delete_experiment(session: Session, experiment_id: int) -> None:
+    """Delete an experiment and everything hanging off it, in one transaction."""
+    for model in (FitResult, Job, SeriesArray, RawFile):
+        session.execute(delete(model).where(model.experiment_id == experiment_id))
+    session.execute(delete(Experiment).where(Experiment.id == experiment_id))
+    session.commit()

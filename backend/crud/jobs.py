@@ -1,0 +1,63 @@
+"""Jobs: create and queue, cancel, read. The database row is the job's source of truth."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session
+
+from backend.db.models import Job, JobStatus, utcnow
+
+
+class BrokerUnavailable(RuntimeError):
+    """The task could not be handed to the broker; the job row has been removed again."""
+
+
+def submit(session: Session, *, kind: str, task_name: str, parameters: dict[str, Any],
+           experiment_id: int | None = None) -> Job:
+    """Store a queued job, then publish its id; if publishing fails, leave no orphan job."""
+    from worker.celery_app import celery_app  # the broker is only needed when submitting
+
+    job = Job(kind=kind, status=JobStatus.queued.value, parameters=parameters,
+              experiment_id=experiment_id, progress_message="queued")
+    session.add(job)
+    session.commit()
+    try:
+        result = celery_app.send_task(
+            task_name, args=[job.id],
+            retry=True,
+            retry_policy={"max_retries": 2, "interval_start": 0.0, "interval_step": 0.3},
+        )
+    except Exception as exc:  # kombu raises several types for an unreachable broker
+        session.delete(job)
+        session.commit()
+        raise BrokerUnavailable(f"the job queue (broker) is unavailable: {exc}") from exc
+    job.celery_task_id = result.id
+    session.commit()
+    return job
+
+
+def request_cancel(session: Session, job: Job) -> Job:
+    """Cancel a queued job at once; ask a running one to stop at its next check."""
+    if job.status == JobStatus.queued.value:
+        job.status = JobStatus.cancelled.value
+        job.finished_at = utcnow()
+        job.progress_message = "cancelled before it started"
+    job.cancel_requested = True
+    session.commit()
+    return job
+
+
+def list_jobs(session: Session, *, limit: int, offset: int, status: str | None = None,
+              kind: str | None = None, experiment_id: int | None = None) -> tuple[list[Job], int]:
+    query = select(Job)
+    if status:
+        query = query.where(Job.status == status)
+    if kind:
+        query = query.where(Job.kind == kind)
+    if experiment_id is not None:
+        query = query.where(Job.experiment_id == experiment_id)
+    total = session.scalar(select(func.count()).select_from(query.subquery())) or 0
+    rows = session.scalars(query.order_by(Job.id.desc()).limit(limit).offset(offset)).all()
+    return list(rows), total

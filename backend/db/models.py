@@ -1,0 +1,159 @@
+"""SQLAlchemy 2 models: experiments (with raw file and series), jobs, fit results.
+
+Long series are stored one row per named array (raw little-endian bytes), never one row
+per point, so a 100,000-point log reads back in a few blob fetches.
+"""
+
+from __future__ import annotations
+
+import enum
+from datetime import date, datetime, timezone
+from typing import Any
+
+from sqlalchemy import (
+    JSON,
+    Boolean,
+    Date,
+    DateTime,
+    Float,
+    ForeignKey,
+    Integer,
+    LargeBinary,
+    String,
+    Text,
+)
+from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
+
+
+def utcnow() -> datetime:
+    return datetime.now(timezone.utc)
+
+
+class Base(DeclarativeBase):
+    type_annotation_map = {dict[str, Any]: JSON, datetime: DateTime(timezone=True)}
+
+
+class Experiment(Base):
+    """One uploaded slim-tube flood test: metadata, summary and identity of its raw file."""
+
+    __tablename__ = "experiments"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    name: Mapped[str] = mapped_column(String(200), index=True)
+    test_date: Mapped[date | None] = mapped_column(Date, index=True)
+    temperature_c: Mapped[float | None] = mapped_column(Float)
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    # sha256 over the raw bytes and the canonical user metadata: the idempotency key.
+    identity_sha256: Mapped[str] = mapped_column(String(64), unique=True)
+    raw_sha256: Mapped[str] = mapped_column(String(64), index=True)
+    raw_filename: Mapped[str] = mapped_column(String(255))
+    raw_size_bytes: Mapped[int] = mapped_column(Integer)
+    n_points: Mapped[int] = mapped_column(Integer)
+    k0_m2: Mapped[float] = mapped_column(Float)
+    final_k_over_k0: Mapped[float | None] = mapped_column(Float)
+    pvi_end: Mapped[float | None] = mapped_column(Float)
+    metadata_json: Mapped[dict[str, Any]] = mapped_column(JSON)
+    user_metadata_json: Mapped[dict[str, Any]] = mapped_column(JSON)
+    parse_json: Mapped[dict[str, Any]] = mapped_column(JSON)
+    summary_json: Mapped[dict[str, Any]] = mapped_column(JSON)
+
+    raw_file: Mapped[RawFile] = relationship(
+        back_populates="experiment", cascade="all, delete-orphan", lazy="raise"
+    )
+    series: Mapped[list[SeriesArray]] = relationship(
+        back_populates="experiment", cascade="all, delete-orphan", lazy="raise"
+    )
+
+
+class RawFile(Base):
+    """The uploaded log kept byte for byte, apart from the experiment row so lists stay light."""
+
+    __tablename__ = "raw_files"
+
+    experiment_id: Mapped[int] = mapped_column(
+        ForeignKey("experiments.id", ondelete="CASCADE"), primary_key=True
+    )
+    content_type: Mapped[str | None] = mapped_column(String(255))
+    content: Mapped[bytes] = mapped_column(LargeBinary)
+
+    experiment: Mapped[Experiment] = relationship(back_populates="raw_file")
+
+
+class SeriesArray(Base):
+    """One named per-point array of an experiment (``time_s``, ``k_m2``, ...)."""
+
+    __tablename__ = "series_arrays"
+
+    experiment_id: Mapped[int] = mapped_column(
+        ForeignKey("experiments.id", ondelete="CASCADE"), primary_key=True
+    )
+    name: Mapped[str] = mapped_column(String(64), primary_key=True)
+    dtype: Mapped[str] = mapped_column(String(16))
+    length: Mapped[int] = mapped_column(Integer)
+    data: Mapped[bytes] = mapped_column(LargeBinary)
+
+    experiment: Mapped[Experiment] = relationship(back_populates="series")
+
+
+class JobStatus(str, enum.Enum):
+    queued = "queued"
+    running = "running"
+    succeeded = "succeeded"
+    failed = "failed"
+    cancelled = "cancelled"
+
+    @property
+    def is_final(self) -> bool:
+        return self in (JobStatus.succeeded, JobStatus.failed, JobStatus.cancelled)
+
+
+class Job(Base):
+    """A unit of queued work; the database, not the broker, is its source of truth."""
+
+    __tablename__ = "jobs"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    kind: Mapped[str] = mapped_column(String(32), index=True)
+    status: Mapped[str] = mapped_column(String(16), index=True, default=JobStatus.queued.value)
+    progress: Mapped[float] = mapped_column(Float, default=0.0)
+    progress_message: Mapped[str] = mapped_column(String(500), default="")
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    started_at: Mapped[datetime | None]
+    finished_at: Mapped[datetime | None]
+    heartbeat_at: Mapped[datetime | None]
+    error: Mapped[str | None] = mapped_column(Text)
+    cancel_requested: Mapped[bool] = mapped_column(Boolean, default=False)
+    deliveries: Mapped[int] = mapped_column(Integer, default=0)
+    celery_task_id: Mapped[str | None] = mapped_column(String(64))
+    worker_hostname: Mapped[str | None] = mapped_column(String(255))
+    experiment_id: Mapped[int | None] = mapped_column(
+        ForeignKey("experiments.id", ondelete="CASCADE"), index=True
+    )
+    parameters: Mapped[dict[str, Any]] = mapped_column(JSON)
+    provenance: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+
+    fit_result: Mapped[FitResult | None] = relationship(
+        back_populates="job", cascade="all, delete-orphan", lazy="raise"
+    )
+
+
+class FitResult(Base):
+    """A model fitted to one experiment's K/K0 curve, with the full report as JSON."""
+
+    __tablename__ = "fit_results"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    job_id: Mapped[int] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"), unique=True)
+    experiment_id: Mapped[int] = mapped_column(
+        ForeignKey("experiments.id", ondelete="CASCADE"), index=True
+    )
+    model: Mapped[str] = mapped_column(String(64), index=True)
+    x_variable: Mapped[str] = mapped_column(String(16))
+    success: Mapped[bool] = mapped_column(Boolean)
+    rmse: Mapped[float | None] = mapped_column(Float)
+    aic: Mapped[float | None] = mapped_column(Float)
+    bic: Mapped[float | None] = mapped_column(Float)
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    report: Mapped[dict[str, Any]] = mapped_column(JSON)
+
+    job: Mapped[Job] = relationship(back_populates="fit_result")

@@ -1,0 +1,71 @@
+"""The FastAPI application: routers under /api/v1, error handlers, static pages."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from fastapi import FastAPI, Request
+from fastapi.middleware.cors import CORSMiddleware
+from fastapi.responses import JSONResponse, Response
+from fastapi.routing import APIRoute
+from fastapi.staticfiles import StaticFiles
+
+from backend import __version__
+from backend.api.routes import experiments, fits, health, jobs
+from backend.api.upload_limit import UploadSizeLimit
+from backend.crud.jobs import BrokerUnavailable
+from backend.ingest.errors import IngestError
+from backend.settings import Settings, get_settings
+
+FRONTEND_DIR = Path(__file__).resolve().parent.parent / "frontend"
+API_PREFIX = "/api/v1"
+
+
+def _operation_id(route: APIRoute) -> str:
+    return route.name
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    settings = settings or get_settings()
+    app = FastAPI(
+        title="Slim-tube asphaltene service",
+        version=__version__,
+        description="Upload slim-tube pressure logs, derive permeability-impairment curves, "
+        "fit deposition models on a job queue.",
+        openapi_url=f"{API_PREFIX}/openapi.json",
+        docs_url=f"{API_PREFIX}/docs",
+        redoc_url=None,
+        generate_unique_id_function=_operation_id,
+    )
+    for module in (experiments, fits, jobs, health):
+        app.include_router(module.router, prefix=API_PREFIX)
+
+    @app.exception_handler(IngestError)
+    async def _ingest_error(_request: Request, exc: IngestError) -> JSONResponse:
+        return JSONResponse({"detail": exc.to_detail()}, status_code=exc.status_code)
+
+    @app.exception_handler(BrokerUnavailable)
+    async def _broker_down(_request: Request, exc: BrokerUnavailable) -> JSONResponse:
+        return JSONResponse({"detail": str(exc)}, status_code=503, headers={"Retry-After": "30"})
+
+    app.add_middleware(UploadSizeLimit, max_bytes=settings.max_upload_bytes)
+    if settings.cors_origins:
+        app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
+                           allow_methods=["*"], allow_headers=["*"])
+    _mount_frontend(app)
+    return app
+
+
+def _mount_frontend(app: FastAPI) -> None:
+    import plotly
+
+    plotly_js = Path(plotly.__file__).parent / "package_data" / "plotly.min.js"
+
+    @app.get("/static/plotly.min.js", include_in_schema=False)
+    def _plotly() -> Response:
+        # Served from the installed plotly package: the pages never load from a CDN.
+        return Response(plotly_js.read_bytes(), media_type="application/javascript",
+                        headers={"Cache-Control": "public, max-age=86400"})
+
+    if FRONTEND_DIR.is_dir():
+        app.mount("/", StaticFiles(directory=FRONTEND_DIR, html=True), name="frontend")

@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+# Install the project with its test dependencies into .venv and run the whole test suite.
+# Extra arguments go to pytest. CI calls this through .ci/run with DATABASE_URL and
+# BROKER_URL pointing at PostgreSQL and Redis; without them the suite uses SQLite and a
+# filesystem broker, and the integration tests skip with the reason.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PYTHON=${PYTHON:-python3.11}
+[ -x .venv/bin/python ] || "$PYTHON" -m venv .venv
+.venv/bin/python -m pip install --quiet --disable-pip-version-check -e '.[test]'
+exec .venv/bin/python -m pytest "$@"

@@ -1,0 +1,1 @@
+"""Celery worker: tasks and the numerics they run (worker/models, worker/sph)."""

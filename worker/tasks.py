@@ -1,0 +1,160 @@
+"""Celery tasks: the one place where numerics meet the database.
+
+Each task loads its inputs by job id, runs pure code from ``worker.models`` (later
+``worker.sph``), and writes status, progress, results and provenance back to the job row.
+"""
+
+from __future__ import annotations
+
+import logging
+import socket
+import traceback
+from collections.abc import Callable
+
+import numpy as np
+from sqlalchemy.exc import OperationalError
+from sqlalchemy.orm import Session
+
+from backend.api.schemas.fits import FitRequest
+from backend.db import series_store
+from backend.db.models import Experiment, FitResult, Job, JobStatus, utcnow
+from backend.db.session import session_factory
+from backend.settings import get_settings
+from worker.celery_app import celery_app
+from worker.models import fit_model
+from worker.provenance import provenance
+
+log = logging.getLogger(__name__)
+
+TRANSIENT_ERRORS = (OperationalError, ConnectionError, TimeoutError)
+
+
+class JobCancelled(Exception):
+    """Raised inside a task when the job's row says it was cancelled."""
+
+
+class JobContext:
+    """A running job's handle on its row: progress, heartbeat, cancellation checks."""
+
+    def __init__(self, session: Session, job: Job) -> None:
+        self.session = session
+        self.job = job
+
+    def progress(self, fraction: float, message: str) -> None:
+        self.session.refresh(self.job, ["cancel_requested"])
+        if self.job.cancel_requested:
+            raise JobCancelled()
+        self.job.progress = float(min(max(fraction, 0.0), 1.0))
+        self.job.progress_message = message[:500]
+        self.job.heartbeat_at = utcnow()
+        self.session.commit()
+
+
+def run_job(job_id: int, body: Callable[[JobContext], None]) -> None:
+    """Start, run and finish a job row around ``body``; never leaves it ``running``."""
+    settings = get_settings()
+    with session_factory(settings)() as session:
+        job = session.get(Job, job_id)
+        if job is None:
+            log.warning("job %s not found; dropping its message", job_id)
+            return
+        if JobStatus(job.status).is_final:
+            log.info("job %s is already %s; nothing to do", job_id, job.status)
+            return
+        job.deliveries += 1
+        if job.deliveries > settings.job_max_deliveries:
+            _finish(session, job, JobStatus.failed,
+                    error=f"gave up after {job.deliveries - 1} deliveries "
+                    f"(limit {settings.job_max_deliveries}); last progress: "
+                    f"{job.progress:.0%} {job.progress_message}")
+            return
+        job.status = JobStatus.running.value
+        job.started_at = job.started_at or utcnow()
+        job.heartbeat_at = utcnow()
+        job.worker_hostname = socket.gethostname()
+        job.provenance = provenance()
+        job.progress_message = "started"
+        session.commit()
+        context = JobContext(session, job)
+        try:
+            body(context)
+        except JobCancelled:
+            session.rollback()
+            _finish(session, job, JobStatus.cancelled, message="cancelled while running")
+        except TRANSIENT_ERRORS:
+            session.rollback()
+            raise  # retried by Celery with backoff
+        except Exception as exc:  # a job must end with a reason, never silently
+            session.rollback()
+            summary = "".join(traceback.format_exception(exc, limit=-4))
+            _finish(session, job, JobStatus.failed,
+                    error=f"{type(exc).__name__}: {exc}\n{summary}"[:20000])
+        else:
+            _finish(session, job, JobStatus.succeeded, message="done")
+
+
+def _finish(session: Session, job: Job, status: JobStatus, *, message: str | None = None,
+            error: str | None = None) -> None:
+    job.status = status.value
+    job.finished_at = utcnow()
+    job.heartbeat_at = job.finished_at
+    if status is JobStatus.succeeded:
+        job.progress = 1.0
+    if message:
+        job.progress_message = message
+    job.error = error
+    session.commit()
+
+
+def retrying(task, job_id: int, body: Callable[[JobContext], None]) -> None:  # noqa: ANN001
+    """Run a job, retrying transient failures with exponential backoff up to the task's cap."""
+    try:
+        run_job(job_id, body)
+    except TRANSIENT_ERRORS as exc:
+        if task.request.retries >= task.max_retries:
+            _fail_after_retries(job_id, exc)
+            return
+        raise task.retry(exc=exc, countdown=min(60, 2 ** task.request.retries)) from exc
+
+
+def _fail_after_retries(job_id: int, exc: Exception) -> None:
+    try:
+        with session_factory()() as session:
+            job = session.get(Job, job_id)
+            if job is not None:
+                _finish(session, job, JobStatus.failed,
+                        error=f"transient error persisted after retries: {exc}")
+    except TRANSIENT_ERRORS:
+        log.exception("could not mark job %s failed", job_id)
+
+
+@celery_app.task(name="worker.tasks.run_fit", bind=True, max_retries=5)
+def run_fit(self, job_id: int) -> None:  # noqa: ANN001
+    """Fit a permeability model to one experiment's K/K0 curve and store the report."""
+    retrying(self, job_id, _fit_body)
+
+
+def _fit_body(ctx: JobContext) -> None:
+    job, session = ctx.job, ctx.session
+    request = FitRequest.model_validate(job.parameters)
+    experiment = session.get(Experiment, job.experiment_id)
+    if experiment is None:
+        raise LookupError(f"experiment {job.experiment_id} no longer exists")
+    ctx.progress(0.05, "loading series")
+    series = series_store.load(session, experiment.id, ["time_s", "pvi", "k_over_k0"])
+    x = series["time_s"] if request.x == "time" else series["pvi"]
+    y = series["k_over_k0"]
+    usable = np.isfinite(x) & np.isfinite(y)
+    transit = experiment.summary_json.get("front_transit_time_s") if request.x == "time" else 1.0
+    ctx.progress(0.1, f"fitting {request.model} to {int(usable.sum())} points")
+    result = fit_model(request.model, x[usable], y[usable], **request.fit_kwargs(transit))
+    report = result.to_dict()
+    report["T_mode"] = request.T
+    report["excluded_points"] = int((~usable).sum())
+    ctx.progress(0.95, "storing result")
+    session.add(FitResult(
+        job_id=job.id, experiment_id=experiment.id, model=request.model,
+        x_variable=request.x, success=bool(report["success"]), rmse=report.get("rmse"),
+        aic=report.get("aic"), bic=report.get("bic"), report=report,
+    ))
+    session.commit()
