@@ -1,0 +1,82 @@
+# Production-like stack: PostgreSQL, Redis, the API and Celery workers sharing one image.
+# The settings are the environment variables read by backend/settings.py.
+# (Docker cannot run on the development machine; the embedded default is scripts/run.sh.)
+x-app: &app
+  build: .
+  image: slimtube:latest
+  environment:
+    DATABASE_URL: postgresql+psycopg://slimtube:slimtube@postgres:5432/slimtube
+    BROKER_URL: redis://redis:6379/0
+    DATA_DIR: /data
+    MAX_UPLOAD_BYTES: "52428800"
+    JOB_MAX_DELIVERIES: "3"
+    JOB_VISIBILITY_TIMEOUT_S: "43200"
+    CELERY_QUEUE: slimtube
+  volumes:
+    - results:/data
+  depends_on:
+    postgres:
+      condition: service_healthy
+    redis:
+      condition: service_healthy
+
+services:
+  postgres:
+    image: postgres:16
+    environment:
+      POSTGRES_USER: slimtube
+      POSTGRES_PASSWORD: slimtube
+      POSTGRES_DB: slimtube
+    volumes:
+      - pgdata:/var/lib/postgresql/data
+    healthcheck:
+      test: ["CMD-SHELL", "pg_isready -U slimtube -d slimtube"]
+      interval: 5s
+      timeout: 3s
+      retries: 20
+
+  redis:
+    image: redis:7
+    command: ["redis-server", "--appendonly", "yes"]
+    healthcheck:
+      test: ["CMD", "redis-cli", "ping"]
+      interval: 5s
+      timeout: 3s
+      retries: 20
+
+  migrate:
+    <<: *app
+    command: ["python", "-m", "backend", "migrate"]
+    restart: "no"
+
+  api:
+    <<: *app
+    command: ["python", "-m", "uvicorn", "backend.main:create_app", "--factory",
+              "--host", "0.0.0.0", "--port", "8000", "--workers", "2"]
+    ports:
+      - "8000:8000"
+    depends_on:
+      migrate:
+        condition: service_completed_successfully
+    healthcheck:
+      test: ["CMD", "python", "-c", "import urllib.request; urllib.request.urlopen('http://127.0.0.1:8000/api/v1/health', timeout=3)"]
+      interval: 10s
+      timeout: 5s
+      retries: 10
+
+  worker:
+    <<: *app
+    command: ["python", "-m", "celery", "-A", "worker.celery_app", "worker",
+              "--loglevel=INFO", "--concurrency=2", "--without-gossip", "--without-mingle"]
+    depends_on:
+      migrate:
+        condition: service_completed_successfully
+    healthcheck:
+      test: ["CMD-SHELL", "python -m celery -A worker.celery_app inspect ping -d celery@$$HOSTNAME --timeout 5"]
+      interval: 30s
+      timeout: 10s
+      retries: 5
+
+volumes:
+  pgdata:
+  results:

@@ -1,0 +1,78 @@
+"""Fit submission is validated before anything is queued; jobs can be read and cancelled.
+
+No worker consumes this session's queue here, so queued jobs stay queued.
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from tests.synthetic import metadata_for, slim_tube_log
+
+
+@pytest.fixture
+def experiment(client) -> dict:
+    raw, truth = slim_tube_log(n_points=40)
+    response = client.post("/api/v1/experiments", files={"file": ("l.csv", raw, "text/csv")},
+                           data={"metadata": json.dumps(metadata_for(truth))})
+    assert response.status_code == 201, response.text
+    return response.json()
+
+
+@pytest.mark.parametrize(
+    ("body", "fragment"),
+    [
+        ({"model": "nonsense"}, "unknown model"),
+        ({"model": "slim_tube", "fixed": {"beta": 1}}, "no parameter 'beta'"),
+        ({"model": "slim_tube", "bounds": {"tau": [10, 1]}}, "bounds.tau"),
+        ({"model": "slim_tube", "x": "distance"}, "x"),
+        ({"model": "slim_tube", "T": "fixed", "fixed": {"k_fin_ratio": 0.3, "tau": 5}},
+         "every parameter is fixed"),
+        ({"model": "slim_tube", "free": ["alpha"], "fixed": {"alpha": 3}}, "both fixed and free"),
+        ({"model": "slim_tube", "loss": "l7"}, "loss"),
+    ],
+    ids=["unknown-model", "unknown-parameter", "inverted-bounds", "bad-x", "all-fixed",
+         "fixed-and-free", "bad-loss"],
+)
+def test_bad_fit_options_are_422_at_submission(client, experiment, body, fragment) -> None:
+    before = client.get("/api/v1/jobs").json()["total"]
+    response = client.post(f"/api/v1/experiments/{experiment['id']}/fits", json=body)
+    assert response.status_code == 422
+    assert fragment in json.dumps(response.json()["detail"])
+    assert client.get("/api/v1/jobs").json()["total"] == before
+
+
+def test_fit_on_missing_experiment_is_404(client, migrated) -> None:
+    assert client.post("/api/v1/experiments/999999/fits",
+                       json={"model": "slim_tube"}).status_code == 404
+
+
+def test_queued_job_can_be_read_and_cancelled(client, experiment) -> None:
+    accepted = client.post(f"/api/v1/experiments/{experiment['id']}/fits",
+                           json={"model": "slim_tube", "T": "free", "free": ["alpha"]})
+    assert accepted.status_code == 202
+    job = accepted.json()["job"]
+    assert job["status"] == "queued" and job["kind"] == "fit"
+    assert job["parameters"]["free"] == ["alpha"]
+    listed = client.get("/api/v1/jobs", params={"status": "queued"}).json()
+    assert [j["id"] for j in listed["items"]] == [job["id"]]
+    cancelled = client.post(f"/api/v1/jobs/{job['id']}/cancel").json()
+    assert cancelled["status"] == "cancelled" and cancelled["finished_at"]
+    assert client.post(f"/api/v1/jobs/{job['id']}/cancel").status_code == 409
+    assert client.get("/api/v1/jobs/424242").status_code == 404
+
+
+def test_broker_unreachable_gives_503_and_no_orphan_job(client, experiment, settings,
+                                                        monkeypatch) -> None:
+    import worker.celery_app as celery_module
+
+    # A real Celery app whose broker port has nothing listening.
+    unreachable = settings.model_copy(update={"broker_url": "redis://127.0.0.1:9/0"})
+    monkeypatch.setattr(celery_module, "celery_app", celery_module.make_celery(unreachable))
+    response = client.post(f"/api/v1/experiments/{experiment['id']}/fits",
+                           json={"model": "slim_tube"})
+    assert response.status_code == 503
+    assert "broker" in response.json()["detail"]
+    assert client.get("/api/v1/jobs").json()["total"] == 0
