@@ -1,0 +1,126 @@
+"""Service speed figures on this machine, against a real uvicorn server and worker.
+
+    python bench/bench_service.py            # SQLite + filesystem broker in a temp dir
+    DATABASE_URL=postgresql+psycopg://postgres@127.0.0.1:5432/test \
+    BROKER_URL=redis://127.0.0.1:6379/0 python bench/bench_service.py
+
+Prints: upload-and-derive time of a 100,000-row log (request round trip), read-back time
+of its permeability series as JSON, and queue latency (job created -> job running, from
+the database's own timestamps) with an idle worker. Targets: 1.5 s, 0.3 s, 0.5 s median.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+import uuid
+from datetime import datetime
+from pathlib import Path
+
+import httpx
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+
+from tests.synthetic import metadata_for, slim_tube_log  # noqa: E402
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def main() -> None:
+    tag = uuid.uuid4().hex[:8]
+    data_dir = Path(tempfile.mkdtemp(prefix="slimtube-bench-"))
+    env = dict(os.environ, DATA_DIR=str(data_dir), CELERY_QUEUE=f"bench-{tag}")
+    admin_url = os.environ.get("DATABASE_URL")
+    db_name = None
+    if admin_url:
+        sys.path.insert(0, str(REPO))
+        from tests.services import create_postgres_database
+
+        db_name = f"slimtube_bench_{tag}"
+        env["DATABASE_URL"] = create_postgres_database(admin_url, db_name)
+    subprocess.run([sys.executable, "-m", "backend", "migrate"], env=env, check=True, cwd=REPO)
+    port = free_port()
+    from backend.launcher import api_command, wait_until_up, worker_command
+
+    api = subprocess.Popen(api_command("127.0.0.1", port), env=env, cwd=REPO,
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    worker_log = data_dir / "worker.log"
+    worker = subprocess.Popen(worker_command(), env=env, cwd=REPO,
+                              stdout=open(worker_log, "wb"), stderr=subprocess.STDOUT)
+    base = f"http://127.0.0.1:{port}/api/v1"
+    try:
+        assert wait_until_up(f"{base}/experiments"), "API did not start"
+        deadline = time.monotonic() + 60
+        while b" ready." not in worker_log.read_bytes() and time.monotonic() < deadline:
+            time.sleep(0.2)
+        run(base, env)
+    finally:
+        api.terminate()
+        worker.terminate()
+        api.wait(10)
+        worker.wait(20)
+        if db_name and admin_url:
+            from tests.services import drop_postgres_database
+
+            drop_postgres_database(admin_url, env["DATABASE_URL"])
+
+
+def run(base: str, env: dict) -> None:
+    print(f"database: {env.get('DATABASE_URL', 'SQLite (embedded)').split('@')[-1]}; "
+          f"broker: {env.get('BROKER_URL', 'filesystem (embedded)')}")
+    client = httpx.Client(timeout=60)
+    upload_times, ids = [], []
+    for seed in range(5):
+        raw, truth = slim_tube_log(n_points=100_000, step_min=0.1, noise=0.002, seed=seed)
+        meta = json.dumps(metadata_for(truth, f"bench {seed}"))
+        t0 = time.perf_counter()
+        r = client.post(f"{base}/experiments", files={"file": ("big.csv", raw, "text/csv")},
+                        data={"metadata": meta})
+        upload_times.append(time.perf_counter() - t0)
+        assert r.status_code == 201, r.text
+        ids.append(r.json()["id"])
+    print(f"upload + derive, 100,000 rows ({len(raw) / 1e6:.1f} MB): "
+          f"median {statistics.median(upload_times):.3f} s, max {max(upload_times):.3f} s "
+          f"(target < 1.5 s)")
+
+    read_times = []
+    for _ in range(10):
+        t0 = time.perf_counter()
+        r = client.get(f"{base}/experiments/{ids[0]}/permeability")
+        body = r.json()
+        read_times.append(time.perf_counter() - t0)
+    assert body["n_points"] == 100_000
+    print(f"read back 100,000-point series as JSON ({len(r.content) / 1e6:.1f} MB, "
+          f"{len(body['columns'])} columns, parsed by the client): median "
+          f"{statistics.median(read_times):.3f} s, max {max(read_times):.3f} s (target < 0.3 s)")
+
+    small_raw, small_truth = slim_tube_log(n_points=50)
+    small = client.post(f"{base}/experiments", files={"file": ("s.csv", small_raw, "text/csv")},
+                        data={"metadata": json.dumps(metadata_for(small_truth))}).json()
+    latencies = []
+    for _ in range(15):
+        job = client.post(f"{base}/experiments/{small['id']}/fits",
+                          json={"model": "slim_tube"}).json()["job"]
+        while job["status"] in ("queued", "running"):
+            time.sleep(0.05)
+            job = client.get(f"{base}/jobs/{job['id']}").json()
+        started = datetime.fromisoformat(job["started_at"])
+        created = datetime.fromisoformat(job["created_at"])
+        latencies.append((started - created).total_seconds())
+    print(f"queue latency (created -> running, idle worker, {len(latencies)} jobs): median "
+          f"{statistics.median(latencies):.3f} s, max {max(latencies):.3f} s (target < 0.5 s)")
+
+
+if __name__ == "__main__":
+    main()
