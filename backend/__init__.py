@@ -1,0 +1,1 @@
+"""Slim-tube web service backend: API, settings, database, and log ingestion."""

@@ -1,0 +1,45 @@
+"""The single entry point the API calls: bytes + user metadata -> validated, derived result."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from backend.ingest.darcy import DerivedSeries, DerivedSummary, derive
+from backend.ingest.errors import IngestError
+from backend.ingest.metadata import ExperimentMetadata, build_metadata, match_header_key, metadata_from_header
+from backend.ingest.parser import ParsedLog, parse_log
+
+UNIT_HINTS = ("pressure_unit", "time_unit", "rate_unit", "date_order")
+
+
+@dataclass
+class IngestResult:
+    """Everything an upload yields: metadata, SI arrays as parsed, derived series and summary."""
+
+    metadata: ExperimentMetadata
+    parsed: ParsedLog
+    derived: DerivedSeries
+    summary: DerivedSummary
+
+
+def ingest(raw: bytes, user_metadata: Mapping[str, Any]) -> IngestResult:
+    """Parse, validate and derive; raises IngestError only (its ``to_detail()`` is the API body).
+
+    Unit hints and ``date_order`` are taken from the user's metadata first, then from the
+    file's metadata block.
+    """
+    if not isinstance(user_metadata, Mapping):
+        raise IngestError("metadata must be a JSON object", field="metadata", expected="an object of fields")
+    hints = {k: str(user_metadata[k]) for k in UNIT_HINTS if user_metadata.get(k) is not None}
+    parsed = parse_log(raw, units=hints)
+    header_fields = metadata_from_header(parsed.header, parsed.header_lines)
+    field_lines: dict[str, int] = {}
+    for key, line in parsed.header_lines.items():
+        name = match_header_key(key)
+        if name is not None:
+            field_lines[name] = line
+    meta = build_metadata(header_fields, user_metadata, field_lines=field_lines)
+    derived = derive(parsed, meta)
+    return IngestResult(metadata=meta, parsed=parsed, derived=derived, summary=derived.summary)
