@@ -1,1 +1,1 @@
-"""Slim-tube web service backend: API, settings, database, and log ingestion."""
+"""Slim-tube asphaltene service: FastAPI app, database, log ingestion."""

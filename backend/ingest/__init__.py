@@ -5,6 +5,7 @@ The API calls :func:`backend.ingest.pipeline.ingest`; it raises only
 """
 
 from backend.ingest.darcy import (
+    FLAG_BITS,
     FLAG_NAMES,
     LOGGING_GAP,
     NONPOSITIVE_DP,
@@ -20,6 +21,7 @@ from backend.ingest.parser import DetectedColumn, ParsedLog, parse_log
 from backend.ingest.pipeline import IngestResult, ingest
 
 __all__ = [
+    "FLAG_BITS",
     "FLAG_NAMES",
     "LOGGING_GAP",
     "NONPOSITIVE_DP",

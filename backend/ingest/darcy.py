@@ -37,6 +37,8 @@ FLAG_NAMES: dict[int, str] = {
     RATE_CHANGE: "rate_change",
     LOGGING_GAP: "logging_gap",
 }
+#: name -> bit, for the API (JSON keys must be strings).
+FLAG_BITS: dict[str, int] = {name: bit for bit, name in FLAG_NAMES.items()}
 MD_M2 = DARCY_M2 * 1e-3
 BASELINE_POINTS = 3
 RATE_TOLERANCE = 0.01

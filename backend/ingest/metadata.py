@@ -20,7 +20,6 @@ from collections.abc import Mapping
 from datetime import date
 from typing import Annotated, Any, Literal
 
-import annotated_types as at
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, field_validator, model_validator
 
 from backend.ingest.columns import split_header_cell
@@ -266,15 +265,21 @@ def metadata_from_header(header: Mapping[str, str], lines: Mapping[str, int] | N
     return out
 
 
-def _range_text(field: str) -> str | None:
+_BOUNDS = (("ge", ">="), ("gt", ">"), ("le", "<="), ("lt", "<"))
+
+
+def _range_text(field: str, ctx: Mapping[str, Any]) -> str | None:
+    """'a value >= 0.01 and <= 1000' from the field's declared bounds (or the error's own)."""
     info = ExperimentMetadata.model_fields.get(field)
-    if info is None:
-        return None
-    parts = []
-    for m in info.metadata:
-        for cls, op in ((at.Ge, ">="), (at.Gt, ">"), (at.Le, "<="), (at.Lt, "<")):
-            if isinstance(m, cls):
-                parts.append(f"{op} {next(iter(vars(m).values()))}")
+    metadata = list(info.metadata) if info is not None else []
+    if info is not None and not metadata:
+        for arg in getattr(info.annotation, "__args__", ()):  # Annotated[...] | None
+            metadata += getattr(arg, "__metadata__", [])
+            for m in getattr(arg, "__metadata__", []):
+                metadata += getattr(m, "metadata", [])
+    bounds = {name: getattr(m, name) for m in metadata for name, _ in _BOUNDS if hasattr(m, name)}
+    bounds = bounds or {name: ctx[name] for name, _ in _BOUNDS if name in ctx}
+    parts = [f"{op} {bounds[name]:g}" for name, op in _BOUNDS if name in bounds]
     return "a value " + " and ".join(parts) if parts else None
 
 
@@ -309,7 +314,7 @@ def build_metadata(
                 entry["field"] = field
                 if field not in from_user and field in field_lines:
                     entry["line"] = field_lines[field]
-                expected = _range_text(field)
+                expected = _range_text(field, err.get("ctx") or {})
                 if expected and err["type"] in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
                     entry["expected"] = expected
                 elif err["type"] == "missing":
