@@ -41,11 +41,7 @@ def decode(raw: bytes) -> tuple[str, str]:
             except UnicodeDecodeError:
                 raise _unreadable(f"bytes are not valid {name} after its byte order mark") from None
             break
-    if text is None:
-        try:
-            text, encoding = raw.decode("utf-8"), "utf-8"
-        except UnicodeDecodeError:
-            text = None
+    # UTF-16 without a BOM first: ASCII in UTF-16 is also valid (NUL-riddled) UTF-8.
     if text is None and len(raw) >= 4 and len(raw) % 2 == 0:
         half = len(raw) // 2
         for name, zeros in (("utf-16-le", raw[1::2]), ("utf-16-be", raw[0::2])):
@@ -55,6 +51,11 @@ def decode(raw: bytes) -> tuple[str, str]:
                 except UnicodeDecodeError:
                     continue
                 break
+    if text is None:
+        try:
+            text, encoding = raw.decode("utf-8"), "utf-8"
+        except UnicodeDecodeError:
+            text = None
     if text is None:
         try:
             text, encoding = raw.decode("cp1252"), "cp1252"

@@ -182,3 +182,10 @@ def test_temperature_column_named_t_is_not_time():
     log = parse_log(raw)
     assert log.columns[0].role == "other"
     np.testing.assert_allclose(log.time_s, [0, 1, 2])
+
+
+@pytest.mark.parametrize("codec", ["utf-16-le", "utf-16-be"])
+def test_utf16_without_bom(codec):
+    log = parse_log(csv_bytes("Time (s),dP (psi)", "0,1", "60,2", "120,3", encoding=codec))
+    assert log.encoding == codec
+    np.testing.assert_allclose(log.dp_pa, np.array([1, 2, 3]) * PSI_PA)
