@@ -1,6 +1,7 @@
 """Fit submission is validated before anything is queued; jobs can be read and cancelled.
 
-No worker consumes this session's queue here, so queued jobs stay queued.
+Jobs here go to a queue no worker consumes, so queued jobs stay queued even while the
+integration tests' worker runs.
 """
 
 from __future__ import annotations
@@ -10,6 +11,14 @@ import json
 import pytest
 
 from tests.synthetic import metadata_for, slim_tube_log
+
+
+@pytest.fixture(autouse=True)
+def idle_queue(settings, monkeypatch) -> None:
+    import worker.celery_app as celery_module
+
+    unconsumed = settings.model_copy(update={"celery_queue": f"{settings.celery_queue}-idle"})
+    monkeypatch.setattr(celery_module, "celery_app", celery_module.make_celery(unconsumed))
 
 
 @pytest.fixture
@@ -25,16 +34,18 @@ def experiment(client) -> dict:
     ("body", "fragment"),
     [
         ({"model": "nonsense"}, "unknown model"),
-        ({"model": "slim_tube", "fixed": {"beta": 1}}, "no parameter 'beta'"),
-        ({"model": "slim_tube", "bounds": {"tau": [10, 1]}}, "bounds.tau"),
+        ({"model": "slim_tube", "fixed": {"beta": 1}}, "unknown parameter 'beta'"),
+        ({"model": "slim_tube", "bounds": {"tau": [10, 1]}}, "bounds for parameter 'tau'"),
         ({"model": "slim_tube", "x": "distance"}, "x"),
         ({"model": "slim_tube", "T": "fixed", "fixed": {"k_fin_ratio": 0.3, "tau": 5}},
-         "every parameter is fixed"),
-        ({"model": "slim_tube", "free": ["alpha"], "fixed": {"alpha": 3}}, "both fixed and free"),
+         "are fixed: nothing to fit"),
+        ({"model": "slim_tube", "free": ["alpha"], "fixed": {"alpha": 3}}, "both in fixed and in free"),
         ({"model": "slim_tube", "loss": "l7"}, "loss"),
+        ({"model": "slim_tube", "T": "free", "initial": {"tau": -1}}, "initial value"),
+        ({"model": "slim_tube", "initial": {"T": 10}}, "which is fixed"),
     ],
     ids=["unknown-model", "unknown-parameter", "inverted-bounds", "bad-x", "all-fixed",
-         "fixed-and-free", "bad-loss"],
+         "fixed-and-free", "bad-loss", "initial-outside-bounds", "initial-for-fixed-T"],
 )
 def test_bad_fit_options_are_422_at_submission(client, experiment, body, fragment) -> None:
     before = client.get("/api/v1/jobs").json()["total"]

@@ -5,7 +5,8 @@ every model is unit-agnostic, seconds or pore volumes injected; time-like parame
 """
 
 from worker.models.cells_in_series import cells_in_series
-from worker.models.fitting import LOSSES, FitResult, ParameterEstimate, fit_model
+from worker.models.fitting import (LOSSES, FitResult, ParameterEstimate, check_fit_options,
+                                   fit_model)
 from worker.models.registry import MODELS, Model, Parameter, get_model, propose_initial
 from worker.models.single_cell import single_cell
 from worker.models.slim_tube import log_cosh, long_tube, slim_tube
@@ -18,6 +19,7 @@ __all__ = [
     "Parameter",
     "ParameterEstimate",
     "cells_in_series",
+    "check_fit_options",
     "fit_model",
     "get_model",
     "log_cosh",

@@ -25,6 +25,7 @@ a :class:`FitResult` with ``success=False`` and the reason in ``message``.
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -253,6 +254,24 @@ class _FitPlan:
                 f"({list(free_names)}); need at least {len(free_names) + 1}"
             )
         return cls(free_names, fixed_values, initial, effective_bounds)
+
+
+def check_fit_options(
+    model: Model | str,
+    *,
+    fixed: Mapping[str, float] | None = None,
+    free: Iterable[str] | None = None,
+    initial: Mapping[str, float] | None = None,
+    bounds: Mapping[str, tuple[float, float]] | None = None,
+    loss: str = "linear",
+) -> None:
+    """Raise the ``ValueError`` that ``fit_model`` would raise for these options, without data.
+
+    Lets a service reject bad options when they are submitted rather than in a worker.
+    """
+    if loss not in LOSSES:
+        raise ValueError(f"loss must be one of {list(LOSSES)}, got {loss!r}")
+    _FitPlan.build(_resolve_model(model), fixed, free, initial, bounds, n_points=sys.maxsize)
 
 
 @dataclass

@@ -11,7 +11,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from worker.models import MODELS, get_model
+from worker.models import MODELS, Model, check_fit_options, get_model
 
 XVariable = Literal["time", "pvi"]
 Loss = Literal["linear", "soft_l1", "huber", "cauchy", "arctan"]
@@ -44,42 +44,25 @@ class FitRequest(BaseModel):
             raise ValueError(
                 f"model: unknown model {self.model!r}; expected one of {sorted(MODELS)}"
             ) from None
-        names = {p.name for p in model.parameters}
-        for field in ("fixed", "free", "initial", "bounds"):
-            for name in getattr(self, field):
-                if name not in names:
-                    raise ValueError(
-                        f"{field}: {self.model} has no parameter {name!r}; "
-                        f"expected one of {sorted(names)}"
-                    )
-        for name, (low, high) in self.bounds.items():
-            if not low < high:
-                raise ValueError(f"bounds.{name}: lower bound {low} must be below upper {high}")
-        for name in set(self.fixed) & set(self.free):
-            raise ValueError(f"fixed/free: parameter {name!r} cannot be both fixed and free")
-        if "T" in names and self.T == "free" and "T" in self.fixed:
+        if self.T == "free" and "T" in self.fixed:
             raise ValueError("T: T is 'free' but also given in 'fixed'")
-        free = {
-            p.name
-            for p in model.parameters
-            if (p.name not in model.fixed_by_default or p.name in self.free)
-            and p.name not in self.fixed
-            and not (p.name == "T" and self.T == "fixed")
-        }
-        if not free:
-            raise ValueError("fixed: every parameter is fixed; nothing is left to fit")
+        # The fitter's own rules, with T at its default until the experiment supplies it.
+        has_t = "T" in model.parameter_names
+        options = self.fit_kwargs(model.parameter("T").default if has_t else None, model=model)
+        options.pop("x_unit")
+        check_fit_options(model, **options)
         return self
 
-    def fit_kwargs(self, transit_time: float | None) -> dict[str, Any]:
+    def fit_kwargs(self, transit_time: float | None, model: Model | None = None) -> dict[str, Any]:
         """Arguments for ``worker.models.fit_model``, with T resolved from the experiment."""
-        model = get_model(self.model)
+        model = model or get_model(self.model)
         fixed = dict(self.fixed)
         initial = dict(self.initial)
-        has_t = any(p.name == "T" for p in model.parameters)
-        if has_t and transit_time is not None:
-            if self.T == "fixed" and "T" not in fixed:
-                fixed["T"] = transit_time
-            initial.setdefault("T", transit_time)
+        if "T" in model.parameter_names and transit_time is not None:
+            if self.T == "fixed":
+                fixed.setdefault("T", transit_time)
+            else:
+                initial.setdefault("T", transit_time)
         return {
             "fixed": fixed,
             "free": list(self.free),
