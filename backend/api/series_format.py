@@ -6,8 +6,6 @@ import io
 
 import numpy as np
 
-from backend.api.schemas.experiments import PermeabilitySeries  # noqa: F401 (documents shape)
-
 PA_PER_PSI = 6894.757293168
 PA_PER_BAR = 1e5
 M2_PER_MD = 9.8692e-16
@@ -33,9 +31,30 @@ COLUMNS: dict[str, tuple[str, str, float]] = {
 }
 
 
-def build_columns(stored: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+DEFAULT_COLUMNS = ("time_s", "time_h", "pvi", "dp_pa", "rate_m3_s", "k_m2", "k_md", "k_over_k0",
+                   "flags")
+
+
+def select_columns(requested: str | None) -> tuple[str, ...]:
+    """Column names from a ``columns=`` query value: a comma list, ``all``, or the default."""
+    if requested is None or not requested.strip():
+        return DEFAULT_COLUMNS
+    if requested.strip() == "all":
+        return tuple(COLUMNS)
+    names = tuple(n.strip() for n in requested.split(",") if n.strip())
+    unknown = [n for n in names if n not in COLUMNS]
+    if unknown:
+        raise ValueError(f"columns: unknown column {unknown[0]!r}; expected a comma-separated "
+                         f"list of {', '.join(COLUMNS)}, or 'all'")
+    return names
+
+
+def build_columns(stored: dict[str, np.ndarray], names: tuple[str, ...] = DEFAULT_COLUMNS
+                  ) -> dict[str, np.ndarray]:
+    """The requested columns that this experiment has (an outlet pressure may be absent)."""
     out = {}
-    for name, (_unit, source, factor) in COLUMNS.items():
+    for name in names:
+        _unit, source, factor = COLUMNS[name]
         if source in stored:
             values = stored[source]
             out[name] = values / factor if factor != 1.0 else values

@@ -41,7 +41,7 @@ def test_upload_derives_permeability_and_reads_back(client) -> None:
     t_end = 119 * 120.0
     assert body["pvi_end"] == pytest.approx(truth.rate_m3_s * t_end / truth.pore_volume_m3, rel=1e-6)
 
-    series = client.get(body["permeability_url"]).json()
+    series = client.get(body["permeability_url"], params={"columns": "all"}).json()
     assert series["n_points"] == 120
     data = {k: np.array(v, dtype=float) for k, v in series["data"].items()}
     assert series["units"]["k_md"] == "mD" and series["units"]["dp_pa"] == "Pa"
@@ -63,8 +63,9 @@ def test_upload_derives_permeability_and_reads_back(client) -> None:
 def test_permeability_as_csv_by_query_and_accept_header(client) -> None:
     raw, truth = slim_tube_log(n_points=50)
     exp = upload(client, raw, metadata_for(truth)).json()
-    by_query = client.get(f"{exp['permeability_url']}?format=csv")
-    by_accept = client.get(exp["permeability_url"], headers={"Accept": "text/csv"})
+    by_query = client.get(f"{exp['permeability_url']}?format=csv&columns=all")
+    by_accept = client.get(f"{exp['permeability_url']}?columns=all",
+                           headers={"Accept": "text/csv"})
     assert by_query.headers["content-type"].startswith("text/csv")
     assert by_query.text == by_accept.text
     rows = list(csv.DictReader(io.StringIO(by_query.text)))
@@ -72,6 +73,20 @@ def test_permeability_as_csv_by_query_and_accept_header(client) -> None:
     as_json = client.get(exp["permeability_url"]).json()["data"]
     assert [float(r["k_over_k0"]) for r in rows] == pytest.approx(as_json["k_over_k0"], rel=1e-9)
     assert rows[0]["source_line"] == "3"
+
+
+def test_permeability_column_selection(client) -> None:
+    raw, truth = slim_tube_log(n_points=10)
+    url = upload(client, raw, metadata_for(truth)).json()["permeability_url"]
+    default = client.get(url).json()
+    assert default["columns"] == ["time_s", "time_h", "pvi", "dp_pa", "rate_m3_s", "k_m2",
+                                  "k_md", "k_over_k0", "flags"]
+    picked = client.get(url, params={"columns": "k_over_k0,time_s"}).json()
+    assert picked["columns"] == ["k_over_k0", "time_s"]
+    assert picked["data"]["k_over_k0"] == default["data"]["k_over_k0"]
+    bad = client.get(url, params={"columns": "k_over_k0,porosity"})
+    assert bad.status_code == 422
+    assert bad.json()["detail"]["field"] == "columns" and "porosity" in bad.json()["detail"]["message"]
 
 
 def test_same_upload_twice_is_idempotent(client, db_session) -> None:

@@ -12,7 +12,8 @@ from fastapi import APIRouter, File, Form, HTTPException, Query, Request, Respon
 from backend.api.deps import SessionDep, SettingsDep
 from backend.api.schemas.common import Page
 from backend.api.schemas.experiments import ExperimentOut, PermeabilitySeries
-from backend.api.series_format import build_columns, to_csv, units_of
+from backend.api.series_format import (COLUMNS, DEFAULT_COLUMNS, build_columns, select_columns,
+                                        to_csv, units_of)
 from backend.crud import experiments as crud
 from backend.db import series_store
 from backend.db.models import Experiment
@@ -137,24 +138,33 @@ def get_permeability(
     request: Request,
     experiment_id: int,
     format: Annotated[Literal["json", "csv"] | None, Query(description="Overrides Accept")] = None,
+    columns: Annotated[str | None, Query(
+        description=f"Comma-separated subset of {', '.join(COLUMNS)}, or 'all'; "
+        f"default {', '.join(DEFAULT_COLUMNS)}", max_length=1000)] = None,
 ) -> Response:
     """Per-point series: time, pore volumes injected, dP, rate, K (m2, mD), K/K0, flags."""
     experiment = get_or_404(session, experiment_id)
-    columns = build_columns(series_store.load(session, experiment.id))
+    try:
+        names = select_columns(columns)
+    except ValueError as exc:
+        raise HTTPException(422,
+                            {"message": str(exc), "field": "columns"}) from None
+    sources = {COLUMNS[n][1] for n in names}
+    columns_data = build_columns(series_store.load(session, experiment.id, sources), names)
     wants_csv = format == "csv" or (
         format is None and "text/csv" in request.headers.get("accept", "")
     )
     if wants_csv:
         filename = f"experiment-{experiment.id}-permeability.csv"
-        return Response(to_csv(columns), media_type="text/csv",
+        return Response(to_csv(columns_data), media_type="text/csv",
                         headers={"Content-Disposition": f'attachment; filename="{filename}"'})
     body = {
         "experiment_id": experiment.id,
         "n_points": experiment.n_points,
-        "columns": list(columns),
-        "units": units_of(columns),
+        "columns": list(columns_data),
+        "units": units_of(columns_data),
         "flag_bits": FLAG_BITS,
-        "data": columns,
+        "data": columns_data,
     }
     # orjson writes numpy arrays natively and NaN as null: fast for 100,000 points.
     return Response(orjson.dumps(body, option=orjson.OPT_SERIALIZE_NUMPY),
