@@ -69,6 +69,8 @@ def test_queued_job_can_be_read_and_cancelled(client, experiment) -> None:
     assert job["parameters"]["free"] == ["alpha"]
     listed = client.get("/api/v1/jobs", params={"status": "queued"}).json()
     assert [j["id"] for j in listed["items"]] == [job["id"]]
+    read_back = client.get(f"/api/v1/jobs/{job['id']}").json()
+    assert read_back["created_at"].endswith(("Z", "+00:00")), "timestamps are UTC-aware"
     cancelled = client.post(f"/api/v1/jobs/{job['id']}/cancel").json()
     assert cancelled["status"] == "cancelled" and cancelled["finished_at"]
     assert client.post(f"/api/v1/jobs/{job['id']}/cancel").status_code == 409

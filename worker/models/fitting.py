@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 import sys
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -37,6 +37,8 @@ from scipy.special import stdtrit
 from worker.models.registry import Model, Parameter, get_model, propose_initial
 
 LOSSES = ("linear", "soft_l1", "huber", "cauchy", "arctan")
+ERROR_MODELS = ("absolute", "relative")
+_TINY = 1e-300  # floor on model values before taking logs (relative errors)
 
 # Multistart screening runs on at most this many evenly spaced points; the best start is then
 # polished on all the data. Keeps a 10,000-point fit fast without losing the global search.
@@ -81,6 +83,7 @@ class FitResult:
     nfev: int
     curve_x: np.ndarray
     curve_y: np.ndarray
+    error_model: str = "absolute"
 
     @property
     def values(self) -> dict[str, float]:
@@ -92,6 +95,7 @@ class FitResult:
             "model": self.model,
             "x_unit": self.x_unit,
             "loss": self.loss,
+            "error_model": self.error_model,
             "parameters": [
                 {
                     "name": p.name,
@@ -137,6 +141,7 @@ def fit_model(
     curve_points: int = 400,
     weights: Any = None,
     f_scale: float | None = None,
+    error_model: str = "absolute",
 ) -> FitResult:
     """Fit ``model`` to ``(x, y)`` by bounded least squares (``scipy.optimize.least_squares``, trf).
 
@@ -147,17 +152,29 @@ def fit_model(
     per-point weights (``1/sigma_i^2``), all > 0. ``loss`` is one of ``LOSSES``; for a robust loss
     ``f_scale`` is the residual size beyond which points count as outliers, estimated from the
     point-to-point scatter of the data when not given.
+
+    ``error_model`` "absolute" fits ``y - model`` (errors of constant size); "relative" fits
+    ``ln y - ln model`` (errors proportional to y, as from noise on a measured pressure drop,
+    since K/K0 = dP0/dP). Residuals and RMSE are reported as ``y - model`` either way; AIC
+    and BIC are only comparable between fits with the same error model.
     """
     model = _resolve_model(model)
     xs, ys, ws = _validated_data(x, y, weights)
+    if error_model not in ERROR_MODELS:
+        raise ValueError(f"error_model must be one of {list(ERROR_MODELS)}, got {error_model!r}")
+    relative = error_model == "relative"
+    if relative and np.any(ys <= 0):
+        raise ValueError(f"y must be > 0 for relative errors; first bad at index "
+                         f"{int(np.flatnonzero(ys <= 0)[0])}")
     if loss not in LOSSES:
         raise ValueError(f"loss must be one of {list(LOSSES)}, got {loss!r}")
     if not isinstance(x_unit, str) or not x_unit:
         raise ValueError(f"x_unit must be a non-empty string such as 's' or 'PV', got {x_unit!r}")
     if isinstance(curve_points, bool) or int(curve_points) != curve_points or curve_points < 2:
         raise ValueError(f"curve_points must be an integer >= 2, got {curve_points!r}")
-    plan = _FitPlan.build(model, fixed, free, initial, bounds, n_points=xs.size)
-    scale = _f_scale(loss, f_scale, xs, ys, ws)
+    plan = replace(_FitPlan.build(model, fixed, free, initial, bounds, n_points=xs.size),
+                   relative_errors=relative)
+    scale = _f_scale(loss, f_scale, xs, np.log(ys) if relative else ys, ws)
 
     starts = propose_initial(model, xs, ys, plan.bounds)
     for start in starts:
@@ -182,6 +199,7 @@ class _FitPlan:
     fixed_values: dict[str, float]
     initial: dict[str, float]
     bounds: dict[str, tuple[float, float]]
+    relative_errors: bool = False
 
     @classmethod
     def build(
@@ -294,6 +312,8 @@ class _Residuals:
     def __init__(self, model: Model, plan: _FitPlan, x: np.ndarray, y: np.ndarray, w: np.ndarray):
         self.model, self.plan, self.x, self.y = model, plan, x, y
         self.sqrt_w = np.sqrt(w)
+        self._log_y = np.log(y) if plan.relative_errors else y
+        self._predicted = y
         self._key: bytes | None = None
         self._partials: dict[str, np.ndarray] = {}
 
@@ -309,13 +329,18 @@ class _Residuals:
         else:
             predicted, self._partials = self.model.jacobian(self.x, **params)
             self._key = free_values.tobytes()
+        if self.plan.relative_errors:
+            self._predicted = np.maximum(predicted, _TINY)
+            return self.sqrt_w * (np.log(self._predicted) - self._log_y)
         return self.sqrt_w * (predicted - self.y)
 
     def jac(self, free_values: np.ndarray) -> np.ndarray:
         if self._key != free_values.tobytes():
             self.fun(free_values)
-        columns = [self._partials[name] for name in self.plan.free_names]
-        return np.column_stack(columns) * self.sqrt_w[:, None]
+        columns = np.column_stack([self._partials[name] for name in self.plan.free_names])
+        if self.plan.relative_errors:  # d ln f / dp = (df/dp) / f
+            columns = columns / self._predicted[:, None]
+        return columns * self.sqrt_w[:, None]
 
     def jacobian_for_covariance(self, free_values: np.ndarray, scales: np.ndarray) -> np.ndarray:
         """Analytic Jacobian, or central differences (one-sided at a bound) for models without."""
@@ -441,7 +466,7 @@ def _summarise(
 
     ssr = float(np.sum(weighted**2))
     log_likelihood_term = n * math.log(ssr / n) if ssr > 0.0 else -math.inf
-    residuals = -weighted / np.sqrt(w)
+    residuals = y - _safe_curve(model, x, solution.values)
     curve_x = np.linspace(float(np.min(x)), float(np.max(x)), int(curve_points))
     return FitResult(
         model=model.name,
@@ -462,6 +487,7 @@ def _summarise(
         nfev=solution.nfev,
         curve_x=curve_x,
         curve_y=_safe_curve(model, curve_x, solution.values),
+        error_model="relative" if plan.relative_errors else "absolute",
     )
 
 

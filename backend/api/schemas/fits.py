@@ -35,6 +35,11 @@ class FitRequest(BaseModel):
     initial: dict[str, float] = Field(default_factory=dict, description="Starting values")
     bounds: dict[str, tuple[float, float]] = Field(default_factory=dict)
     loss: Loss = Field(default="linear", description="Least-squares loss; robust ones for outliers")
+    error_model: Literal["relative", "absolute"] = Field(
+        default="relative",
+        description="'relative' fits ln(K/K0) (noise proportional to K/K0, as pressure-drop noise "
+        "gives, since K/K0 = dP0/dP); 'absolute' fits K/K0 itself (e.g. digitized curves)",
+    )
 
     @model_validator(mode="after")
     def _check_against_model(self) -> FitRequest:
@@ -50,6 +55,7 @@ class FitRequest(BaseModel):
         has_t = "T" in model.parameter_names
         options = self.fit_kwargs(model.parameter("T").default if has_t else None, model=model)
         options.pop("x_unit")
+        options.pop("error_model")
         check_fit_options(model, **options)
         return self
 
@@ -69,6 +75,7 @@ class FitRequest(BaseModel):
             "initial": initial,
             "bounds": {k: tuple(v) for k, v in self.bounds.items()},
             "loss": self.loss,
+            "error_model": self.error_model,
             "x_unit": "s" if self.x == "time" else "PV",
         }
 

@@ -92,7 +92,7 @@ def test_to_dict_is_json_safe_and_complete():
     text = json.dumps(d, allow_nan=False)
     assert set(d) == {
         "model", "x_unit", "loss", "parameters", "correlation", "residuals", "rmse", "aic", "bic",
-        "n_points", "n_free", "success", "status", "message", "nfev", "curve",
+        "n_points", "n_free", "success", "status", "message", "nfev", "curve", "error_model",
     }
     assert set(d["parameters"][0]) == {
         "name", "value", "stderr", "ci95_low", "ci95_high", "fixed", "identifiable", "unit",
