@@ -45,7 +45,6 @@ def main() -> None:
     admin_url = os.environ.get("DATABASE_URL")
     db_name = None
     if admin_url:
-        sys.path.insert(0, str(REPO))
         from tests.services import create_postgres_database
 
         db_name = f"slimtube_bench_{tag}"
@@ -71,10 +70,12 @@ def main() -> None:
         worker.terminate()
         api.wait(10)
         worker.wait(20)
-        if db_name and admin_url:
-            from tests.services import drop_postgres_database
+        from tests.services import delete_redis_keys, drop_postgres_database
 
+        if db_name and admin_url:
             drop_postgres_database(admin_url, env["DATABASE_URL"])
+        if env.get("BROKER_URL", "").startswith("redis"):
+            delete_redis_keys(env["BROKER_URL"], f"*bench-{tag}*")
 
 
 def run(base: str, env: dict) -> None:

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.services import create_postgres_database, drop_postgres_database
+from tests.services import create_postgres_database, delete_redis_keys, drop_postgres_database
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 SHARED = REPO_ROOT.parent / "shared"
@@ -46,6 +46,9 @@ def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
     engine_for.cache_clear()
     if _test_db_url and _admin_url:
         drop_postgres_database(_admin_url, _test_db_url)
+    broker = get_settings().celery_broker_url
+    if broker.startswith("redis"):
+        delete_redis_keys(broker, f"*slimtube-test-{_session_tag}*")
 
 
 @pytest.fixture(scope="session")

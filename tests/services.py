@@ -67,6 +67,18 @@ def redis_reachable(url: str) -> bool:
         return False
 
 
+def delete_redis_keys(url: str, pattern: str) -> None:
+    """Remove this test session's queues from the shared Redis."""
+    import redis
+
+    try:
+        client = redis.Redis.from_url(url, socket_connect_timeout=2)
+        for key in client.scan_iter(match=pattern):
+            client.delete(key)
+    except redis.RedisError:
+        pass
+
+
 class WorkerProcess:
     """A real ``celery worker`` subprocess sharing the tests' settings via the environment."""
 
