@@ -7,6 +7,8 @@ import json
 import sys
 from pathlib import Path
 
+from backend import accounts_cli
+
 OPENAPI_PATH = Path(__file__).resolve().parent.parent / "openapi" / "openapi.json"
 
 
@@ -25,8 +27,11 @@ def main(argv: list[str] | None = None) -> int:
     sub.add_parser("migrate", help="upgrade the database to the latest schema")
     export = sub.add_parser("export-openapi", help="write openapi/openapi.json")
     export.add_argument("--output", type=Path, default=OPENAPI_PATH)
+    accounts_cli.add_parsers(sub)
     args = parser.parse_args(argv)
 
+    if args.command in ("users", "tokens"):
+        return accounts_cli.run(args)
     if args.command == "serve":
         from backend.launcher import serve as run_serve
 

@@ -11,7 +11,7 @@ from fastapi.routing import APIRoute
 from fastapi.staticfiles import StaticFiles
 
 from backend import __version__
-from backend.api.routes import experiments, fits, health, jobs
+from backend.api.routes import auth, experiments, fits, health, jobs, tokens, users
 from backend.api.upload_limit import UploadSizeLimit
 from backend.crud.jobs import BrokerUnavailable
 from backend.ingest.errors import IngestError
@@ -37,7 +37,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         redoc_url=None,
         generate_unique_id_function=_operation_id,
     )
-    for module in (experiments, fits, jobs, health):
+    for module in (auth, users, tokens, experiments, fits, jobs, health):
         app.include_router(module.router, prefix=API_PREFIX)
 
     @app.exception_handler(IngestError)

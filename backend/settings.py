@@ -35,6 +35,12 @@ class Settings(BaseSettings):
         default=12 * 3600, gt=0, description="Redis redelivery timeout; longer than any job"
     )
     celery_queue: str = Field(default="slimtube", description="Queue the tasks are sent to")
+    session_ttl_s: int = Field(default=12 * 3600, gt=0, description="Browser session lifetime")
+    session_cookie_secure: bool = Field(
+        default=True, description="Send the session cookie over HTTPS only (localhost counts)")
+    login_max_failures: int = Field(default=5, ge=1, description="Failed sign-ins per window")
+    login_window_s: int = Field(default=300, gt=0)
+    personal_token_max_days: int = Field(default=365, gt=0)
     cors_origins: list[str] = Field(default_factory=list)
 
     @computed_field  # type: ignore[prop-decorator]

@@ -12,6 +12,7 @@ import os
 import tempfile
 import uuid
 from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -70,6 +71,11 @@ def db_session(migrated) -> Iterator:
         yield session
 
 
+# Users and their tokens live for the whole session (argon2 hashing is slow on purpose);
+# everything else is emptied after each test that touched the database.
+KEPT_TABLES = {"users", "api_tokens"}
+
+
 @pytest.fixture(autouse=True)
 def _clean_tables(request: pytest.FixtureRequest) -> Iterator[None]:
     yield
@@ -82,18 +88,75 @@ def _clean_tables(request: pytest.FixtureRequest) -> Iterator[None]:
 
     with session_factory()() as session:
         for table in reversed(Base.metadata.sorted_tables):
-            session.execute(delete(table))
+            if table.name not in KEPT_TABLES:
+                session.execute(delete(table))
         session.commit()
 
 
-@pytest.fixture
-def client(migrated) -> Iterator:
-    from fastapi.testclient import TestClient
+@dataclass(frozen=True)
+class Account:
+    id: int
+    email: str
+    password: str
+    role: str
+    token: str
 
+    @property
+    def headers(self) -> dict[str, str]:
+        return {"Authorization": f"Bearer {self.token}"}
+
+
+@pytest.fixture(scope="session")
+def accounts(migrated) -> dict[str, Account]:
+    """Real users with real personal tokens: viewer, staff, a second staff, admin."""
+    from backend.auth import tokens
+    from backend.auth.users import create_user
+    from backend.db.session import session_factory
+
+    made = {}
+    with session_factory()() as session:
+        for key, role in (("viewer", "viewer"), ("staff", "staff"), ("staff2", "staff"),
+                          ("admin", "admin")):
+            email, password = f"{key}@lab.example", f"{key}-pass-phrase-long"
+            user = create_user(session, email=email, password=password, role=role)
+            secret, _ = tokens.issue(session, user, kind="personal", name="tests")
+            made[key] = Account(user.id, email, password, role, secret)
+    return made
+
+
+@pytest.fixture
+def app(migrated):
     from backend.main import create_app
 
-    with TestClient(create_app()) as test_client:
+    return create_app()
+
+
+def _client(app, account: Account | None) -> Iterator:
+    from fastapi.testclient import TestClient
+
+    with TestClient(app, headers=account.headers if account else None) as test_client:
         yield test_client
+
+
+@pytest.fixture
+def client(app, accounts) -> Iterator:
+    """Signed in as staff (may upload, fit and cancel their own work)."""
+    yield from _client(app, accounts["staff"])
+
+
+@pytest.fixture
+def admin_client(app, accounts) -> Iterator:
+    yield from _client(app, accounts["admin"])
+
+
+@pytest.fixture
+def viewer_client(app, accounts) -> Iterator:
+    yield from _client(app, accounts["viewer"])
+
+
+@pytest.fixture
+def anon_client(app) -> Iterator:
+    yield from _client(app, None)
 
 
 @pytest.fixture(scope="session")

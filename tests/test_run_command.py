@@ -27,6 +27,15 @@ def test_serve_runs_a_fit_on_embedded_defaults_and_stops_on_ctrl_c(tmp_path: Pat
     env = {k: v for k, v in os.environ.items()
            if k not in ("DATABASE_URL", "BROKER_URL", "CELERY_QUEUE")}
     env["DATA_DIR"] = str(tmp_path / "data")
+    admin = subprocess.run(
+        [sys.executable, "-m", "backend", "users", "create", "--email", "first@lab.example",
+         "--role", "admin", "--password-stdin"], input="a long enough passphrase\n",
+        cwd=REPO_ROOT, env=env, capture_output=True, text=True, check=True)
+    assert "created admin first@lab.example" in admin.stdout
+    token = subprocess.run(
+        [sys.executable, "-m", "backend", "tokens", "create", "--email", "first@lab.example",
+         "--name", "smoke"], cwd=REPO_ROOT, env=env, capture_output=True, text=True,
+        check=True).stdout.strip()
     port = _free_port()
     log = open(tmp_path / "serve.log", "wb")
     process = subprocess.Popen([sys.executable, "-m", "backend", "serve", "--port", str(port)],
@@ -38,8 +47,10 @@ def test_serve_runs_a_fit_on_embedded_defaults_and_stops_on_ctrl_c(tmp_path: Pat
             assert process.poll() is None, (tmp_path / "serve.log").read_text()
             assert time.monotonic() < deadline, "service did not start in 60 s"
             time.sleep(0.2)
-        with httpx.Client(base_url=base, timeout=30) as client:
+        with httpx.Client(base_url=base, timeout=30,
+                          headers={"Authorization": f"Bearer {token}"}) as client:
             assert "Slim-tube" in client.get("/").text
+            assert httpx.get(f"{base}/api/v1/experiments").status_code == 401
             assert client.get("/static/plotly.min.js").status_code == 200
             example = EXAMPLES / "synthetic_1_plain_minutes_psi.csv"
             created = client.post("/api/v1/experiments",

@@ -153,7 +153,7 @@ def _fit_body(ctx: JobContext) -> None:
     report["excluded_points"] = int((~usable).sum())
     ctx.progress(0.95, "storing result")
     session.add(FitResult(
-        job_id=job.id, experiment_id=experiment.id, model=request.model,
+        job_id=job.id, experiment_id=experiment.id, owner_id=job.owner_id, model=request.model,
         x_variable=request.x, success=bool(report["success"]), rmse=report.get("rmse"),
         aic=report.get("aic"), bic=report.get("bic"), report=report,
     ))

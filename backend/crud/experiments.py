@@ -42,6 +42,7 @@ def create_from_upload(
     filename: str,
     content_type: str | None,
     user_metadata: Mapping[str, Any],
+    owner_id: int | None = None,
 ) -> tuple[Experiment, bool]:
     """Parse, derive and store one upload; return ``(experiment, created)``.
 
@@ -56,6 +57,7 @@ def create_from_upload(
 
     result = ingest(raw, user_metadata)
     experiment = _experiment_row(result, raw, raw_sha, key, filename, dict(user_metadata))
+    experiment.owner_id = owner_id
     experiment.raw_file = RawFile(content=raw, content_type=content_type)
     session.add(experiment)
     try:

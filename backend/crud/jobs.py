@@ -15,12 +15,12 @@ class BrokerUnavailable(RuntimeError):
 
 
 def submit(session: Session, *, kind: str, task_name: str, parameters: dict[str, Any],
-           experiment_id: int | None = None) -> Job:
+           experiment_id: int | None = None, owner_id: int | None = None) -> Job:
     """Store a queued job, then publish its id; if publishing fails, leave no orphan job."""
     from worker.celery_app import celery_app  # the broker is only needed when submitting
 
     job = Job(kind=kind, status=JobStatus.queued.value, parameters=parameters,
-              experiment_id=experiment_id, progress_message="queued")
+              experiment_id=experiment_id, owner_id=owner_id, progress_message="queued")
     session.add(job)
     session.commit()
     try:

@@ -52,6 +52,64 @@ class Base(DeclarativeBase):
     type_annotation_map = {dict[str, Any]: JSON, datetime: UTCDateTime}
 
 
+class Role(str, enum.Enum):
+    """Ordered roles: each includes the rights of those before it."""
+
+    viewer = "viewer"
+    staff = "staff"
+    admin = "admin"
+
+    @property
+    def rank(self) -> int:
+        return list(Role).index(self)
+
+
+class User(Base):
+    """A person who signs in; the password is stored only as an argon2 hash."""
+
+    __tablename__ = "users"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    email: Mapped[str] = mapped_column(String(320), unique=True)
+    full_name: Mapped[str] = mapped_column(String(200), default="")
+    role: Mapped[str] = mapped_column(String(16), default=Role.viewer.value)
+    password_hash: Mapped[str] = mapped_column(String(255))
+    is_active: Mapped[bool] = mapped_column(Boolean, default=True)
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+
+class ApiToken(Base):
+    """A bearer credential: a browser session (short-lived) or a personal API token.
+
+    Only the SHA-256 of the secret is stored (the secret has 256 bits of entropy, so a plain
+    hash is enough); the secret is shown once, when the token is made.
+    """
+
+    __tablename__ = "api_tokens"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    user_id: Mapped[int] = mapped_column(ForeignKey("users.id", ondelete="CASCADE"), index=True)
+    kind: Mapped[str] = mapped_column(String(16))  # "session" or "personal"
+    name: Mapped[str] = mapped_column(String(100), default="")
+    prefix: Mapped[str] = mapped_column(String(16))
+    secret_sha256: Mapped[str] = mapped_column(String(64), unique=True)
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    expires_at: Mapped[datetime | None]
+    last_used_at: Mapped[datetime | None]
+    revoked_at: Mapped[datetime | None]
+
+
+class LoginFailure(Base):
+    """One failed sign-in, kept for rate limiting across API processes."""
+
+    __tablename__ = "login_failures"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    email: Mapped[str] = mapped_column(String(320), index=True)
+    client: Mapped[str] = mapped_column(String(64), index=True)
+    at: Mapped[datetime] = mapped_column(default=utcnow, index=True)
+
+
 class Experiment(Base):
     """One uploaded slim-tube flood test: metadata, summary and identity of its raw file."""
 
@@ -75,6 +133,8 @@ class Experiment(Base):
     user_metadata_json: Mapped[dict[str, Any]] = mapped_column(JSON)
     parse_json: Mapped[dict[str, Any]] = mapped_column(JSON)
     summary_json: Mapped[dict[str, Any]] = mapped_column(JSON)
+    owner_id: Mapped[int | None] = mapped_column(
+        ForeignKey("users.id", ondelete="SET NULL"), index=True)
 
     raw_file: Mapped[RawFile] = relationship(
         back_populates="experiment", cascade="all, delete-orphan", lazy="raise"
@@ -150,6 +210,8 @@ class Job(Base):
     )
     parameters: Mapped[dict[str, Any]] = mapped_column(JSON)
     provenance: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    owner_id: Mapped[int | None] = mapped_column(
+        ForeignKey("users.id", ondelete="SET NULL"), index=True)
 
     fit_result: Mapped[FitResult | None] = relationship(
         back_populates="job", cascade="all, delete-orphan", lazy="raise"
@@ -174,5 +236,7 @@ class FitResult(Base):
     bic: Mapped[float | None] = mapped_column(Float)
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
     report: Mapped[dict[str, Any]] = mapped_column(JSON)
+    owner_id: Mapped[int | None] = mapped_column(
+        ForeignKey("users.id", ondelete="SET NULL"), index=True)
 
     job: Mapped[Job] = relationship(back_populates="fit_result")

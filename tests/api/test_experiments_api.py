@@ -38,6 +38,7 @@ def test_upload_derives_permeability_and_reads_back(client) -> None:
     assert body["k0_m2"] == pytest.approx(truth.k0_m2, rel=1e-3)
     assert body["k0_md"] == pytest.approx(truth.k0_m2 / 9.8692e-16, rel=1e-3)
     assert body["raw_sha256"] == hashlib.sha256(raw).hexdigest()
+    assert body["owner_id"] is not None
     t_end = 119 * 120.0
     assert body["pvi_end"] == pytest.approx(truth.rate_m3_s * t_end / truth.pore_volume_m3, rel=1e-6)
 
@@ -119,12 +120,12 @@ def test_list_filters_and_paginates(client) -> None:
     assert [e["name"] for e in dated["items"]] == ["Flood 1"]
 
 
-def test_delete_removes_everything(client, db_session) -> None:
+def test_delete_removes_everything(client, admin_client, db_session) -> None:
     raw, truth = slim_tube_log(n_points=30)
     exp = upload(client, raw, metadata_for(truth)).json()
-    assert client.delete(f"/api/v1/experiments/{exp['id']}").status_code == 204
+    assert admin_client.delete(f"/api/v1/experiments/{exp['id']}").status_code == 204
     assert client.get(f"/api/v1/experiments/{exp['id']}").status_code == 404
-    assert client.delete(f"/api/v1/experiments/{exp['id']}").status_code == 404
+    assert admin_client.delete(f"/api/v1/experiments/{exp['id']}").status_code == 404
     assert stored_counts(db_session) == (0, 0, 0)
 
 

@@ -9,7 +9,7 @@ from typing import Annotated, Any, Literal
 import orjson
 from fastapi import APIRouter, File, Form, HTTPException, Query, Request, Response, UploadFile, status
 
-from backend.api.deps import SessionDep, SettingsDep
+from backend.api.deps import AdminUser, CurrentUser, SessionDep, SettingsDep, StaffUser
 from backend.api.schemas.common import Page
 from backend.api.schemas.experiments import ExperimentOut, PermeabilitySeries
 from backend.api.series_format import (COLUMNS, DEFAULT_COLUMNS, build_columns, select_columns,
@@ -44,6 +44,7 @@ def to_out(experiment: Experiment) -> ExperimentOut:
         summary=experiment.summary_json,
         parse=experiment.parse_json,
         permeability_url=f"/api/v1/experiments/{experiment.id}/permeability",
+        owner_id=experiment.owner_id,
     )
 
 
@@ -84,6 +85,7 @@ def _parse_metadata_field(text: str | None) -> dict[str, Any]:
 )
 def create_experiment(
     session: SessionDep,
+    user: StaffUser,
     response: Response,
     file: Annotated[UploadFile, File(description="The pressure log as exported by the lab")],
     metadata: Annotated[
@@ -98,7 +100,7 @@ def create_experiment(
     raw = file.file.read()  # the size limit was enforced while the body streamed in
     experiment, created = crud.create_from_upload(
         session, raw, filename=file.filename or "upload", content_type=file.content_type,
-        user_metadata=user_metadata,
+        user_metadata=user_metadata, owner_id=user.id,
     )
     if not created:
         response.status_code = status.HTTP_200_OK
@@ -109,6 +111,7 @@ def create_experiment(
 @router.get("", response_model=Page[ExperimentOut], operation_id="list_experiments")
 def list_experiments(
     session: SessionDep,
+    _user: CurrentUser,
     settings: SettingsDep,
     limit: Annotated[int, Query(ge=1, le=1000)] = 50,
     offset: Annotated[int, Query(ge=0)] = 0,
@@ -123,7 +126,7 @@ def list_experiments(
 
 
 @router.get("/{experiment_id}", response_model=ExperimentOut, operation_id="get_experiment")
-def get_experiment(session: SessionDep, experiment_id: int) -> ExperimentOut:
+def get_experiment(session: SessionDep, _user: CurrentUser, experiment_id: int) -> ExperimentOut:
     return to_out(get_or_404(session, experiment_id))
 
 
@@ -135,6 +138,7 @@ def get_experiment(session: SessionDep, experiment_id: int) -> ExperimentOut:
 )
 def get_permeability(
     session: SessionDep,
+    _user: CurrentUser,
     request: Request,
     experiment_id: int,
     format: Annotated[Literal["json", "csv"] | None, Query(description="Overrides Accept")] = None,
@@ -173,15 +177,15 @@ def get_permeability(
 
 @router.delete("/{experiment_id}", status_code=status.HTTP_204_NO_CONTENT,
                operation_id="delete_experiment")
-def delete_experiment(session: SessionDep, experiment_id: int) -> Response:
-    """Delete an experiment with its raw file, series, jobs and fits."""
+def delete_experiment(session: SessionDep, _admin: AdminUser, experiment_id: int) -> Response:
+    """Delete an experiment with its raw file, series, jobs and fits (admins only)."""
     crud.delete_experiment(session, get_or_404(session, experiment_id).id)
     return Response(status_code=status.HTTP_204_NO_CONTENT)
 
 
 @router.get("/{experiment_id}/raw", operation_id="get_experiment_raw_file",
             responses={200: {"content": {"application/octet-stream": {}}}})
-def get_raw_file(session: SessionDep, experiment_id: int) -> Response:
+def get_raw_file(session: SessionDep, _user: CurrentUser, experiment_id: int) -> Response:
     """The uploaded file, byte for byte (its SHA-256 is in the experiment's record)."""
     experiment = get_or_404(session, experiment_id)
     raw = crud.raw_file(session, experiment.id)

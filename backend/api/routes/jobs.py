@@ -7,7 +7,7 @@ from typing import Annotated
 from fastapi import APIRouter, HTTPException, Query, status
 from sqlalchemy import select
 
-from backend.api.deps import SessionDep, SettingsDep
+from backend.api.deps import CurrentUser, SessionDep, SettingsDep, StaffUser, may_manage
 from backend.api.schemas.common import Page
 from backend.api.schemas.jobs import JobOut
 from backend.crud import jobs as crud
@@ -35,6 +35,7 @@ def get_job_or_404(session: SessionDep, job_id: int) -> Job:
 @router.get("", response_model=Page[JobOut], operation_id="list_jobs")
 def list_jobs(
     session: SessionDep,
+    _user: CurrentUser,
     settings: SettingsDep,
     limit: Annotated[int, Query(ge=1, le=1000)] = 50,
     offset: Annotated[int, Query(ge=0)] = 0,
@@ -51,15 +52,22 @@ def list_jobs(
 
 
 @router.get("/{job_id}", response_model=JobOut, operation_id="get_job")
-def get_job(session: SessionDep, job_id: int) -> JobOut:
+def get_job(session: SessionDep, _user: CurrentUser, job_id: int) -> JobOut:
     return job_out(session, get_job_or_404(session, job_id))
 
 
 @router.post("/{job_id}/cancel", response_model=JobOut, operation_id="cancel_job",
-             responses={409: {"description": "The job has already finished"}})
-def cancel_job(session: SessionDep, job_id: int) -> JobOut:
-    """Cancel a queued job at once, or ask a running one to stop at its next check."""
+             responses={403: {"description": "Another user's job"},
+                        409: {"description": "The job has already finished"}})
+def cancel_job(session: SessionDep, user: StaffUser, job_id: int) -> JobOut:
+    """Cancel a queued job at once, or ask a running one to stop at its next check.
+
+    Staff cancel their own jobs; admins anyone's.
+    """
     job = get_job_or_404(session, job_id)
+    if not may_manage(user, job.owner_id):
+        raise HTTPException(status.HTTP_403_FORBIDDEN,
+                            f"job {job_id} belongs to another user; only an admin may cancel it")
     if JobStatus(job.status).is_final:
         raise HTTPException(status.HTTP_409_CONFLICT,
                             f"job {job_id} has already finished with status {job.status}")

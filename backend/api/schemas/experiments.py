@@ -30,6 +30,7 @@ class ExperimentOut(BaseModel):
     summary: dict[str, Any]
     parse: dict[str, Any] = Field(description="How the file was read: delimiter, columns, units")
     permeability_url: str
+    owner_id: int | None = Field(description="User who uploaded it")
 
 
 class PermeabilitySeries(BaseModel):

@@ -94,3 +94,4 @@ class FitOut(BaseModel):
     bic: float | None
     created_at: datetime
     report: dict[str, Any]
+    owner_id: int | None

@@ -26,6 +26,7 @@ class JobOut(BaseModel):
     experiment_id: int | None
     parameters: dict[str, Any]
     provenance: dict[str, Any] | None
+    owner_id: int | None
     result_url: str | None = None
 
 

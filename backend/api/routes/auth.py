@@ -1,0 +1,65 @@
+"""Browser sign-in and sign-out (session cookie), and who am I."""
+
+from __future__ import annotations
+
+from datetime import timedelta
+from typing import Annotated
+
+from fastapi import APIRouter, Cookie, HTTPException, Request, Response, status
+
+from backend.api.deps import SESSION_COOKIE, CurrentUser, SessionDep, SettingsDep
+from backend.api.schemas.accounts import LoginRequest, SessionOut, UserOut
+from backend.auth import rate_limit, tokens
+from backend.auth.passwords import verify_password
+from backend.auth.users import find_by_email
+
+router = APIRouter(prefix="/auth", tags=["auth"])
+
+
+@router.post("/login", response_model=SessionOut, operation_id="login",
+             responses={401: {"description": "Wrong e-mail or password"},
+                        429: {"description": "Too many failed sign-ins; see Retry-After"}})
+def login(body: LoginRequest, request: Request, response: Response, session: SessionDep,
+          settings: SettingsDep) -> SessionOut:
+    """Check the password and set an HttpOnly session cookie."""
+    email = body.email.strip().lower()
+    client = request.client.host if request.client else "unknown"
+    wait = rate_limit.seconds_until_allowed(session, email=email, client=client,
+                                            max_failures=settings.login_max_failures,
+                                            window_s=settings.login_window_s)
+    if wait:
+        raise HTTPException(status.HTTP_429_TOO_MANY_REQUESTS,
+                            f"too many failed sign-ins; try again in {wait} s",
+                            headers={"Retry-After": str(wait)})
+    user = find_by_email(session, email)
+    if not verify_password(user.password_hash if user else None, body.password) or (
+            user is not None and not user.is_active):
+        rate_limit.record_failure(session, email=email, client=client,
+                                  window_s=settings.login_window_s)
+        raise HTTPException(status.HTTP_401_UNAUTHORIZED, "e-mail or password is wrong")
+    rate_limit.clear(session, email=email, client=client)
+    secret, token = tokens.issue(session, user, kind="session", name="browser",
+                                 ttl=timedelta(seconds=settings.session_ttl_s))
+    response.set_cookie(SESSION_COOKIE, secret, max_age=settings.session_ttl_s, httponly=True,
+                        secure=settings.session_cookie_secure, samesite="strict", path="/")
+    return SessionOut(user=UserOut.model_validate(user), expires_at=token.expires_at)
+
+
+@router.post("/logout", status_code=status.HTTP_204_NO_CONTENT, operation_id="logout")
+def logout(session: SessionDep, settings: SettingsDep,
+           slimtube_session: Annotated[str | None, Cookie(include_in_schema=False)] = None
+           ) -> Response:
+    """End the browser session (its token is revoked, not only forgotten by the browser)."""
+    if slimtube_session:
+        found = tokens.resolve(session, slimtube_session)
+        if found is not None and found[1].kind == "session":
+            tokens.revoke(session, found[1])
+    response = Response(status_code=status.HTTP_204_NO_CONTENT)
+    response.delete_cookie(SESSION_COOKIE, path="/", secure=settings.session_cookie_secure,
+                           httponly=True, samesite="strict")
+    return response
+
+
+@router.get("/me", response_model=UserOut, operation_id="get_current_user")
+def me(user: CurrentUser) -> UserOut:
+    return UserOut.model_validate(user)

@@ -1,0 +1,2 @@
+"""Accounts: password hashing, bearer tokens (browser sessions and personal API tokens),
+sign-in rate limiting, user records."""
