@@ -5,13 +5,19 @@ from __future__ import annotations
 from pathlib import Path
 
 from fastapi import FastAPI, Request
+from fastapi.exception_handlers import http_exception_handler
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import JSONResponse, Response
 from fastapi.routing import APIRoute
 from fastapi.staticfiles import StaticFiles
+from sqlalchemy.exc import OperationalError
+from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.routing import Match, Mount
+from starlette.types import Scope
 
 from backend import __version__
 from backend.api.routes import auth, experiments, fits, health, jobs, tokens, users
+from backend.api.schemas.common import ErrorBody
 from backend.api.upload_limit import UploadSizeLimit
 from backend.crud.jobs import BrokerUnavailable
 from backend.ingest.errors import IngestError
@@ -19,6 +25,14 @@ from backend.settings import Settings, get_settings
 
 FRONTEND_DIR = Path(__file__).resolve().parent.parent / "frontend"
 API_PREFIX = "/api/v1"
+
+
+# Every operation may answer with an error body {"detail": ...}; documented once here.
+ERROR_RESPONSES: dict[int | str, dict] = {
+    "4XX": {"model": ErrorBody, "description": "The request cannot be served; detail says why "
+            "(401 not signed in, 403 role too low, 404 not found, 422 invalid input)"},
+    503: {"model": ErrorBody, "description": "The database or the job queue is unavailable"},
+}
 
 
 def _operation_id(route: APIRoute) -> str:
@@ -38,11 +52,28 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         generate_unique_id_function=_operation_id,
     )
     for module in (auth, users, tokens, experiments, fits, jobs, health):
-        app.include_router(module.router, prefix=API_PREFIX)
+        app.include_router(module.router, prefix=API_PREFIX, responses=ERROR_RESPONSES)
 
     @app.exception_handler(IngestError)
     async def _ingest_error(_request: Request, exc: IngestError) -> JSONResponse:
         return JSONResponse({"detail": exc.to_detail()}, status_code=exc.status_code)
+
+    @app.exception_handler(StarletteHTTPException)
+    async def _http_error(request: Request, exc: StarletteHTTPException) -> Response:
+        if exc.status_code == 405:
+            # Starlette names only the first route of the path in Allow; list them all.
+            allowed = sorted({method for route in app.routes if isinstance(route, APIRoute)
+                              and route.path_regex.match(request.url.path)
+                              for method in route.methods})
+            return JSONResponse({"detail": "Method Not Allowed"}, status_code=405,
+                                headers={"Allow": ", ".join(allowed)})
+        return await http_exception_handler(request, exc)
+
+    @app.exception_handler(OperationalError)
+    async def _database_down(_request: Request, exc: OperationalError) -> JSONResponse:
+        return JSONResponse(
+            {"detail": "the database is unavailable; nothing from this request was stored, "
+                       "try again shortly"}, status_code=503, headers={"Retry-After": "5"})
 
     @app.exception_handler(BrokerUnavailable)
     async def _broker_down(_request: Request, exc: BrokerUnavailable) -> JSONResponse:
@@ -68,4 +99,15 @@ def _mount_frontend(app: FastAPI) -> None:
                         headers={"Cache-Control": "public, max-age=86400"})
 
     if FRONTEND_DIR.is_dir():
-        app.mount("/", StaticFiles(directory=FRONTEND_DIR, html=True), name="frontend")
+        app.router.routes.append(
+            _PagesMount("/", StaticFiles(directory=FRONTEND_DIR, html=True), name="frontend"))
+
+
+class _PagesMount(Mount):
+    """The pages at ``/``, never answering for ``/api/...``: an API path with the wrong
+    method stays the API's 405 (with its own ``Allow``), an unknown one the API's 404."""
+
+    def matches(self, scope: Scope) -> tuple[Match, Scope]:
+        if scope.get("path", "").startswith(API_PREFIX + "/"):
+            return Match.NONE, {}
+        return super().matches(scope)

@@ -1,7 +1,10 @@
 // Minimal pages over the REST API: upload, list, plot K/K0, queue a fit and overlay it.
 const api = (path, options) => fetch(`/api/v1${path}`, options).then(async (r) => {
   const body = r.headers.get("content-type")?.includes("json") ? await r.json() : await r.text();
-  if (!r.ok) throw new Error(typeof body === "object" ? JSON.stringify(body.detail, null, 1) : body);
+  if (!r.ok) {
+    const detail = typeof body === "object" ? body.detail : body;
+    throw new Error(typeof detail === "string" ? detail : JSON.stringify(detail, null, 1));
+  }
   return body;
 });
 const fmt = (v, digits = 3) => (v === null || v === undefined ? "" : Number(v).toPrecision(digits));
@@ -79,6 +82,34 @@ async function runFit() {
   } catch (err) { status.className = "error"; status.textContent = err.message; }
 }
 
+async function start() {
+  try {
+    const me = await api("/auth/me");
+    document.querySelector("#who").textContent = `${me.email} (${me.role})`;
+    document.querySelector("#logout").hidden = false;
+    document.querySelector("#login").hidden = true;
+    document.querySelector("#app").hidden = false;
+    await loadList();
+  } catch (err) {
+    document.querySelector("#login").hidden = false;
+    document.querySelector("#app").hidden = true;
+  }
+}
+
+document.querySelector("#login-form").addEventListener("submit", async (ev) => {
+  ev.preventDefault();
+  const form = ev.target, status = document.querySelector("#login-status");
+  try {
+    await api("/auth/login", { method: "POST", headers: { "content-type": "application/json" },
+      body: JSON.stringify({ email: form.email.value, password: form.password.value }) });
+    status.textContent = "";
+    await start();
+  } catch (err) { status.className = "error"; status.textContent = err.message; }
+});
+document.querySelector("#logout").addEventListener("click", async () => {
+  await api("/auth/logout", { method: "POST" });
+  location.reload();
+});
 document.querySelector("#upload-form").addEventListener("submit", async (ev) => {
   ev.preventDefault();
   const form = ev.target, status = document.querySelector("#upload-status");
@@ -98,4 +129,4 @@ document.querySelector("#upload-form").addEventListener("submit", async (ev) => 
 });
 document.querySelector("#x-axis").addEventListener("change", draw);
 document.querySelector("#fit-button").addEventListener("click", runFit);
-loadList().catch((err) => { document.querySelector("#upload-status").textContent = err.message; });
+start();

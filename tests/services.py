@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from backend.launcher import worker_command
+from backend.launcher import api_command, wait_until_up, worker_command
 
 IN_CI = os.environ.get("CI", "").lower() in ("1", "true", "yes")
 
@@ -114,3 +114,48 @@ class WorkerProcess:
                 self.process.wait()
         self._log.close()
 
+
+
+def free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class ApiServer:
+    """A real uvicorn process serving the app with the given environment."""
+
+    def __init__(self, env: dict[str, str], log_path: Path, workers: int = 1) -> None:
+        self.port = free_port()
+        self.base_url = f"http://127.0.0.1:{self.port}"
+        self.log_path = log_path
+        self._log = open(log_path, "wb")
+        self.process = subprocess.Popen(
+            api_command("127.0.0.1", self.port, workers=workers), env=env,
+            stdout=self._log, stderr=subprocess.STDOUT,
+            cwd=Path(__file__).resolve().parent.parent)
+        if not wait_until_up(f"{self.base_url}/api/v1/health", timeout_s=60):
+            self.stop()
+            raise RuntimeError(f"API server did not start:\n{log_path.read_text()[-3000:]}")
+
+    def stop(self) -> None:
+        if self.process.poll() is None:
+            self.process.terminate()
+            try:
+                self.process.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+        self._log.close()
+
+
+def run_cli(env: dict[str, str], *args: str, stdin: str | None = None) -> str:
+    """``python -m backend ...`` in a subprocess; returns its standard output."""
+    import sys
+
+    done = subprocess.run([sys.executable, "-m", "backend", *args], input=stdin, env=env,
+                          capture_output=True, text=True, cwd=Path(__file__).resolve().parent.parent)
+    if done.returncode != 0:
+        raise RuntimeError(f"python -m backend {' '.join(args)} failed:\n{done.stderr}")
+    return done.stdout

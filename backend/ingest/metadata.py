@@ -20,11 +20,19 @@ from collections.abc import Mapping
 from datetime import date
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    PrivateAttr,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from backend.ingest.columns import split_header_cell
 from backend.ingest.errors import IngestError
-from backend.ingest.units import ACCEPTED, unit_factor, to_celsius
+from backend.ingest.units import ACCEPTED, to_celsius, unit_factor
 from backend.ingest.viscosity import HEPTANE_DENSITY_KG_M3, MEASURED, OIL_DENSITY_KG_M3, blend
 
 TUBE_LENGTH_M = 18.3

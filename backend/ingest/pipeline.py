@@ -8,7 +8,12 @@ from typing import Any
 
 from backend.ingest.darcy import DerivedSeries, DerivedSummary, derive
 from backend.ingest.errors import IngestError
-from backend.ingest.metadata import ExperimentMetadata, build_metadata, match_header_key, metadata_from_header
+from backend.ingest.metadata import (
+    ExperimentMetadata,
+    build_metadata,
+    match_header_key,
+    metadata_from_header,
+)
 from backend.ingest.parser import ParsedLog, parse_log
 
 UNIT_HINTS = ("pressure_unit", "time_unit", "rate_unit", "date_order")

@@ -14,11 +14,8 @@ from tests.synthetic import metadata_for, slim_tube_log
 
 
 @pytest.fixture(autouse=True)
-def idle_queue(settings, monkeypatch) -> None:
-    import worker.celery_app as celery_module
-
-    unconsumed = settings.model_copy(update={"celery_queue": f"{settings.celery_queue}-idle"})
-    monkeypatch.setattr(celery_module, "celery_app", celery_module.make_celery(unconsumed))
+def _idle(idle_queue) -> None:
+    """Every test here queues to a queue no worker consumes."""
 
 
 @pytest.fixture

@@ -5,15 +5,18 @@ from __future__ import annotations
 import os
 import uuid
 
-import pytest
 from alembic.autogenerate import compare_metadata
 from alembic.migration import MigrationContext
 from sqlalchemy import create_engine, inspect
 
 from backend.db.migrate import downgrade, upgrade
 from backend.db.models import Base
-from tests.services import (create_postgres_database, drop_postgres_database, postgres_reachable,
-                            require)
+from tests.services import (
+    create_postgres_database,
+    drop_postgres_database,
+    postgres_reachable,
+    require,
+)
 
 PG_ADMIN_URL = os.environ.get("TEST_POSTGRES_URL", "postgresql+psycopg://postgres@127.0.0.1:5432/test")
 

@@ -3,17 +3,32 @@
 from __future__ import annotations
 
 import json
-from datetime import date
 from typing import Annotated, Any, Literal
 
 import orjson
-from fastapi import APIRouter, File, Form, HTTPException, Query, Request, Response, UploadFile, status
+from fastapi import (
+    APIRouter,
+    File,
+    Form,
+    HTTPException,
+    Query,
+    Request,
+    Response,
+    UploadFile,
+    status,
+)
 
 from backend.api.deps import AdminUser, CurrentUser, SessionDep, SettingsDep, StaffUser
-from backend.api.schemas.common import Page
+from backend.api.schemas.common import MAX_ID, IsoDate, Page, ResourceId
 from backend.api.schemas.experiments import ExperimentOut, PermeabilitySeries
-from backend.api.series_format import (COLUMNS, DEFAULT_COLUMNS, build_columns, select_columns,
-                                        to_csv, units_of)
+from backend.api.series_format import (
+    COLUMNS,
+    DEFAULT_COLUMNS,
+    build_columns,
+    select_columns,
+    to_csv,
+    units_of,
+)
 from backend.crud import experiments as crud
 from backend.db import series_store
 from backend.db.models import Experiment
@@ -48,7 +63,7 @@ def to_out(experiment: Experiment) -> ExperimentOut:
     )
 
 
-def get_or_404(session: SessionDep, experiment_id: int) -> Experiment:
+def get_or_404(session: SessionDep, experiment_id: ResourceId) -> Experiment:
     experiment = session.get(Experiment, experiment_id)
     if experiment is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"experiment {experiment_id} not found")
@@ -114,10 +129,10 @@ def list_experiments(
     _user: CurrentUser,
     settings: SettingsDep,
     limit: Annotated[int, Query(ge=1, le=1000)] = 50,
-    offset: Annotated[int, Query(ge=0)] = 0,
+    offset: Annotated[int, Query(ge=0, le=MAX_ID)] = 0,
     name: Annotated[str | None, Query(max_length=200, description="Substring of the name")] = None,
-    date_from: Annotated[date | None, Query(description="Test date on or after")] = None,
-    date_to: Annotated[date | None, Query(description="Test date on or before")] = None,
+    date_from: Annotated[IsoDate | None, Query(description="Test date on or after")] = None,
+    date_to: Annotated[IsoDate | None, Query(description="Test date on or before")] = None,
 ) -> Page[ExperimentOut]:
     limit = min(limit, settings.page_size_max)
     rows, total = crud.list_experiments(session, limit=limit, offset=offset, name=name,
@@ -126,7 +141,7 @@ def list_experiments(
 
 
 @router.get("/{experiment_id}", response_model=ExperimentOut, operation_id="get_experiment")
-def get_experiment(session: SessionDep, _user: CurrentUser, experiment_id: int) -> ExperimentOut:
+def get_experiment(session: SessionDep, _user: CurrentUser, experiment_id: ResourceId) -> ExperimentOut:
     return to_out(get_or_404(session, experiment_id))
 
 
@@ -140,7 +155,7 @@ def get_permeability(
     session: SessionDep,
     _user: CurrentUser,
     request: Request,
-    experiment_id: int,
+    experiment_id: ResourceId,
     format: Annotated[Literal["json", "csv"] | None, Query(description="Overrides Accept")] = None,
     columns: Annotated[str | None, Query(
         description=f"Comma-separated subset of {', '.join(COLUMNS)}, or 'all'; "
@@ -177,7 +192,7 @@ def get_permeability(
 
 @router.delete("/{experiment_id}", status_code=status.HTTP_204_NO_CONTENT,
                operation_id="delete_experiment")
-def delete_experiment(session: SessionDep, _admin: AdminUser, experiment_id: int) -> Response:
+def delete_experiment(session: SessionDep, _admin: AdminUser, experiment_id: ResourceId) -> Response:
     """Delete an experiment with its raw file, series, jobs and fits (admins only)."""
     crud.delete_experiment(session, get_or_404(session, experiment_id).id)
     return Response(status_code=status.HTTP_204_NO_CONTENT)
@@ -185,7 +200,7 @@ def delete_experiment(session: SessionDep, _admin: AdminUser, experiment_id: int
 
 @router.get("/{experiment_id}/raw", operation_id="get_experiment_raw_file",
             responses={200: {"content": {"application/octet-stream": {}}}})
-def get_raw_file(session: SessionDep, _user: CurrentUser, experiment_id: int) -> Response:
+def get_raw_file(session: SessionDep, _user: CurrentUser, experiment_id: ResourceId) -> Response:
     """The uploaded file, byte for byte (its SHA-256 is in the experiment's record)."""
     experiment = get_or_404(session, experiment_id)
     raw = crud.raw_file(session, experiment.id)

@@ -8,6 +8,7 @@ from sqlalchemy import select
 from backend.api.deps import CurrentUser, SessionDep, StaffUser
 from backend.api.routes.experiments import get_or_404
 from backend.api.routes.jobs import job_out
+from backend.api.schemas.common import ResourceId
 from backend.api.schemas.fits import FitOut, FitRequest
 from backend.api.schemas.jobs import JobAccepted
 from backend.crud import jobs as jobs_crud
@@ -23,7 +24,7 @@ router = APIRouter(tags=["fits"])
     operation_id="create_fit",
     responses={503: {"description": "The job queue is unavailable; no job was created"}},
 )
-def create_fit(session: SessionDep, user: StaffUser, experiment_id: int, request: FitRequest,
+def create_fit(session: SessionDep, user: StaffUser, experiment_id: ResourceId, request: FitRequest,
                response: Response) -> JobAccepted:
     """Queue a fit of a model to the experiment's K/K0 curve; poll the job URL for the result."""
     experiment = get_or_404(session, experiment_id)
@@ -37,7 +38,7 @@ def create_fit(session: SessionDep, user: StaffUser, experiment_id: int, request
 
 @router.get("/experiments/{experiment_id}/fits", response_model=list[FitOut],
             operation_id="list_experiment_fits")
-def list_fits(session: SessionDep, _user: CurrentUser, experiment_id: int) -> list[FitOut]:
+def list_fits(session: SessionDep, _user: CurrentUser, experiment_id: ResourceId) -> list[FitOut]:
     experiment = get_or_404(session, experiment_id)
     rows = session.scalars(select(FitResult).where(FitResult.experiment_id == experiment.id)
                            .order_by(FitResult.id)).all()
@@ -45,7 +46,7 @@ def list_fits(session: SessionDep, _user: CurrentUser, experiment_id: int) -> li
 
 
 @router.get("/fits/{fit_id}", response_model=FitOut, operation_id="get_fit")
-def get_fit(session: SessionDep, _user: CurrentUser, fit_id: int) -> FitOut:
+def get_fit(session: SessionDep, _user: CurrentUser, fit_id: ResourceId) -> FitOut:
     fit = session.get(FitResult, fit_id)
     if fit is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"fit {fit_id} not found")

@@ -8,7 +8,7 @@ from fastapi import APIRouter, HTTPException, Query, status
 from sqlalchemy import select
 
 from backend.api.deps import CurrentUser, SessionDep, SettingsDep, StaffUser, may_manage
-from backend.api.schemas.common import Page
+from backend.api.schemas.common import MAX_ID, Page, ResourceId
 from backend.api.schemas.jobs import JobOut
 from backend.crud import jobs as crud
 from backend.db.models import FitResult, Job, JobStatus
@@ -25,7 +25,7 @@ def job_out(session: SessionDep, job: Job) -> JobOut:
     return out
 
 
-def get_job_or_404(session: SessionDep, job_id: int) -> Job:
+def get_job_or_404(session: SessionDep, job_id: ResourceId) -> Job:
     job = session.get(Job, job_id)
     if job is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"job {job_id} not found")
@@ -38,10 +38,10 @@ def list_jobs(
     _user: CurrentUser,
     settings: SettingsDep,
     limit: Annotated[int, Query(ge=1, le=1000)] = 50,
-    offset: Annotated[int, Query(ge=0)] = 0,
+    offset: Annotated[int, Query(ge=0, le=MAX_ID)] = 0,
     status_: Annotated[JobStatus | None, Query(alias="status")] = None,
     kind: Annotated[str | None, Query(max_length=32)] = None,
-    experiment_id: int | None = None,
+    experiment_id: Annotated[int | None, Query(ge=1, le=MAX_ID)] = None,
 ) -> Page[JobOut]:
     limit = min(limit, settings.page_size_max)
     rows, total = crud.list_jobs(session, limit=limit, offset=offset,
@@ -52,14 +52,14 @@ def list_jobs(
 
 
 @router.get("/{job_id}", response_model=JobOut, operation_id="get_job")
-def get_job(session: SessionDep, _user: CurrentUser, job_id: int) -> JobOut:
+def get_job(session: SessionDep, _user: CurrentUser, job_id: ResourceId) -> JobOut:
     return job_out(session, get_job_or_404(session, job_id))
 
 
 @router.post("/{job_id}/cancel", response_model=JobOut, operation_id="cancel_job",
              responses={403: {"description": "Another user's job"},
                         409: {"description": "The job has already finished"}})
-def cancel_job(session: SessionDep, user: StaffUser, job_id: int) -> JobOut:
+def cancel_job(session: SessionDep, user: StaffUser, job_id: ResourceId) -> JobOut:
     """Cancel a queued job at once, or ask a running one to stop at its next check.
 
     Staff cancel their own jobs; admins anyone's.

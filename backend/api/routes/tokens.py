@@ -9,6 +9,7 @@ from sqlalchemy import select
 
 from backend.api.deps import CurrentUser, SessionDep, SettingsDep, may_manage
 from backend.api.schemas.accounts import TokenCreate, TokenCreated, TokenOut
+from backend.api.schemas.common import ResourceId
 from backend.auth import tokens
 from backend.db.models import ApiToken
 
@@ -36,7 +37,7 @@ def list_tokens(user: CurrentUser, session: SessionDep) -> list[TokenOut]:
 
 @router.delete("/{token_id}", status_code=status.HTTP_204_NO_CONTENT,
                operation_id="revoke_token")
-def revoke_token(token_id: int, user: CurrentUser, session: SessionDep) -> Response:
+def revoke_token(token_id: ResourceId, user: CurrentUser, session: SessionDep) -> Response:
     """Revoke a token at once (admins may revoke anyone's)."""
     row = session.get(ApiToken, token_id)
     if row is None or not may_manage(user, row.user_id):

@@ -7,6 +7,7 @@ from sqlalchemy import select
 
 from backend.api.deps import AdminUser, SessionDep
 from backend.api.schemas.accounts import UserCreate, UserOut, UserUpdate
+from backend.api.schemas.common import ResourceId
 from backend.auth.users import create_user as create_user_record
 from backend.db.models import User
 
@@ -31,7 +32,7 @@ def create_user(body: UserCreate, _admin: AdminUser, session: SessionDep) -> Use
 
 
 @router.patch("/{user_id}", response_model=UserOut, operation_id="update_user")
-def update_user(user_id: int, body: UserUpdate, admin: AdminUser, session: SessionDep) -> UserOut:
+def update_user(user_id: ResourceId, body: UserUpdate, admin: AdminUser, session: SessionDep) -> UserOut:
     """Change a role or deactivate (a deactivated user's tokens stop working at once)."""
     user = session.get(User, user_id)
     if user is None:

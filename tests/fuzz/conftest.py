@@ -1,0 +1,47 @@
+"""A live API server on a database of its own, with an admin token, for fuzzing."""
+
+from __future__ import annotations
+
+import os
+import uuid
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import pytest
+
+from tests.services import ApiServer, create_postgres_database, drop_postgres_database, run_cli
+
+
+@dataclass(frozen=True)
+class LiveService:
+    base_url: str
+    token: str
+
+    @property
+    def headers(self) -> dict[str, str]:
+        return {"Authorization": f"Bearer {self.token}"}
+
+
+@pytest.fixture(scope="session")
+def fuzz_service(settings, tmp_path_factory) -> Iterator[LiveService]:
+    """Its own database, so fuzzed deletes and user changes cannot touch other tests."""
+    folder = tmp_path_factory.mktemp("fuzz")
+    env = dict(os.environ, DATA_DIR=str(folder),
+               CELERY_QUEUE=f"{settings.celery_queue}-fuzz")
+    pg_url = None
+    if settings.sqlalchemy_url.startswith("postgresql"):
+        admin_url = settings.sqlalchemy_url
+        pg_url = create_postgres_database(admin_url, f"slimtube_fuzz_{uuid.uuid4().hex[:8]}")
+        env["DATABASE_URL"] = pg_url
+    else:
+        env.pop("DATABASE_URL", None)
+    run_cli(env, "users", "create", "--email", "fuzz@lab.example", "--role", "admin",
+            "--password-stdin", stdin="fuzzing-admin-passphrase\n")
+    token = run_cli(env, "tokens", "create", "--email", "fuzz@lab.example", "--name", "fuzz")
+    server = ApiServer(env, folder / "api.log")
+    try:
+        yield LiveService(server.base_url, token.strip())
+    finally:
+        server.stop()
+        if pg_url:
+            drop_postgres_database(settings.sqlalchemy_url, pg_url)
