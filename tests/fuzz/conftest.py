@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import hashlib
 import os
+import secrets
 import uuid
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -10,6 +12,28 @@ from dataclasses import dataclass
 import pytest
 
 from tests.services import ApiServer, create_postgres_database, drop_postgres_database, run_cli
+
+
+# Known before collection: schemathesis signs in cases it builds while collecting tests.
+FUZZ_TOKEN = "stp_" + secrets.token_urlsafe(32)
+
+
+def _store_token(env: dict[str, str], secret: str) -> None:
+    """Give the fuzz admin this token (the CLI would make its own secret)."""
+    from sqlalchemy import create_engine, select
+    from sqlalchemy.orm import Session
+
+    from backend.db.models import ApiToken, User
+    from backend.settings import Settings
+
+    url = Settings(database_url=env.get("DATABASE_URL"), data_dir=env["DATA_DIR"]).sqlalchemy_url
+    engine = create_engine(url)
+    with Session(engine) as session:
+        user = session.scalars(select(User)).one()
+        session.add(ApiToken(user_id=user.id, kind="personal", name="fuzz", prefix=secret[:12],
+                             secret_sha256=hashlib.sha256(secret.encode()).hexdigest()))
+        session.commit()
+    engine.dispose()
 
 
 @dataclass(frozen=True)
@@ -37,10 +61,10 @@ def fuzz_service(settings, tmp_path_factory) -> Iterator[LiveService]:
         env.pop("DATABASE_URL", None)
     run_cli(env, "users", "create", "--email", "fuzz@lab.example", "--role", "admin",
             "--password-stdin", stdin="fuzzing-admin-passphrase\n")
-    token = run_cli(env, "tokens", "create", "--email", "fuzz@lab.example", "--name", "fuzz")
+    _store_token(env, FUZZ_TOKEN)
     server = ApiServer(env, folder / "api.log")
     try:
-        yield LiveService(server.base_url, token.strip())
+        yield LiveService(server.base_url, FUZZ_TOKEN)
     finally:
         server.stop()
         if pg_url:

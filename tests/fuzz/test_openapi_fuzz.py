@@ -3,26 +3,34 @@ no 5xx, and every response matches its documented status, content type and schem
 
 from __future__ import annotations
 
-import pytest
 import schemathesis
 from hypothesis import HealthCheck, settings
 from schemathesis import checks
 
 from backend.__main__ import OPENAPI_PATH
 
+from tests.fuzz.conftest import FUZZ_TOKEN
+
 schema = schemathesis.openapi.from_path(OPENAPI_PATH)
 
 
-@pytest.fixture
-def service(fuzz_service):
-    return fuzz_service
+@schema.auth()
+class PersonalToken:
+    """Sign every case in with the live service's admin token (so auth is not fuzzed away)."""
+
+    def get(self, case, context) -> str:  # noqa: ANN001
+        return FUZZ_TOKEN
+
+    def set(self, case, data: str, context) -> None:  # noqa: ANN001
+        case.headers = {**(case.headers or {}), "Authorization": f"Bearer {data}"}
 
 
 @schema.parametrize()
-@settings(max_examples=25, deadline=None, suppress_health_check=list(HealthCheck))
-def test_api_conforms_to_its_schema(case, service) -> None:
+@settings(max_examples=25, deadline=None, derandomize=True,
+          suppress_health_check=list(HealthCheck))
+def test_api_conforms_to_its_schema(case, fuzz_service) -> None:
     # Every check but "schema-valid data must be accepted": a schema cannot say that an
     # upload must be a pressure log or that a model name must exist, so a schema-valid
     # request may rightly get 415 or 422. The answers are still checked against the schema.
-    case.call_and_validate(base_url=service.base_url, headers=service.headers,
+    case.call_and_validate(base_url=fuzz_service.base_url,
                            excluded_checks=[checks.positive_data_acceptance])
