@@ -193,3 +193,16 @@ def test_upload_over_limit_is_413_while_streaming(migrated, db_session, monkeypa
         assert streamed.status_code == 413, streamed.text
         assert "limit" in streamed.json()["detail"]["message"]
     assert stored_counts(db_session) == (0, 0, 0)
+
+
+def test_list_as_csv_defuses_formulas_in_text_but_keeps_numbers(client) -> None:
+    raw, truth = slim_tube_log(n_points=20)
+    meta = metadata_for(truth, "=HYPERLINK(\"http://evil\",\"x\")") | {
+        "notes": "@SUM(A1:A9) and -2+3", "temperature_c": -12.5}
+    assert upload(client, raw, meta).status_code == 201
+    text = client.get("/api/v1/experiments", params={"format": "csv"}).text
+    row = next(csv.DictReader(io.StringIO(text)))
+    assert row["name"] == "'=HYPERLINK(\"http://evil\",\"x\")"
+    assert row["notes"] == "'@SUM(A1:A9) and -2+3"
+    assert row["temperature_c"] == "-12.5"  # a number, not defused
+    assert float(row["k0_md"]) == pytest.approx(truth.k0_m2 / 9.8692e-16, rel=1e-3)

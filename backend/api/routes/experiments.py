@@ -18,6 +18,7 @@ from fastapi import (
     status,
 )
 
+from backend.api.csv_export import rows_to_csv
 from backend.api.deps import AdminUser, CurrentUser, SessionDep, SettingsDep, StaffUser
 from backend.api.schemas.common import MAX_ID, IsoDate, Page, ResourceId
 from backend.api.schemas.experiments import ExperimentOut, PermeabilitySeries
@@ -123,7 +124,13 @@ def create_experiment(
     return to_out(experiment)
 
 
-@router.get("", response_model=Page[ExperimentOut], operation_id="list_experiments")
+LIST_CSV_COLUMNS = ("id", "name", "test_date", "temperature_c", "n_points", "k0_md",
+                    "final_k_over_k0", "pvi_end", "raw_filename", "created_at", "owner_id", "notes")
+
+
+@router.get("", response_model=Page[ExperimentOut], operation_id="list_experiments",
+            responses={200: {"content": {"text/csv": {}},
+                             "description": "JSON page (default) or CSV table of the page"}})
 def list_experiments(
     session: SessionDep,
     _user: CurrentUser,
@@ -133,11 +140,18 @@ def list_experiments(
     name: Annotated[str | None, Query(max_length=200, description="Substring of the name")] = None,
     date_from: Annotated[IsoDate | None, Query(description="Test date on or after")] = None,
     date_to: Annotated[IsoDate | None, Query(description="Test date on or before")] = None,
-) -> Page[ExperimentOut]:
+    format: Annotated[Literal["json", "csv"], Query(description="json or csv")] = "json",
+) -> Page[ExperimentOut] | Response:
     limit = min(limit, settings.page_size_max)
     rows, total = crud.list_experiments(session, limit=limit, offset=offset, name=name,
                                         date_from=date_from, date_to=date_to)
-    return Page(items=[to_out(r) for r in rows], total=total, limit=limit, offset=offset)
+    items = [to_out(r) for r in rows]
+    if format == "csv":
+        table = [[getattr(e, c, None) if c != "notes" else e.metadata.get("notes")
+                  for c in LIST_CSV_COLUMNS] for e in items]
+        return Response(rows_to_csv(LIST_CSV_COLUMNS, table), media_type="text/csv",
+                        headers={"Content-Disposition": 'attachment; filename="experiments.csv"'})
+    return Page(items=items, total=total, limit=limit, offset=offset)
 
 
 @router.get("/{experiment_id}", response_model=ExperimentOut, operation_id="get_experiment")
