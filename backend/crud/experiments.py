@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 from sqlalchemy import delete, func, select
 from sqlalchemy.exc import IntegrityError
-from sqlalchemy.orm import Session
+from sqlalchemy.orm import Session, defer
 
 from backend.db import series_store
 from backend.db.models import Experiment, FitResult, Job, RawFile, SeriesArray
@@ -132,6 +132,7 @@ def _experiment_row(result: IngestResult, raw: bytes, raw_sha: str, key: str, fi
                     user_metadata: dict[str, Any]) -> Experiment:
     meta, parsed, derived = result.metadata, result.parsed, result.derived
     summary = _jsonable(result.summary)
+    summary["mean_rate_m3_s"] = _finite_or_none(np.nanmean(derived.rate_m3_s))
     summary["front_transit_time_s"] = front_transit_time_s(
         parsed.time_s, derived.pvi, meta.pore_volume_m3, derived.rate_m3_s
     )
@@ -174,8 +175,10 @@ def list_experiments(
     if date_to:
         query = query.where(Experiment.test_date <= date_to)
     total = session.scalar(select(func.count()).select_from(query.subquery())) or 0
+    # List rows need neither how the file was parsed nor the metadata as sent.
+    light = query.options(defer(Experiment.parse_json), defer(Experiment.user_metadata_json))
     rows = session.scalars(
-        query.order_by(Experiment.created_at.desc(), Experiment.id.desc()).limit(limit).offset(offset)
+        light.order_by(Experiment.created_at.desc(), Experiment.id.desc()).limit(limit).offset(offset)
     ).all()
     return list(rows), total
 

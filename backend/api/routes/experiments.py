@@ -21,7 +21,7 @@ from fastapi import (
 from backend.api.csv_export import rows_to_csv
 from backend.api.deps import AdminUser, CurrentUser, SessionDep, SettingsDep, StaffUser
 from backend.api.schemas.common import MAX_ID, IsoDate, Page, ResourceId
-from backend.api.schemas.experiments import ExperimentOut, PermeabilitySeries
+from backend.api.schemas.experiments import ExperimentListItem, ExperimentOut, PermeabilitySeries
 from backend.api.series_format import (
     COLUMNS,
     DEFAULT_COLUMNS,
@@ -62,6 +62,17 @@ def to_out(experiment: Experiment) -> ExperimentOut:
         permeability_url=f"/api/v1/experiments/{experiment.id}/permeability",
         owner_id=experiment.owner_id,
     )
+
+
+def to_list_item(experiment: Experiment) -> ExperimentListItem:
+    return ExperimentListItem(
+        id=experiment.id, name=experiment.name, test_date=experiment.test_date,
+        temperature_c=experiment.temperature_c, created_at=experiment.created_at,
+        n_points=experiment.n_points, k0_m2=experiment.k0_m2,
+        k0_md=experiment.k0_m2 / M2_PER_MD, final_k_over_k0=experiment.final_k_over_k0,
+        pvi_end=experiment.pvi_end,
+        mean_rate_m3_s=experiment.summary_json.get("mean_rate_m3_s"),
+        owner_id=experiment.owner_id, url=f"/api/v1/experiments/{experiment.id}")
 
 
 def get_or_404(session: SessionDep, experiment_id: ResourceId) -> Experiment:
@@ -125,10 +136,10 @@ def create_experiment(
 
 
 LIST_CSV_COLUMNS = ("id", "name", "test_date", "temperature_c", "n_points", "k0_md",
-                    "final_k_over_k0", "pvi_end", "raw_filename", "created_at", "owner_id", "notes")
+                    "final_k_over_k0", "pvi_end", "mean_rate_m3_s", "created_at", "owner_id")
 
 
-@router.get("", response_model=Page[ExperimentOut], operation_id="list_experiments",
+@router.get("", response_model=Page[ExperimentListItem], operation_id="list_experiments",
             responses={200: {"content": {"text/csv": {}},
                              "description": "JSON page (default) or CSV table of the page"}})
 def list_experiments(
@@ -141,15 +152,15 @@ def list_experiments(
     date_from: Annotated[IsoDate | None, Query(description="Test date on or after")] = None,
     date_to: Annotated[IsoDate | None, Query(description="Test date on or before")] = None,
     format: Annotated[Literal["json", "csv"], Query(description="json or csv")] = "json",
-) -> Page[ExperimentOut] | Response:
+) -> Page[ExperimentListItem] | Response:
     limit = min(limit, settings.page_size_max)
     rows, total = crud.list_experiments(session, limit=limit, offset=offset, name=name,
                                         date_from=date_from, date_to=date_to)
-    items = [to_out(r) for r in rows]
+    items = [to_list_item(r) for r in rows]
     if format == "csv":
-        table = [[getattr(e, c, None) if c != "notes" else e.metadata.get("notes")
-                  for c in LIST_CSV_COLUMNS] for e in items]
-        return Response(rows_to_csv(LIST_CSV_COLUMNS, table), media_type="text/csv",
+        table = [[getattr(e, c) for c in LIST_CSV_COLUMNS] + [r.metadata_json.get("notes")]
+                 for e, r in zip(items, rows)]
+        return Response(rows_to_csv((*LIST_CSV_COLUMNS, "notes"), table), media_type="text/csv",
                         headers={"Content-Disposition": 'attachment; filename="experiments.csv"'})
     return Page(items=items, total=total, limit=limit, offset=offset)
 

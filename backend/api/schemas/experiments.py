@@ -33,6 +33,24 @@ class ExperimentOut(BaseModel):
     owner_id: int | None = Field(description="User who uploaded it")
 
 
+class ExperimentListItem(BaseModel):
+    """One row of the experiments list: what a lab table shows, without the full metadata."""
+
+    id: int
+    name: str
+    test_date: date | None
+    temperature_c: float | None
+    created_at: datetime
+    n_points: int
+    k0_m2: float
+    k0_md: float
+    final_k_over_k0: float | None
+    pvi_end: float | None
+    mean_rate_m3_s: float | None = Field(description="Mean injection rate over the log, m3/s")
+    owner_id: int | None
+    url: str
+
+
 class PermeabilitySeries(BaseModel):
     """Per-point derived series, column-wise; NaN (e.g. K where dP <= 0) is null."""
 

@@ -1,0 +1,126 @@
+"""Read load: 50 concurrent clients for 60 s against two uvicorn workers on PostgreSQL.
+
+    DATABASE_URL=postgresql+psycopg://postgres@127.0.0.1:5432/test \\
+    BROKER_URL=redis://127.0.0.1:6379/0 python bench/bench_load.py [--clients 50] [--seconds 60]
+
+Each client signs in with its own personal token and, in a closed loop with no think time,
+reads the experiment list, one experiment, or one job's status. Prints request count,
+errors and latency percentiles. Target: no errors, p99 under 100 ms.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import os
+import random
+import statistics
+import sys
+import tempfile
+import time
+import uuid
+from pathlib import Path
+
+import httpx
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+
+from tests.services import (ApiServer, create_postgres_database, delete_redis_keys,  # noqa: E402
+                            drop_postgres_database, run_cli)
+from tests.synthetic import metadata_for, slim_tube_log  # noqa: E402
+
+
+def seed(base: str, token: str, n_experiments: int = 20) -> tuple[list[int], list[int]]:
+    headers = {"Authorization": f"Bearer {token}"}
+    experiment_ids, job_ids = [], []
+    with httpx.Client(base_url=base, headers=headers, timeout=60) as client:
+        for i in range(n_experiments):
+            raw, truth = slim_tube_log(n_points=300, seed=i, noise=0.01)
+            r = client.post("/api/v1/experiments", files={"file": (f"run{i}.csv", raw)},
+                            data={"metadata": json.dumps(metadata_for(truth, f"Run {i}"))})
+            r.raise_for_status()
+            experiment_ids.append(r.json()["id"])
+            job = client.post(f"/api/v1/experiments/{experiment_ids[-1]}/fits",
+                              json={"model": "slim_tube"})
+            job.raise_for_status()
+            job_ids.append(job.json()["job"]["id"])
+    return experiment_ids, job_ids
+
+
+async def client_loop(base: str, token: str, deadline: float, experiment_ids: list[int],
+                      job_ids: list[int], latencies: list[float], errors: list[str]) -> None:
+    rng = random.Random(token)
+    async with httpx.AsyncClient(base_url=base, timeout=10,
+                                 headers={"Authorization": f"Bearer {token}"}) as client:
+        while time.perf_counter() < deadline:
+            choice = rng.random()
+            if choice < 0.3:
+                path = "/api/v1/experiments?limit=20"
+            elif choice < 0.6:
+                path = f"/api/v1/experiments/{rng.choice(experiment_ids)}"
+            else:
+                path = f"/api/v1/jobs/{rng.choice(job_ids)}"
+            t0 = time.perf_counter()
+            try:
+                response = await client.get(path)
+                if response.status_code != 200:
+                    errors.append(f"{response.status_code} {path}")
+            except httpx.HTTPError as exc:
+                errors.append(f"{type(exc).__name__} {path}")
+            latencies.append(time.perf_counter() - t0)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--clients", type=int, default=50)
+    parser.add_argument("--seconds", type=float, default=60.0)
+    parser.add_argument("--workers", type=int, default=2)
+    args = parser.parse_args()
+    admin_url = os.environ.get("DATABASE_URL")
+    if not admin_url or not admin_url.startswith("postgres"):
+        sys.exit("set DATABASE_URL to a PostgreSQL server (see the docstring)")
+    tag = uuid.uuid4().hex[:8]
+    folder = Path(tempfile.mkdtemp(prefix="slimtube-load-"))
+    db_url = create_postgres_database(admin_url, f"slimtube_load_{tag}")
+    env = dict(os.environ, DATABASE_URL=db_url, DATA_DIR=str(folder),
+               CELERY_QUEUE=f"bench-load-{tag}")
+    server = None
+    try:
+        run_cli(env, "migrate")
+        run_cli(env, "users", "create", "--email", "load@lab.example", "--role", "staff",
+                "--password-stdin", stdin="load-testing-passphrase\n")
+        tokens = [run_cli(env, "tokens", "create", "--email", "load@lab.example",
+                          "--name", f"client {i}").strip() for i in range(args.clients)]
+        server = ApiServer(env, folder / "api.log", workers=args.workers)
+        experiment_ids, job_ids = seed(server.base_url, tokens[0])
+        latencies: list[float] = []
+        errors: list[str] = []
+        deadline = time.perf_counter() + args.seconds
+
+        async def run_all() -> None:
+            await asyncio.gather(*(client_loop(server.base_url, t, deadline, experiment_ids,
+                                               job_ids, latencies, errors) for t in tokens))
+
+        started = time.perf_counter()
+        asyncio.run(run_all())
+        elapsed = time.perf_counter() - started
+        q = statistics.quantiles(latencies, n=100)
+        print(f"{args.clients} clients, {args.workers} uvicorn workers, PostgreSQL, "
+              f"{elapsed:.0f} s: {len(latencies)} requests ({len(latencies) / elapsed:.0f}/s), "
+              f"{len(errors)} errors")
+        print(f"latency p50 {q[49] * 1e3:.1f} ms, p90 {q[89] * 1e3:.1f} ms, "
+              f"p99 {q[98] * 1e3:.1f} ms, max {max(latencies) * 1e3:.1f} ms (target p99 < 100 ms)")
+        if errors:
+            print("first errors:", errors[:5])
+    finally:
+        if server:
+            server.stop()
+        drop_postgres_database(admin_url, db_url)
+        if env.get("BROKER_URL", "").startswith("redis"):
+            delete_redis_keys(env["BROKER_URL"], f"*bench-load-{tag}*")
+
+
+if __name__ == "__main__":
+    main()
