@@ -159,3 +159,11 @@ def test_admins_cannot_lock_themselves_out(admin_client, accounts) -> None:
     me = accounts["admin"].id
     assert admin_client.patch(f"/api/v1/users/{me}", json={"role": "viewer"}).status_code == 409
     assert admin_client.patch(f"/api/v1/users/{me}", json={"is_active": False}).status_code == 409
+
+
+def test_cors_is_closed_by_default(anon_client) -> None:
+    preflight = anon_client.options("/api/v1/experiments", headers={
+        "Origin": "https://elsewhere.example", "Access-Control-Request-Method": "GET"})
+    assert "access-control-allow-origin" not in preflight.headers
+    simple = anon_client.get("/api/v1/health", headers={"Origin": "https://elsewhere.example"})
+    assert "access-control-allow-origin" not in simple.headers

@@ -8,6 +8,7 @@ import secrets
 import uuid
 from collections.abc import Iterator
 from dataclasses import dataclass
+from pathlib import Path
 
 import pytest
 
@@ -40,6 +41,7 @@ def _store_token(env: dict[str, str], secret: str) -> None:
 class LiveService:
     base_url: str
     token: str
+    log_path: Path
 
     @property
     def headers(self) -> dict[str, str]:
@@ -64,7 +66,7 @@ def fuzz_service(settings, tmp_path_factory) -> Iterator[LiveService]:
     _store_token(env, FUZZ_TOKEN)
     server = ApiServer(env, folder / "api.log")
     try:
-        yield LiveService(server.base_url, FUZZ_TOKEN)
+        yield LiveService(server.base_url, FUZZ_TOKEN, server.log_path)
     finally:
         server.stop()
         if pg_url:

@@ -34,3 +34,15 @@ def test_api_conforms_to_its_schema(case, fuzz_service) -> None:
     # request may rightly get 415 or 422. The answers are still checked against the schema.
     case.call_and_validate(base_url=fuzz_service.base_url,
                            excluded_checks=[checks.positive_data_acceptance])
+
+
+def test_no_secrets_in_the_server_log(fuzz_service) -> None:
+    """After all that traffic, the server's log holds neither the token nor a password."""
+    import httpx
+
+    httpx.post(f"{fuzz_service.base_url}/api/v1/auth/login",
+               json={"email": "fuzz@lab.example", "password": "fuzzing-admin-passphrase"})
+    log = fuzz_service.log_path.read_text(errors="replace")
+    assert "/api/v1/auth/login" in log  # the log is the access log we think it is
+    assert FUZZ_TOKEN not in log and FUZZ_TOKEN[4:] not in log
+    assert "fuzzing-admin-passphrase" not in log and "sts_" not in log
