@@ -44,6 +44,9 @@ def serve(host: str = "127.0.0.1", port: int = 8000) -> int:
     settings.data_dir.mkdir(parents=True, exist_ok=True)
     env = dict(os.environ, DATA_DIR=str(settings.data_dir.resolve()))
     upgrade(settings.sqlalchemy_url)
+    hint = "" if _has_users() else (
+        "\n  No users yet. Create the first admin (you will be asked for a password):\n"
+        "    .venv/bin/python -m backend users create --email you@lab.example --role admin\n")
     children = [
         subprocess.Popen(api_command(host, port), env=env),
         subprocess.Popen(worker_command(), env=env),
@@ -59,7 +62,7 @@ def serve(host: str = "127.0.0.1", port: int = 8000) -> int:
     url = f"http://{host}:{port}/"
     if wait_until_up(f"{url}api/v1/health"):
         print(f"\n  Slim-tube service running at {url}  (API docs: {url}api/v1/docs)\n"
-              f"  Data directory: {settings.data_dir.resolve()}\n  Press Ctrl-C to stop.\n",
+              f"  Data directory: {settings.data_dir.resolve()}\n{hint}  Press Ctrl-C to stop.\n",
               flush=True)
     try:
         while not stopping and all(c.poll() is None for c in children):
@@ -76,3 +79,13 @@ def serve(host: str = "127.0.0.1", port: int = 8000) -> int:
         print("stopped", flush=True)
     failed = [c for c in children if c.returncode not in (0, -signal.SIGTERM, None)]
     return 1 if failed and not stopping else 0
+
+
+def _has_users() -> bool:
+    from sqlalchemy import exists, select
+
+    from backend.db.models import User
+    from backend.db.session import session_factory
+
+    with session_factory()() as session:
+        return bool(session.scalar(select(exists().where(User.id.is_not(None)))))
