@@ -28,12 +28,14 @@ import math
 import sys
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, replace
+from functools import partial
 from typing import Any
 
 import numpy as np
 from scipy.optimize import least_squares
 from scipy.special import stdtrit
 
+from worker.models.conditions import Conditions, missing_conditions
 from worker.models.registry import Model, Parameter, get_model, propose_initial
 
 LOSSES = ("linear", "soft_l1", "huber", "cauchy", "arctan")
@@ -142,6 +144,7 @@ def fit_model(
     weights: Any = None,
     f_scale: float | None = None,
     error_model: str = "absolute",
+    conditions: Conditions | Mapping[str, float] | None = None,
 ) -> FitResult:
     """Fit ``model`` to ``(x, y)`` by bounded least squares (``scipy.optimize.least_squares``, trf).
 
@@ -157,6 +160,11 @@ def fit_model(
     ``ln y - ln model`` (errors proportional to y, as from noise on a measured pressure drop,
     since K/K0 = dP0/dP). Residuals and RMSE are reported as ``y - model`` either way; AIC
     and BIC are only comparable between fits with the same error model.
+
+    ``conditions`` (a :class:`~worker.models.conditions.Conditions` or a dict of its fields) are
+    the experiment's length, area, porosity, rate...; models that declare
+    ``required_conditions`` need them (``ValueError`` naming the missing fields otherwise) and
+    map ``x`` onto their internal pore-volume clock with them.
     """
     model = _resolve_model(model)
     xs, ys, ws = _validated_data(x, y, weights)
@@ -174,9 +182,13 @@ def fit_model(
         raise ValueError(f"curve_points must be an integer >= 2, got {curve_points!r}")
     plan = replace(_FitPlan.build(model, fixed, free, initial, bounds, n_points=xs.size),
                    relative_errors=relative)
+    conditions = _checked_conditions(model, conditions, x_unit)
+    model = bind_conditions(model, conditions, x_unit)
     scale = _f_scale(loss, f_scale, xs, np.log(ys) if relative else ys, ws)
 
-    starts = propose_initial(model, xs, ys, plan.bounds)
+    with np.errstate(all="ignore"):
+        starts = propose_initial(model, xs, ys, plan.bounds, conditions=conditions,
+                                 x_unit=x_unit, fixed=plan.fixed_values)
     for start in starts:
         start.update(plan.fixed_values)
         start.update(plan.initial)
@@ -247,8 +259,13 @@ class _FitPlan:
         fixed_values = {}
         for p in model.parameters:
             if p.name in free_names:
+                if p.integer:
+                    raise ValueError(f"parameter {p.name!r} is an integer setting of model "
+                                     f"{model.name}: it can be fixed, not fitted")
                 continue
             value = _number(fixed.get(p.name, p.default), f"fixed value of parameter {p.name!r}")
+            if p.integer and value != int(value):
+                raise ValueError(f"fixed value of parameter {p.name!r} must be an integer")
             if not math.isfinite(value):
                 raise ValueError(f"fixed value of parameter {p.name!r} must be finite, got {value}")
             _require_within(p.name, "fixed value", value, effective_bounds[p.name])
@@ -282,14 +299,44 @@ def check_fit_options(
     initial: Mapping[str, float] | None = None,
     bounds: Mapping[str, tuple[float, float]] | None = None,
     loss: str = "linear",
+    conditions: Conditions | Mapping[str, float] | None = None,
+    x_unit: str | None = None,
 ) -> None:
     """Raise the ``ValueError`` that ``fit_model`` would raise for these options, without data.
 
-    Lets a service reject bad options when they are submitted rather than in a worker.
+    Lets a service reject bad options when they are submitted rather than in a worker. When
+    ``conditions`` are given (an experiment's), a model that needs conditions they lack is
+    rejected, naming them (``x_unit`` "PV" relaxes the fields only needed for x in seconds).
     """
     if loss not in LOSSES:
         raise ValueError(f"loss must be one of {list(LOSSES)}, got {loss!r}")
-    _FitPlan.build(_resolve_model(model), fixed, free, initial, bounds, n_points=sys.maxsize)
+    model = _resolve_model(model)
+    _FitPlan.build(model, fixed, free, initial, bounds, n_points=sys.maxsize)
+    if conditions is not None:
+        _checked_conditions(model, conditions, x_unit)
+
+
+def _checked_conditions(model: Model, conditions: Any, x_unit: str | None) -> Conditions | None:
+    """Conditions as a dataclass; ``ValueError`` naming what a conditions model lacks."""
+    if conditions is not None and not isinstance(conditions, Conditions):
+        if not isinstance(conditions, Mapping):
+            raise ValueError("conditions must be a Conditions or a mapping of its fields")
+        conditions = Conditions.from_mapping(dict(conditions))
+    if model.uses_conditions:
+        lacking = missing_conditions(model, conditions, x_unit)
+        if lacking:
+            raise ValueError(f"conditions: model {model.name} needs {lacking}, which the "
+                             f"experiment lacks")
+        if x_unit is not None and x_unit not in ("s", "PV"):
+            raise ValueError(f"x_unit must be 's' or 'PV' for model {model.name}, got {x_unit!r}")
+    return conditions
+
+
+def bind_conditions(model: Model, conditions: Conditions | None, x_unit: str) -> Model:
+    """The model with ``conditions`` and ``x_unit`` bound into its function (if it uses them)."""
+    if not model.uses_conditions:
+        return model
+    return replace(model, function=partial(model.function, conditions=conditions, x_unit=x_unit))
 
 
 @dataclass
@@ -445,7 +492,7 @@ def _summarise(
     estimates = []
     for p in model.parameters:
         value = solution.values[p.name]
-        unit = x_unit if p.unit_time_like else "1"
+        unit = p.unit_for(x_unit)
         if p.name not in plan.free_names:
             estimates.append(ParameterEstimate(p.name, value, None, None, None, True, None, unit))
             continue
@@ -506,7 +553,7 @@ def _failed_result(
     estimates = [
         ParameterEstimate(
             p.name, start[p.name], None, None, None, p.name not in plan.free_names,
-            False if p.name in plan.free_names else None, x_unit if p.unit_time_like else "1",
+            False if p.name in plan.free_names else None, p.unit_for(x_unit),
         )
         for p in model.parameters
     ]
