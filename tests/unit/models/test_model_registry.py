@@ -20,8 +20,8 @@ def test_registered_models_and_defaults():
 
 
 def test_unknown_model_is_key_error_listing_names():
-    with pytest.raises(KeyError, match="known models.*long_tube.*single_cell.*slim_tube"):
-        get_model("wang_civan")
+    with pytest.raises(KeyError, match="known models.*long_tube.*single_cell.*slim_tube.*wang_civan"):
+        get_model("no_such_model")
 
 
 def test_parameter_rejects_inconsistent_bounds():
