@@ -49,7 +49,7 @@ from worker.models.conditions import Conditions, pore_volumes
 
 DEFAULT_CELLS = 40
 MIN_STEPS = 50
-MAX_STEPS = 5_000
+MAX_STEPS = 2_000
 _PHI_FLOOR = 1e-6  # porosity never falls below this fraction of phi0
 
 

@@ -42,8 +42,9 @@ def _check_terminates(result):
             assert np.all(np.isfinite(row.fit.curve_y))
 
 
+@pytest.mark.timeout(900)
 def test_every_model_on_every_run_ends_with_a_status(runs):
-    # About 2 minutes here (the long Minssieux runs take most); no exceptions, no NaN.
+    # About 90 s here (the long Minssieux runs take most); no exceptions, no NaN.
     statuses = {}
     for run in runs:
         result = compare_models(SPECS, run.pvi, run.k_ratio, x_unit="PV",
