@@ -15,13 +15,15 @@ import numpy as np
 from sqlalchemy.exc import OperationalError
 from sqlalchemy.orm import Session
 
-from backend.api.schemas.fits import FitRequest
+from backend.api.schemas.fits import ComparisonRequest, FitRequest, JointFitRequest
+from backend.crud import experiments as experiments_crud
 from backend.db import series_store
-from backend.db.models import Experiment, FitResult, Job, JobStatus, utcnow
+from backend.db.models import (Experiment, FitResult, Job, JobStatus, JointFit, ModelComparison,
+                               utcnow)
 from backend.db.session import session_factory
 from backend.settings import get_settings
 from worker.celery_app import celery_app
-from worker.models import fit_model
+from worker.models import compare_models, fit_joint, fit_model
 from worker.provenance import provenance
 
 log = logging.getLogger(__name__)
@@ -134,27 +136,95 @@ def run_fit(self, job_id: int) -> None:  # noqa: ANN001
     retrying(self, job_id, _fit_body)
 
 
+@celery_app.task(name="worker.tasks.run_comparison", bind=True, max_retries=5)
+def run_comparison(self, job_id: int) -> None:  # noqa: ANN001
+    """Fit several models to one experiment and rank them by AIC."""
+    retrying(self, job_id, _comparison_body)
+
+
+@celery_app.task(name="worker.tasks.run_joint_fit", bind=True, max_retries=5)
+def run_joint_fit(self, job_id: int) -> None:  # noqa: ANN001
+    """Fit one model to several experiments with shared parameters."""
+    retrying(self, job_id, _joint_fit_body)
+
+
+class Curve:
+    """One experiment's K/K0 curve as a fit sees it: usable points, conditions, T."""
+
+    def __init__(self, session: Session, experiment_id: int, x_variable: str) -> None:
+        experiment = session.get(Experiment, experiment_id)
+        if experiment is None:
+            raise LookupError(f"experiment {experiment_id} no longer exists")
+        series = series_store.load(session, experiment.id, ["time_s", "pvi", "k_over_k0"])
+        x = series["time_s"] if x_variable == "time" else series["pvi"]
+        y = series["k_over_k0"]
+        usable = np.isfinite(x) & np.isfinite(y) & (y > 0)
+        self.experiment = experiment
+        self.x, self.y = x[usable], y[usable]
+        self.excluded_points = int((~usable).sum())
+        self.conditions = experiments_crud.conditions(experiment)
+        self.transit_time = (experiment.summary_json.get("front_transit_time_s")
+                             if x_variable == "time" else 1.0)
+
+
 def _fit_body(ctx: JobContext) -> None:
     job, session = ctx.job, ctx.session
     request = FitRequest.model_validate(job.parameters)
-    experiment = session.get(Experiment, job.experiment_id)
-    if experiment is None:
-        raise LookupError(f"experiment {job.experiment_id} no longer exists")
     ctx.progress(0.05, "loading series")
-    series = series_store.load(session, experiment.id, ["time_s", "pvi", "k_over_k0"])
-    x = series["time_s"] if request.x == "time" else series["pvi"]
-    y = series["k_over_k0"]
-    usable = np.isfinite(x) & np.isfinite(y)
-    transit = experiment.summary_json.get("front_transit_time_s") if request.x == "time" else 1.0
-    ctx.progress(0.1, f"fitting {request.model} to {int(usable.sum())} points")
-    result = fit_model(request.model, x[usable], y[usable], **request.fit_kwargs(transit))
+    curve = Curve(session, job.experiment_id, request.x)
+    ctx.progress(0.1, f"fitting {request.model} to {curve.x.size} points")
+    result = fit_model(request.model, curve.x, curve.y, conditions=curve.conditions,
+                       **request.fit_kwargs(curve.transit_time))
     report = result.to_dict()
     report["T_mode"] = request.T
-    report["excluded_points"] = int((~usable).sum())
+    report["excluded_points"] = curve.excluded_points
     ctx.progress(0.95, "storing result")
     session.add(FitResult(
-        job_id=job.id, experiment_id=experiment.id, owner_id=job.owner_id, model=request.model,
-        x_variable=request.x, success=bool(report["success"]), rmse=report.get("rmse"),
-        aic=report.get("aic"), bic=report.get("bic"), report=report,
+        job_id=job.id, experiment_id=curve.experiment.id, owner_id=job.owner_id,
+        model=request.model, x_variable=request.x, success=bool(report["success"]),
+        rmse=report.get("rmse"), aic=report.get("aic"), bic=report.get("bic"), report=report,
     ))
+    session.commit()
+
+
+def _comparison_body(ctx: JobContext) -> None:
+    job, session = ctx.job, ctx.session
+    request = ComparisonRequest.model_validate(job.parameters)
+    ctx.progress(0.05, "loading series")
+    curve = Curve(session, job.experiment_id, request.x)
+    rows = []
+    specs = request.specs
+    for i, spec in enumerate(specs):
+        ctx.progress(0.1 + 0.8 * i / len(specs), f"fitting {spec.label or spec.model}")
+        rows.append({"model": spec.model, "label": spec.label or spec.model,
+                     **spec.options(request.T, curve.transit_time)})
+    result = compare_models(rows, curve.x, curve.y, conditions=curve.conditions,
+                            **request.common())
+    report = result.to_dict()
+    report["T_mode"] = request.T
+    report["excluded_points"] = curve.excluded_points
+    ctx.progress(0.95, "storing result")
+    session.add(ModelComparison(job_id=job.id, experiment_id=curve.experiment.id,
+                                owner_id=job.owner_id, best_model=report.get("best"),
+                                report=report))
+    session.commit()
+
+
+def _joint_fit_body(ctx: JobContext) -> None:
+    job, session = ctx.job, ctx.session
+    request = JointFitRequest.model_validate(job.parameters)
+    ctx.progress(0.05, "loading series")
+    curves = [Curve(session, eid, request.x) for eid in request.experiment_ids]
+    # T differs between experiments; with x = pvi it is 1 PV for all, else it is fitted.
+    options = request.options(request.T, 1.0 if request.x == "pvi" else None)
+    datasets = [{"x": c.x, "y": c.y, "conditions": c.conditions,
+                 "label": f"experiment {c.experiment.id}"} for c in curves]
+    ctx.progress(0.1, f"fitting {request.model} to {len(curves)} experiments")
+    result = fit_joint(request.model, datasets, request.shared, **options, **request.common())
+    report = result.to_dict()
+    report["T_mode"] = request.T
+    ctx.progress(0.95, "storing result")
+    session.add(JointFit(job_id=job.id, owner_id=job.owner_id, model=request.model,
+                         experiment_ids=list(request.experiment_ids),
+                         success=bool(report["success"]), report=report))
     session.commit()

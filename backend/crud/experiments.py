@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 from collections.abc import Mapping
 from dataclasses import asdict, is_dataclass
 from datetime import date
@@ -15,7 +16,7 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, defer
 
 from backend.db import series_store
-from backend.db.models import Experiment, FitResult, Job, RawFile, SeriesArray
+from backend.db.models import Experiment, FitResult, Job, ModelComparison, RawFile, SeriesArray
 from backend.ingest.pipeline import IngestResult, ingest
 
 M2_PER_MD = 9.8692e-16
@@ -189,7 +190,22 @@ def raw_file(session: Session, experiment_id: int) -> RawFile:
 
 def delete_experiment(session: Session, experiment_id: int) -> None:
     """Delete an experiment and everything hanging off it, in one transaction."""
-    for model in (FitResult, Job, SeriesArray, RawFile):
+    for model in (FitResult, ModelComparison, Job, SeriesArray, RawFile):
         session.execute(delete(model).where(model.experiment_id == experiment_id))
     session.execute(delete(Experiment).where(Experiment.id == experiment_id))
     session.commit()
+
+
+def conditions(experiment: Experiment) -> dict[str, float | None]:
+    """The flood's conditions in SI, as ``worker.models.Conditions`` fields, for fits."""
+    meta, summary = experiment.metadata_json, experiment.summary_json
+    diameter = meta.get("tube_inner_diameter_m")
+    return {
+        "length_m": meta.get("tube_length_m"),
+        "area_m2": math.pi / 4 * diameter**2 if diameter else None,
+        "porosity": meta.get("porosity"),
+        "pore_volume_m3": meta.get("pore_volume_m3") or summary.get("pore_volume_m3"),
+        "rate_m3_s": summary.get("mean_rate_m3_s"),
+        "viscosity_pa_s": summary.get("viscosity_pa_s"),
+        "k0_m2": experiment.k0_m2,
+    }

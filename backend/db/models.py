@@ -240,3 +240,35 @@ class FitResult(Base):
         ForeignKey("users.id", ondelete="SET NULL"), index=True)
 
     job: Mapped[Job] = relationship(back_populates="fit_result")
+
+
+class ModelComparison(Base):
+    """Several models fitted to one experiment and ranked by AIC (one comparison job)."""
+
+    __tablename__ = "model_comparisons"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    job_id: Mapped[int] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"), unique=True)
+    experiment_id: Mapped[int] = mapped_column(
+        ForeignKey("experiments.id", ondelete="CASCADE"), index=True)
+    best_model: Mapped[str | None] = mapped_column(String(100))
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    report: Mapped[dict[str, Any]] = mapped_column(JSON)
+    owner_id: Mapped[int | None] = mapped_column(
+        ForeignKey("users.id", ondelete="SET NULL"), index=True)
+
+
+class JointFit(Base):
+    """One model fitted to several experiments with shared parameters (one joint-fit job)."""
+
+    __tablename__ = "joint_fits"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    job_id: Mapped[int] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"), unique=True)
+    model: Mapped[str] = mapped_column(String(64), index=True)
+    experiment_ids: Mapped[list[int]] = mapped_column(JSON)
+    success: Mapped[bool] = mapped_column(Boolean)
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    report: Mapped[dict[str, Any]] = mapped_column(JSON)
+    owner_id: Mapped[int | None] = mapped_column(
+        ForeignKey("users.id", ondelete="SET NULL"), index=True)

@@ -27,6 +27,8 @@ POLICY = {
     "get_experiment_permeability": VIEWER, "get_experiment_raw_file": VIEWER,
     "delete_experiment": ADMIN,
     "create_fit": STAFF, "list_experiment_fits": VIEWER, "get_fit": VIEWER,
+    "create_comparison": STAFF, "list_experiment_comparisons": VIEWER, "get_comparison": VIEWER,
+    "create_joint_fit": STAFF, "list_joint_fits": VIEWER, "get_joint_fit": VIEWER,
     "list_jobs": VIEWER, "get_job": VIEWER, "cancel_job": STAFF,
 }
 

@@ -86,3 +86,67 @@ def test_broker_unreachable_gives_503_and_no_orphan_job(client, experiment, sett
     assert response.status_code == 503
     assert "broker" in response.json()["detail"]
     assert client.get("/api/v1/jobs").json()["total"] == 0
+
+
+@pytest.mark.parametrize(
+    ("body", "fragment"),
+    [
+        ({"models": ["slim_tube", "nonsense"]}, "models[1].model: unknown model"),
+        ({"models": ["slim_tube", "slim_tube"]}, "appear twice"),
+        ({"models": ["slim_tube", {"model": "slim_tube", "label": "b",
+                                   "bounds": {"tau": [5, 1]}}]}, "models[1]."),
+        ({"models": []}, "models"),
+    ],
+    ids=["unknown-model", "duplicate-label", "bad-bounds-in-second", "empty"],
+)
+def test_bad_comparison_options_are_422(client, experiment, body, fragment) -> None:
+    response = client.post(f"/api/v1/experiments/{experiment['id']}/comparisons", json=body)
+    assert response.status_code == 422
+    assert fragment in json.dumps(response.json()["detail"])
+    assert client.get("/api/v1/jobs").json()["total"] == 0
+
+
+def test_comparison_is_queued_as_one_job(client, experiment) -> None:
+    accepted = client.post(f"/api/v1/experiments/{experiment['id']}/comparisons",
+                           json={"models": ["slim_tube", "long_tube", "wang_civan"]})
+    assert accepted.status_code == 202, accepted.text
+    assert accepted.json()["job"]["kind"] == "comparison"
+    assert client.get("/api/v1/jobs").json()["total"] == 1
+
+
+def test_model_needing_conditions_the_experiment_lacks_is_422(client, experiment, db_session):
+    from backend.db.models import Experiment
+
+    row = db_session.get(Experiment, experiment["id"])
+    row.summary_json = {k: v for k, v in row.summary_json.items() if k != "mean_rate_m3_s"}
+    db_session.commit()
+    fit = client.post(f"/api/v1/experiments/{experiment['id']}/fits",
+                      json={"model": "wang_civan", "x": "time"})
+    assert fit.status_code == 422
+    assert "rate_m3_s" in fit.json()["detail"]["message"] and fit.json()["detail"]["field"] == "model"
+    comparison = client.post(f"/api/v1/experiments/{experiment['id']}/comparisons",
+                             json={"models": ["slim_tube", "wang_civan"]})
+    assert comparison.status_code == 422 and comparison.json()["detail"]["field"] == "models[1]"
+    # Models that need nothing beyond the curve are still accepted.
+    assert client.post(f"/api/v1/experiments/{experiment['id']}/fits",
+                       json={"model": "slim_tube"}).status_code == 202
+
+
+@pytest.mark.parametrize(
+    ("ids", "extra", "status", "fragment"),
+    [
+        (lambda e: [e], {}, 422, "experiment_ids"),
+        (lambda e: [e, e], {}, 422, "listed twice"),
+        (lambda e: [e, e + 1], {"shared": ["beta"]}, 422, "no parameter 'beta'"),
+        (lambda e: [e, e + 1], {"x": "time", "T": "fixed"}, 422, "own transit time"),
+        (lambda e: [e, e + 100_000], {}, 404, "not found"),
+    ],
+    ids=["one-experiment", "duplicate", "unknown-shared", "T-fixed-in-time", "missing-experiment"],
+)
+def test_bad_joint_fit_requests(client, experiment, ids, extra, status, fragment) -> None:
+    body = {"model": "slim_tube", "experiment_ids": ids(experiment["id"]),
+            "shared": ["k_fin_ratio"], "x": "pvi"} | extra
+    response = client.post("/api/v1/joint-fits", json=body)
+    assert response.status_code == status, response.text
+    assert fragment in json.dumps(response.json()["detail"])
+    assert client.get("/api/v1/jobs").json()["total"] == 0

@@ -107,3 +107,61 @@ def test_worker_skips_a_job_cancelled_before_delivery(client, worker, db_session
     assert skipped["status"] == "cancelled"
     assert skipped["started_at"] is None and skipped["deliveries"] == 0
     assert client.post(f"{url}/cancel").status_code == 409
+
+
+def test_comparison_ranks_the_generating_model_first(client, worker) -> None:
+    raw, truth = slim_tube_log(noise=0.01, seed=8)
+    experiment = upload(client, raw, metadata_for(truth)).json()
+    job_url = client.post(f"/api/v1/experiments/{experiment['id']}/comparisons", json={
+        "models": ["slim_tube", "long_tube", "single_pore_blocking", "cake_filtration"],
+        "T": "free"}).json()["job_url"]
+    job = wait_for_job(client, job_url, timeout_s=120)
+    assert job["status"] == "succeeded", job["error"]
+    comparison = client.get(job["result_url"]).json()
+    report = comparison["report"]
+    assert comparison["best_model"] == report["best"] == "slim_tube"
+    ranked = sorted((r for r in report["rows"] if r["rank"]), key=lambda r: r["rank"])
+    assert ranked[0]["delta_aic"] == 0.0 and ranked[1]["delta_aic"] > 10
+    assert sum(r["akaike_weight"] for r in ranked) == pytest.approx(1.0)
+    table = client.get(job["result_url"], params={"format": "csv"}).text.splitlines()
+    assert table[0].startswith("rank,label,model,status,aic")
+    assert table[1].split(",")[:3] == ["1", "slim_tube", "slim_tube"]
+    assert len(table) == 5
+
+
+def test_joint_fit_shares_k_fin_across_rates(client, worker) -> None:
+    ids = []
+    for rate, seed in ((60.0, 9), (120.0, 10)):
+        raw, truth = slim_tube_log(noise=0.01, seed=seed, rate_cm3_h=rate)
+        ids.append(upload(client, raw, metadata_for(truth, f"{rate:g} cm3/h")).json()["id"])
+    accepted = client.post("/api/v1/joint-fits", json={
+        "model": "slim_tube", "experiment_ids": ids, "shared": ["k_fin_ratio"], "x": "pvi"})
+    assert accepted.status_code == 202, accepted.text
+    job = wait_for_job(client, accepted.json()["job_url"], timeout_s=120)
+    assert job["status"] == "succeeded", job["error"]
+    joint = client.get(job["result_url"]).json()
+    assert joint["experiment_ids"] == ids and joint["success"]
+    shared = {p["name"]: p for p in joint["report"]["shared"]}
+    assert shared["k_fin_ratio"]["value"] == pytest.approx(truth.k_fin_ratio, rel=0.03)
+    assert shared["k_fin_ratio"]["ci95_low"] < shared["k_fin_ratio"]["value"]
+    # tau is a time: in pore volumes it scales with the rate, so it differs per run.
+    taus = [next(p["value"] for p in d["parameters"] if p["name"] == "tau")
+            for d in joint["report"]["datasets"]]
+    assert taus[1] / taus[0] == pytest.approx(2.0, rel=0.15)
+    table = client.get(job["result_url"], params={"format": "csv"}).text.splitlines()
+    assert table[0].startswith("dataset,name,value")
+    assert sum(1 for line in table if ",k_fin_ratio," in line) == 2
+
+
+def test_fit_parameters_as_csv(client, worker) -> None:
+    raw, truth = slim_tube_log(noise=0.01, seed=11)
+    experiment = upload(client, raw, metadata_for(truth)).json()
+    job = wait_for_job(client, client.post(f"/api/v1/experiments/{experiment['id']}/fits",
+                                           json={"model": "slim_tube"}).json()["job_url"])
+    rows = client.get(job["result_url"], params={"format": "csv"}).text.splitlines()
+    assert rows[0] == ("fit_id,experiment_id,model,name,value,stderr,ci95_low,ci95_high,unit,"
+                       "fixed,identifiable")
+    by_name = {r.split(",")[3]: r.split(",") for r in rows[1:]}
+    assert set(by_name) == {"k_fin_ratio", "tau", "T", "alpha", "t_onset"}
+    assert float(by_name["k_fin_ratio"][4]) == pytest.approx(truth.k_fin_ratio, rel=0.05)
+    assert by_name["T"][9] == "true" and by_name["T"][8] == "s"

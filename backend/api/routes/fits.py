@@ -1,20 +1,60 @@
-"""Model fits: queue a fit of an experiment's curve, read fit results."""
+"""Model fits: queue a fit of an experiment's curve, read fit results (JSON or CSV)."""
 
 from __future__ import annotations
 
-from fastapi import APIRouter, HTTPException, Response, status
+from typing import Annotated, Literal
+
+from fastapi import APIRouter, HTTPException, Query, Response, status
 from sqlalchemy import select
 
+from backend.api.csv_export import rows_to_csv
 from backend.api.deps import CurrentUser, SessionDep, StaffUser
 from backend.api.routes.experiments import get_or_404
 from backend.api.routes.jobs import job_out
 from backend.api.schemas.common import ResourceId
 from backend.api.schemas.fits import FitOut, FitRequest
 from backend.api.schemas.jobs import JobAccepted
+from backend.crud import experiments as experiments_crud
 from backend.crud import jobs as jobs_crud
-from backend.db.models import FitResult
+from backend.db.models import Experiment, FitResult
+from worker.models import missing_conditions
 
 router = APIRouter(tags=["fits"])
+
+PARAMETER_CSV_COLUMNS = ("name", "value", "stderr", "ci95_low", "ci95_high", "unit", "fixed",
+                         "identifiable")
+
+
+def require_conditions(experiment: Experiment, model: str, x_unit: str, field: str) -> None:
+    """422 at submission when the experiment lacks what the model needs (e.g. the rate)."""
+    lacking = missing_conditions(model, experiments_crud.conditions(experiment), x_unit)
+    if lacking:
+        raise HTTPException(422, {
+            "message": f"model {model} needs {', '.join(lacking)}, which experiment "
+                       f"{experiment.id} does not have", "field": field,
+            "expected": "an experiment whose metadata gives these conditions"})
+
+
+def queue(session: SessionDep, response: Response, *, kind: str, task: str, parameters: dict,
+          owner_id: int, experiment_id: int | None = None) -> JobAccepted:
+    """Store and publish a job; answer 202 with its URL in the body and ``Location``."""
+    job = jobs_crud.submit(session, kind=kind, task_name=task, parameters=parameters,
+                           experiment_id=experiment_id, owner_id=owner_id)
+    url = f"/api/v1/jobs/{job.id}"
+    response.headers["Location"] = url
+    return JobAccepted(job=job_out(session, job), job_url=url)
+
+
+def parameters_csv(parameters: list[dict], extra: dict[str, object] | None = None) -> str:
+    extra = extra or {}
+    header = (*extra, *PARAMETER_CSV_COLUMNS)
+    return rows_to_csv(header, ([*extra.values(), *(p.get(c) for c in PARAMETER_CSV_COLUMNS)]
+                                for p in parameters))
+
+
+def csv_response(text: str, filename: str) -> Response:
+    return Response(text, media_type="text/csv",
+                    headers={"Content-Disposition": f'attachment; filename="{filename}"'})
 
 
 @router.post(
@@ -22,18 +62,15 @@ router = APIRouter(tags=["fits"])
     status_code=status.HTTP_202_ACCEPTED,
     response_model=JobAccepted,
     operation_id="create_fit",
-    responses={503: {"description": "The job queue is unavailable; no job was created"}},
 )
-def create_fit(session: SessionDep, user: StaffUser, experiment_id: ResourceId, request: FitRequest,
-               response: Response) -> JobAccepted:
+def create_fit(session: SessionDep, user: StaffUser, experiment_id: ResourceId,
+               request: FitRequest, response: Response) -> JobAccepted:
     """Queue a fit of a model to the experiment's K/K0 curve; poll the job URL for the result."""
     experiment = get_or_404(session, experiment_id)
-    job = jobs_crud.submit(session, kind="fit", task_name="worker.tasks.run_fit",
-                           parameters=request.model_dump(mode="json"),
-                           experiment_id=experiment.id, owner_id=user.id)
-    url = f"/api/v1/jobs/{job.id}"
-    response.headers["Location"] = url
-    return JobAccepted(job=job_out(session, job), job_url=url)
+    require_conditions(experiment, request.model, request.x_unit, "model")
+    return queue(session, response, kind="fit", task="worker.tasks.run_fit",
+                 parameters=request.model_dump(mode="json"), owner_id=user.id,
+                 experiment_id=experiment.id)
 
 
 @router.get("/experiments/{experiment_id}/fits", response_model=list[FitOut],
@@ -45,9 +82,18 @@ def list_fits(session: SessionDep, _user: CurrentUser, experiment_id: ResourceId
     return [FitOut.model_validate(r) for r in rows]
 
 
-@router.get("/fits/{fit_id}", response_model=FitOut, operation_id="get_fit")
-def get_fit(session: SessionDep, _user: CurrentUser, fit_id: ResourceId) -> FitOut:
+@router.get("/fits/{fit_id}", response_model=FitOut, operation_id="get_fit",
+            responses={200: {"content": {"text/csv": {}},
+                             "description": "JSON report, or its parameter table as CSV"}})
+def get_fit(session: SessionDep, _user: CurrentUser, fit_id: ResourceId,
+            format: Annotated[Literal["json", "csv"], Query()] = "json") -> FitOut | Response:
     fit = session.get(FitResult, fit_id)
     if fit is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"fit {fit_id} not found")
+    if format == "csv":
+        text = parameters_csv(fit.report["parameters"],
+                              {"fit_id": fit.id, "experiment_id": fit.experiment_id,
+                               "model": fit.model})
+        return csv_response(text, f"fit-{fit.id}.csv")
     return FitOut.model_validate(fit)
+

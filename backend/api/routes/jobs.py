@@ -11,17 +11,23 @@ from backend.api.deps import CurrentUser, SessionDep, SettingsDep, StaffUser, ma
 from backend.api.schemas.common import MAX_ID, Page, ResourceId
 from backend.api.schemas.jobs import JobOut
 from backend.crud import jobs as crud
-from backend.db.models import FitResult, Job, JobStatus
+from backend.db.models import FitResult, Job, JobStatus, JointFit, ModelComparison
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
 
 
+# Where each kind of job leaves its result.
+RESULTS = {"fit": (FitResult, "fits"), "comparison": (ModelComparison, "comparisons"),
+           "joint_fit": (JointFit, "joint-fits")}
+
+
 def job_out(session: SessionDep, job: Job) -> JobOut:
     out = JobOut.model_validate(job)
-    if job.kind == "fit" and job.status == JobStatus.succeeded.value:
-        fit_id = session.scalar(select(FitResult.id).where(FitResult.job_id == job.id))
-        if fit_id is not None:
-            out.result_url = f"/api/v1/fits/{fit_id}"
+    if job.kind in RESULTS and job.status == JobStatus.succeeded.value:
+        table, collection = RESULTS[job.kind]
+        result_id = session.scalar(select(table.id).where(table.job_id == job.id))
+        if result_id is not None:
+            out.result_url = f"/api/v1/{collection}/{result_id}"
     return out
 
 
