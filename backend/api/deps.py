@@ -7,7 +7,7 @@ request, so revocation and deactivation take effect at once.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Awaitable, Callable
 from typing import Annotated
 
 from fastapi import Depends, HTTPException, status
@@ -21,8 +21,13 @@ from backend.settings import Settings, get_settings
 
 SESSION_COOKIE = "slimtube_session"
 
+async def _settings() -> Settings:
+    # async: a cached value needs no trip through the thread pool
+    return get_settings()
+
+
 SessionDep = Annotated[Session, Depends(get_session)]
-SettingsDep = Annotated[Settings, Depends(get_settings)]
+SettingsDep = Annotated[Settings, Depends(_settings)]
 
 bearer_scheme = HTTPBearer(
     auto_error=False, scheme_name="PersonalToken",
@@ -56,8 +61,8 @@ def get_current_user(
 CurrentUser = Annotated[User, Depends(get_current_user)]
 
 
-def require_role(minimum: Role) -> Callable[[User], User]:
-    def check(user: CurrentUser) -> User:
+def require_role(minimum: Role) -> Callable[[User], Awaitable[User]]:
+    async def check(user: CurrentUser) -> User:
         if Role(user.role).rank < minimum.rank:
             raise HTTPException(status.HTTP_403_FORBIDDEN,
                                 f"this needs the {minimum.value} role; you are {user.role}")
