@@ -192,13 +192,10 @@ def _comparison_body(ctx: JobContext) -> None:
     request = ComparisonRequest.model_validate(job.parameters)
     ctx.progress(0.05, "loading series")
     curve = Curve(session, job.experiment_id, request.x)
-    rows = []
-    specs = request.specs
-    for i, spec in enumerate(specs):
-        ctx.progress(0.1 + 0.8 * i / len(specs), f"fitting {spec.label or spec.model}")
-        rows.append({"model": spec.model, "label": spec.label or spec.model,
-                     **spec.options(request.T, curve.transit_time)})
-    result = compare_models(rows, curve.x, curve.y, conditions=curve.conditions,
+    specs = [{"model": spec.model, "label": spec.label or spec.model,
+              **spec.options(request.T, curve.transit_time)} for spec in request.specs]
+    ctx.progress(0.1, f"fitting {len(specs)} models to {curve.x.size} points")
+    result = compare_models(specs, curve.x, curve.y, conditions=curve.conditions,
                             **request.common())
     report = result.to_dict()
     report["T_mode"] = request.T
