@@ -1,0 +1,226 @@
+"""Run configuration: the paper's Table 3 as defaults, with the repairs of ``spec/physics.md``.
+
+Repairs: ``rho0 = 1e3`` kg/m3 (the paper prints 1e-3), ``dt = Cr dx / c`` (the paper prints the
+inverse), and ``dt`` is the minimum of the acoustic, viscous (with the deposit viscosity when
+deposition is on) and body-force limits. ``Dc`` defaults to the paper's "1e-7 mm2/s" read
+literally (1e-13 m2/s); it is a user parameter and the Peclet number is reported.
+
+All lengths are in m, times in s, SI units throughout. The flow is driven along +x by ``g``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+GEOMETRIES = ("array", "channel")
+
+
+@dataclass
+class SPHConfig:
+    """Everything a run needs. Defaults reproduce the paper's Table 3 (repaired)."""
+
+    # --- geometry -------------------------------------------------------------------------
+    geometry: str = "array"          # "array": periodic square array of grains; "channel"
+    D: float = 2.0e-4                # grain diameter (array)
+    S: float = 2.5e-4                # grain centre spacing (array)
+    nx: int = 4                      # cells along the flow (array)
+    ny: int = 1                      # cells across the flow (array)
+    channel_width: float = 1.0e-4    # fluid gap between the plates (channel)
+    channel_length: float = 5.0e-5   # periodic length along the flow (channel)
+    dx: float = 4.17e-6              # requested spacing; adjusted so the cell holds whole spacings
+    h_factor: float = 2.5            # kernel support radius h = h_factor * dx
+    wall_depth_factor: float = 1.0   # wall layers fill the grain to this many h below the surface
+    # --- fluid ----------------------------------------------------------------------------
+    rho0: float = 1.0e3
+    mu: float = 1.0e-3
+    Dc: float = 1.0e-13              # floc diffusivity, m2/s ("1e-7 mm2/s")
+    g: float = 1.0e-2                # body-force acceleration along +x
+    c: float = 0.2                   # artificial sound speed
+    Cr: float = 0.3                  # Courant number, dt_acoustic = Cr dx / c
+    dt: float | None = None          # override the time step (must not exceed the limits)
+    delta: float = 0.1               # delta-SPH density diffusion coefficient (the filter)
+    # --- asphaltene -----------------------------------------------------------------------
+    C_in: float = 1.0                # injected floc concentration (any unit; outputs use C/C_in)
+    C_cr_ratio: float = 0.5          # C_cr = C_cr_ratio * C_in
+    V_cr: float = 2.0e-4             # critical speed for deposition
+    capture_factor: float = 1.0      # capture distance = capture_factor * h (<= 1)
+    deposit_viscosity_factor: float = 10.0
+    deposition: bool = True
+    deposition_every: int = 1        # apply the deposition rule every this many steps
+    reentrainment: bool = False
+    V_release: float | None = None   # deposit released when nearby fluid is faster (default 2 V_cr)
+    release_exposure: float = 0.25   # minimum fluid share of a deposit's kernel sum to be released
+    # --- run control ----------------------------------------------------------------------
+    t_end: float = 1.0e-2            # simulated time after the spin-up (injection time)
+    spinup_time: float = 0.0         # flow establishment before injection starts (no C, no deposits)
+    inject: bool = True              # inflow concentration rule on
+    series_every: int = 20           # steps between time-series samples
+    snapshot_times: list[float] = field(default_factory=list)  # injection times (s) for snapshots
+    checkpoint_every: int = 0        # steps between checkpoints (0: none)
+    chunk_steps: int = 50            # steps between progress callbacks / cancellation checks
+    threads: int = 1
+    skin_factor: float = 0.1         # neighbour-list skin = skin_factor * h
+    wall_extrapolation_cap: float = 10.0
+    wall_iterations: int = 3         # Jacobi sweeps of the wall pressure condition per stage
+
+    # ------------------------------------------------------------------------------------
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> "SPHConfig":
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - names)
+        if unknown:
+            raise ValueError(f"unknown configuration keys: {unknown}")
+        cfg = cls(**data)
+        cfg.validate()
+        return cfg
+
+    @classmethod
+    def from_file(cls, path: str | Path) -> "SPHConfig":
+        """Read a TOML or JSON file (a top-level ``[sph]`` table is accepted in TOML)."""
+        path = Path(path)
+        text = path.read_bytes()
+        if path.suffix.lower() == ".json":
+            data = json.loads(text)
+        else:
+            data = tomllib.loads(text.decode("utf-8"))
+        if "sph" in data and isinstance(data["sph"], dict):
+            data = data["sph"]
+        return cls.from_dict(data)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    def validate(self) -> None:
+        if self.geometry not in GEOMETRIES:
+            raise ValueError(f"geometry must be one of {GEOMETRIES}, got {self.geometry!r}")
+        positive = ["dx", "h_factor", "rho0", "mu", "c", "Cr", "C_in", "wall_depth_factor"]
+        if self.geometry == "array":
+            positive += ["D", "S"]
+            if not self.D < self.S:
+                raise ValueError(f"need D < S (grains may not touch), got D={self.D}, S={self.S}")
+            if self.nx < 1 or self.ny < 1:
+                raise ValueError("nx and ny must be >= 1")
+        else:
+            positive += ["channel_width", "channel_length"]
+        for name in positive:
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        if self.Dc < 0:
+            raise ValueError("Dc must be >= 0")
+        if not 0 < self.capture_factor <= 1.0:
+            raise ValueError("capture_factor must be in (0, 1] (the neighbour list reaches h)")
+        if self.deposit_viscosity_factor <= 0 or self.wall_extrapolation_cap <= 0:
+            raise ValueError("deposit_viscosity_factor and wall_extrapolation_cap must be > 0")
+        if self.t_end < 0 or self.spinup_time < 0:
+            raise ValueError("t_end and spinup_time must be >= 0")
+        for name in ("series_every", "chunk_steps", "threads", "deposition_every"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1")
+        if self.checkpoint_every < 0 or self.wall_iterations < 1:
+            raise ValueError("checkpoint_every must be >= 0, wall_iterations >= 1")
+        if not 0 <= self.skin_factor <= 1:
+            raise ValueError("skin_factor must be in [0, 1]")
+        if self.dt is not None and self.dt <= 0:
+            raise ValueError("dt must be > 0")
+
+    # ------------------------------------------------------------------ derived quantities
+    @property
+    def cell_length(self) -> float:
+        """Length the lattice must tile exactly: S (array) or the channel's gap width."""
+        return self.S if self.geometry == "array" else self.channel_width
+
+    @property
+    def dx_effective(self) -> float:
+        """dx adjusted so that S (or the channel gap) holds a whole number of spacings."""
+        n = max(1, round(self.cell_length / self.dx))
+        return self.cell_length / n
+
+    @property
+    def h(self) -> float:
+        return self.h_factor * self.dx_effective
+
+    @property
+    def nu(self) -> float:
+        return self.mu / self.rho0
+
+    def time_step_limits(self) -> dict[str, float]:
+        dx, h = self.dx_effective, self.h
+        nu_max = self.nu * (self.deposit_viscosity_factor if self.deposition else 1.0)
+        nu_max = max(nu_max, self.nu)
+        limits = {
+            "acoustic": self.Cr * dx / self.c,
+            "viscous": 0.125 * h * h / nu_max,
+            "body_force": 0.25 * math.sqrt(h / abs(self.g)) if self.g != 0 else math.inf,
+        }
+        if self.Dc > 0:
+            limits["diffusion"] = 0.125 * h * h / self.Dc
+        return limits
+
+    def time_step(self) -> float:
+        limit = min(self.time_step_limits().values())
+        if self.dt is not None:
+            if self.dt > limit * (1 + 1e-12):
+                raise ValueError(f"dt={self.dt} exceeds the stability limit {limit}")
+            return self.dt
+        return limit
+
+    @property
+    def C_cr(self) -> float:
+        return self.C_cr_ratio * self.C_in
+
+    @property
+    def v_release(self) -> float:
+        return self.V_release if self.V_release is not None else 2.0 * self.V_cr
+
+
+def gebart_square(D: float, S: float) -> float:
+    """Gebart (1992) closed form for the square array, K in m2 (runs ~9 % high at c = 0.5)."""
+    a = D / 2
+    c = math.pi * D * D / (4 * S * S)
+    return a * a * 16 / (9 * math.pi * math.sqrt(2)) * (math.sqrt(math.pi / (4 * c)) - 1) ** 2.5
+
+
+def dimensionless_groups(cfg: SPHConfig, U: float | None = None) -> dict[str, float]:
+    """Re = U D / nu, Pe = U D / Dc, Ma = U / c and V_cr / U, with U the Darcy velocity.
+
+    Without a measured U the estimate from Gebart's permeability, U = K g / nu, is used.
+    """
+    length = cfg.D if cfg.geometry == "array" else cfg.channel_width
+    if U is None:
+        if cfg.geometry == "array":
+            U = gebart_square(cfg.D, cfg.S) * cfg.g / cfg.nu
+        else:
+            H = cfg.channel_width
+            U = cfg.g * H * H / (12 * cfg.nu)
+    U = abs(U)
+    return {
+        "U": U,
+        "Re": U * length / cfg.nu,
+        "Pe": U * length / cfg.Dc if cfg.Dc > 0 else math.inf,
+        "Ma": U / cfg.c,
+        "V_cr_over_U": cfg.V_cr / U if U > 0 else math.inf,
+        "cell_Reynolds": cfg.c * cfg.dx_effective / cfg.nu,
+    }
+
+
+def warnings_for(groups: dict[str, float], max_density_error: float | None = None,
+                 max_mach: float | None = None) -> list[str]:
+    """The spec's warnings: weak compressibility fails for Ma > 0.1 or density error > 1 %."""
+    out = []
+    ma = max_mach if max_mach is not None else groups["Ma"]
+    if ma > 0.1:
+        out.append(f"Mach number {ma:.3g} > 0.1: weakly compressible assumption fails; raise c")
+    if max_density_error is not None and max_density_error > 0.01:
+        out.append(f"density variation {max_density_error:.3g} > 1 %: raise c")
+    if groups["Re"] > 1.0:
+        out.append(f"Reynolds number {groups['Re']:.3g} > 1: not Stokes flow")
+    if groups["cell_Reynolds"] > 10:
+        out.append(f"cell Reynolds number c dx / nu = {groups['cell_Reynolds']:.3g} > 10: "
+                   "acoustic modes weakly damped, the filter carries stability")
+    return out

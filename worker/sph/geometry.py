@@ -1,0 +1,134 @@
+"""Particle geometry: the periodic square array of grains, or a plane channel (for Poiseuille).
+
+Fluid particles sit on a square lattice ``((i + 1/2) dx, (j + 1/2) dx)`` in the pore space;
+wall particles on the same lattice fill the solid to ``wall_depth_factor * h`` below its
+surface (deeper solid is left empty: no fluid particle can see it). ``dx`` is adjusted so
+that a cell (``S``, or the channel gap) holds a whole number of spacings.
+
+Signed distance ``sd`` to the solid surface (> 0 in the pore) is analytic for both
+geometries; the solver uses it for the no-slip extrapolation into the walls.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from worker.sph.config import SPHConfig
+from worker.sph.kernel import KIND_FLUID, KIND_WALL
+
+GEOM_ARRAY = 0
+GEOM_CHANNEL = 1
+
+
+@njit(cache=True, inline="always")
+def signed_distance(x: float, y: float, gtype: int, gp: np.ndarray) -> float:
+    """Distance to the nearest solid surface, > 0 in the pore space, < 0 inside the solid."""
+    if gtype == GEOM_ARRAY:
+        S = gp[0]
+        R = gp[1]
+        cx = (math.floor(x / S) + 0.5) * S
+        cy = (math.floor(y / S) + 0.5) * S
+        return math.sqrt((x - cx) ** 2 + (y - cy) ** 2) - R
+    H = gp[0]
+    Ly = gp[1]
+    yy = y - math.floor(y / Ly) * Ly
+    if yy < H:
+        return min(yy, H - yy)
+    return -min(yy - H, Ly - yy)
+
+
+@njit(cache=True, inline="always")
+def surface_normal(x: float, y: float, gtype: int, gp: np.ndarray) -> tuple[float, float]:
+    """Unit gradient of the signed distance: the outward normal of the solid (into the pore)."""
+    if gtype == GEOM_ARRAY:
+        S = gp[0]
+        cx = (math.floor(x / S) + 0.5) * S
+        cy = (math.floor(y / S) + 0.5) * S
+        dx = x - cx
+        dy = y - cy
+        r = math.sqrt(dx * dx + dy * dy)
+        if r == 0.0:
+            return 1.0, 0.0
+        return dx / r, dy / r
+    H = gp[0]
+    Ly = gp[1]
+    yy = y - math.floor(y / Ly) * Ly
+    if yy < H:
+        return (0.0, 1.0) if yy < H - yy else (0.0, -1.0)
+    return (0.0, -1.0) if yy - H < Ly - yy else (0.0, 1.0)
+
+
+@dataclass
+class Geometry:
+    """Initial particles and the numbers that describe them."""
+
+    x: np.ndarray
+    y: np.ndarray
+    kind: np.ndarray
+    Lx: float
+    Ly: float
+    dx: float
+    h: float
+    gtype: int
+    gparams: np.ndarray
+    porosity_geometric: float
+    n_fluid: int
+    n_wall: int
+
+    @property
+    def n_total(self) -> int:
+        return int(self.x.size)
+
+    @property
+    def porosity_discrete(self) -> float:
+        return self.n_fluid * self.dx * self.dx / (self.Lx * self.Ly)
+
+    def summary(self) -> dict[str, float | int]:
+        return {
+            "n_fluid": self.n_fluid, "n_wall": self.n_wall, "n_total": self.n_total,
+            "Lx": self.Lx, "Ly": self.Ly, "dx": self.dx, "h": self.h,
+            "porosity_geometric": self.porosity_geometric,
+            "porosity_discrete": self.porosity_discrete,
+        }
+
+
+def build_geometry(cfg: SPHConfig) -> Geometry:
+    """Lay the lattice, classify sites as fluid / wall / empty and return the particles."""
+    cfg.validate()
+    dx = cfg.dx_effective
+    h = cfg.h
+    depth = cfg.wall_depth_factor * h
+    if cfg.geometry == "array":
+        n_cell = round(cfg.S / dx)
+        Nx, Ny = cfg.nx * n_cell, cfg.ny * n_cell
+        Lx, Ly = cfg.nx * cfg.S, cfg.ny * cfg.S
+        gtype = GEOM_ARRAY
+        gp = np.array([cfg.S, cfg.D / 2.0])
+        phi = 1.0 - math.pi * cfg.D ** 2 / (4.0 * cfg.S ** 2)
+    else:
+        H = cfg.channel_width
+        n_solid = math.ceil((2.0 * depth + h) / dx - 1e-9)
+        Ny = round(H / dx) + n_solid
+        Nx = max(1, round(cfg.channel_length / dx))
+        Lx, Ly = Nx * dx, Ny * dx
+        gtype = GEOM_CHANNEL
+        gp = np.array([H, Ly])
+        phi = H / Ly
+    if min(Lx, Ly) < 3.0 * h * (1.0 + cfg.skin_factor):
+        raise ValueError(f"domain {Lx:.3g} x {Ly:.3g} m is smaller than 3 kernel supports "
+                         f"({3 * h:.3g} m): refine dx or enlarge the domain")
+    ii, jj = np.meshgrid(np.arange(Nx), np.arange(Ny), indexing="xy")
+    xs = ((ii + 0.5) * dx).ravel()
+    ys = ((jj + 0.5) * dx).ravel()
+    sd = np.array([signed_distance(a, b, gtype, gp) for a, b in zip(xs, ys)])
+    fluid = sd > 0.0
+    wall = (~fluid) & (sd > -depth)
+    keep = fluid | wall
+    kind = np.where(fluid, KIND_FLUID, KIND_WALL).astype(np.int8)[keep]
+    return Geometry(x=xs[keep].copy(), y=ys[keep].copy(), kind=kind, Lx=Lx, Ly=Ly, dx=dx, h=h,
+                    gtype=gtype, gparams=gp, porosity_geometric=phi,
+                    n_fluid=int(fluid.sum()), n_wall=int(wall.sum()))

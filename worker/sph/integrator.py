@@ -1,0 +1,261 @@
+"""Particle state and the explicit second-order time step (midpoint predictor-corrector).
+
+One step of length ``dt`` from state ``n``::
+
+    D_n        = rates(x_n, v_n, rho_n, C_n)                   (wall pass + fluid pass)
+    (.)_{n+1/2} = (.)_n + dt/2 D_n                              (predictor, positions with v_n)
+    D_{n+1/2}  = rates(state_{n+1/2})
+    v, rho, C  += dt D_{n+1/2};   x_{n+1} = x_n + dt v_{n+1/2}  (corrector)
+
+then periodic wrapping with the inflow concentration rule (a fluid particle that leaves
+through the outflow face re-enters carrying ``C_in``), then the deposition and
+re-entrainment rules. Every kernel writes per-particle outputs only, so the result is the
+same for any number of threads; the neighbour list keeps neighbours in index order, so it
+does not matter when the list was rebuilt: a restart from a checkpoint continues bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+
+from worker.sph.config import SPHConfig
+from worker.sph.deposition import deposition_candidates, release_candidates
+from worker.sph.geometry import Geometry, signed_distance, surface_normal
+from worker.sph.kernel import KIND_DEPOSIT, KIND_FLUID
+from worker.sph.neighbours import NeighbourList, min_image
+from worker.sph.operators import fluid_rates
+from worker.sph.walls import fluid_normals, wall_prepare, wall_pressure_sweep
+
+STATE_ARRAYS = ("x", "y", "vx", "vy", "rho", "C", "P", "kind", "mass", "nsx", "nsy")
+
+
+@dataclass
+class State:
+    """Everything that evolves; with the config it determines the rest of the run."""
+
+    x: np.ndarray
+    y: np.ndarray
+    vx: np.ndarray
+    vy: np.ndarray
+    rho: np.ndarray
+    C: np.ndarray
+    P: np.ndarray
+    kind: np.ndarray
+    mass: np.ndarray
+    nsx: np.ndarray          # stored solid normals (fallback of (10))
+    nsy: np.ndarray
+    step: int = 0
+
+    @classmethod
+    def initial(cls, cfg: SPHConfig, geom: Geometry) -> "State":
+        n = geom.n_total
+        nsx = np.zeros(n)
+        nsy = np.zeros(n)
+        for i in range(n):
+            nsx[i], nsy[i] = surface_normal(geom.x[i], geom.y[i], geom.gtype, geom.gparams)
+        return cls(x=geom.x.copy(), y=geom.y.copy(), vx=np.zeros(n), vy=np.zeros(n),
+                   rho=np.full(n, cfg.rho0), C=np.zeros(n), P=np.zeros(n),
+                   kind=geom.kind.copy(), mass=np.full(n, cfg.rho0 * geom.dx * geom.dx),
+                   nsx=nsx, nsy=nsy)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {k: getattr(self, k) for k in STATE_ARRAYS}
+
+
+@njit(cache=True, parallel=True)
+def _prepare(x, y, rho, kind, mass, P, rho0, c2, gtype, gp, vol, sd):
+    n = x.size
+    for i in prange(n):
+        sd[i] = signed_distance(x[i], y[i], gtype, gp)
+        if kind[i] == KIND_FLUID:
+            vol[i] = mass[i] / rho[i]
+            P[i] = c2 * (rho[i] - rho0)
+        else:
+            vol[i] = mass[i] / rho0
+
+
+@njit(cache=True, inline="always")
+def _wrap(v, L):
+    if v >= L:
+        v -= L
+        if v >= L:
+            v = v - math.floor(v / L) * L
+    elif v < 0.0:
+        v += L
+        if v < 0.0 or v >= L:
+            v = v - math.floor(v / L) * L
+    return v
+
+
+@njit(cache=True, parallel=True)
+def _predict(x, y, vx, vy, rho, C, kind, ax, ay, drho, dC, hdt, Lx, Ly,
+             xh, yh, vxh, vyh, rhoh, Ch):
+    n = x.size
+    for i in prange(n):
+        if kind[i] == KIND_FLUID:
+            xh[i] = _wrap(x[i] + hdt * vx[i], Lx)
+            yh[i] = _wrap(y[i] + hdt * vy[i], Ly)
+            vxh[i] = vx[i] + hdt * ax[i]
+            vyh[i] = vy[i] + hdt * ay[i]
+            rhoh[i] = rho[i] + hdt * drho[i]
+            Ch[i] = C[i] + hdt * dC[i]
+        else:
+            xh[i] = x[i]
+            yh[i] = y[i]
+            vxh[i] = 0.0
+            vyh[i] = 0.0
+            rhoh[i] = rho[i]
+            Ch[i] = C[i]
+
+
+@njit(cache=True, parallel=True)
+def _correct(x, y, vx, vy, rho, C, P, kind, vxh, vyh, ax, ay, drho, dC, dt, Lx, Ly,
+             gx, inject, C_in, rho0, c2):
+    n = x.size
+    inv_c2 = 1.0 / c2
+    for i in prange(n):
+        if kind[i] != KIND_FLUID:
+            rho[i] = rho0 + P[i] * inv_c2
+            continue
+        xn = x[i] + dt * vxh[i]
+        yn = y[i] + dt * vyh[i]
+        crossed = (gx >= 0.0 and xn >= Lx) or (gx < 0.0 and xn < 0.0)
+        x[i] = _wrap(xn, Lx)
+        y[i] = _wrap(yn, Ly)
+        vx[i] += dt * ax[i]
+        vy[i] += dt * ay[i]
+        rho[i] += dt * drho[i]
+        if inject and crossed:
+            C[i] = C_in
+        else:
+            C[i] += dt * dC[i]
+        P[i] = c2 * (rho[i] - rho0)
+
+
+@njit(cache=True, parallel=True)
+def nearest_solid(x, y, kind, C, C_cr, ptr, idx, Lx, Ly, h, dmin):
+    """Distance to the nearest wall/deposit within ``h`` for fluid particles with C > C_cr."""
+    n = x.size
+    for i in prange(n):
+        d2 = np.inf
+        if kind[i] == KIND_FLUID and C[i] > C_cr:
+            for k in range(ptr[i], ptr[i + 1]):
+                j = idx[k]
+                if kind[j] == KIND_FLUID:
+                    continue
+                rx = min_image(x[i] - x[j], Lx)
+                ry = min_image(y[i] - y[j], Ly)
+                r2 = rx * rx + ry * ry
+                if r2 < d2:
+                    d2 = r2
+        dmin[i] = math.sqrt(d2)
+
+
+class Solver:
+    """Holds the state, scratch arrays and neighbour list; :meth:`step` advances by ``dt``."""
+
+    def __init__(self, cfg: SPHConfig, geom: Geometry, state: State) -> None:
+        self.cfg, self.geom, self.state = cfg, geom, state
+        self.dt = cfg.time_step()
+        self.h = geom.h
+        self.Lx, self.Ly = geom.Lx, geom.Ly
+        self.c2 = cfg.c * cfg.c
+        n = geom.n_total
+        z = lambda: np.zeros(n)  # noqa: E731
+        self.vol, self.sd = z(), z()
+        self.ax, self.ay, self.drho, self.dC, self.dmin = z(), z(), z(), z(), z()
+        self.xh, self.yh, self.vxh, self.vyh, self.rhoh, self.Ch = z(), z(), z(), z(), z(), z()
+        self.vwx, self.vwy, self.base, self.den = z(), z(), z(), z()
+        self.fluid_share, self.vbx, self.vby, self.Ptmp = z(), z(), z(), z()
+        self.flag = np.zeros(n, np.bool_)
+        self.nlist = NeighbourList(self.Lx, self.Ly, self.h, cfg.skin_factor * self.h)
+        self.nlist.build(state.x, state.y)
+        self.n_spinup_steps = int(math.ceil(cfg.spinup_time / self.dt - 1e-9))
+        self.n_steps = self.n_spinup_steps + int(math.ceil(cfg.t_end / self.dt - 1e-9))
+        self.deposits_made = 0
+        self.deposits_released = 0
+
+    # ------------------------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        return self.state.step * self.dt
+
+    @property
+    def injection_time(self) -> float:
+        """Time since injection started (negative during the spin-up)."""
+        return (self.state.step - self.n_spinup_steps) * self.dt
+
+    @property
+    def injecting(self) -> bool:
+        return self.cfg.inject and self.state.step >= self.n_spinup_steps
+
+    def rates(self, x, y, vx, vy, rho, C) -> None:
+        """Wall pass (extrapolation, Neumann sweeps) then the fluid pass, into self.ax..dC."""
+        cfg, s = self.cfg, self.state
+        g = self.geom
+        ptr, idx = self.nlist.ptr, self.nlist.idx
+        _prepare(x, y, rho, s.kind, s.mass, s.P, cfg.rho0, self.c2, g.gtype, g.gparams,
+                 self.vol, self.sd)
+        wall_prepare(x, y, vx, vy, self.vol, s.kind, self.sd, ptr, idx, self.Lx, self.Ly,
+                     self.h, g.dx, cfg.wall_extrapolation_cap, cfg.rho0, cfg.g, 0.0,
+                     s.nsx, s.nsy, self.vwx, self.vwy, self.base, self.den,
+                     self.fluid_share, self.vbx, self.vby)
+        P, Pt = s.P, self.Ptmp
+        for _ in range(cfg.wall_iterations):
+            wall_pressure_sweep(x, y, P, Pt, self.vol, s.kind, ptr, idx, self.Lx, self.Ly,
+                                self.h, self.base, self.den)
+            P, Pt = Pt, P
+        if P is not s.P:
+            s.P[:] = P
+        fluid_rates(x, y, vx, vy, rho, C, s.P, self.vol, s.kind, self.vwx, self.vwy,
+                    ptr, idx, self.Lx, self.Ly, self.h, cfg.c, cfg.mu,
+                    cfg.deposit_viscosity_factor, cfg.Dc, cfg.g, 0.0, cfg.delta,
+                    self.ax, self.ay, self.drho, self.dC, self.dmin)
+
+    def step(self) -> None:
+        cfg, s = self.cfg, self.state
+        dt = self.dt
+        inject = self.injecting
+        self.rates(s.x, s.y, s.vx, s.vy, s.rho, s.C)
+        _predict(s.x, s.y, s.vx, s.vy, s.rho, s.C, s.kind, self.ax, self.ay, self.drho,
+                 self.dC, 0.5 * dt, self.Lx, self.Ly, self.xh, self.yh, self.vxh, self.vyh,
+                 self.rhoh, self.Ch)
+        self.nlist.update(self.xh, self.yh)
+        self.rates(self.xh, self.yh, self.vxh, self.vyh, self.rhoh, self.Ch)
+        _correct(s.x, s.y, s.vx, s.vy, s.rho, s.C, s.P, s.kind, self.vxh, self.vyh,
+                 self.ax, self.ay, self.drho, self.dC, dt, self.Lx, self.Ly, cfg.g,
+                 inject, cfg.C_in, cfg.rho0, self.c2)
+        self.nlist.update(s.x, s.y)
+        s.step += 1
+        if cfg.deposition and inject and s.step % cfg.deposition_every == 0:
+            self._deposit()
+
+    def _deposit(self) -> None:
+        cfg, s = self.cfg, self.state
+        ptr, idx = self.nlist.ptr, self.nlist.idx
+        if cfg.reentrainment:
+            # from the last wall pass (corrector stage), before this step's new deposits
+            release_candidates(s.kind, self.fluid_share, self.vbx, self.vby,
+                               cfg.release_exposure, cfg.v_release, self.flag)
+            rel = np.flatnonzero(self.flag)
+            if rel.size:
+                s.kind[rel] = KIND_FLUID
+                s.vx[rel] = self.vbx[rel]
+                s.vy[rel] = self.vby[rel]
+                self.deposits_released += int(rel.size)
+        nearest_solid(s.x, s.y, s.kind, s.C, cfg.C_cr, ptr, idx, self.Lx, self.Ly,
+                      cfg.capture_factor * self.h, self.dmin)
+        deposition_candidates(s.kind, s.vx, s.vy, s.C, self.dmin, cfg.C_cr, cfg.V_cr,
+                              cfg.capture_factor * self.h, self.flag)
+        new = np.flatnonzero(self.flag)
+        if new.size:
+            s.kind[new] = KIND_DEPOSIT
+            s.vx[new] = 0.0
+            s.vy[new] = 0.0
+            fluid_normals(s.x, s.y, self.vol, s.kind, ptr, idx, self.Lx, self.Ly, self.h,
+                          s.nsx, s.nsy, self.flag)
+            self.deposits_made += int(new.size)

@@ -1,0 +1,157 @@
+"""Cell-linked Verlet neighbour list with a skin, periodic images by index arithmetic.
+
+Particles are binned into square cells of side >= ``h + skin`` by a counting sort; each
+particle's candidates come from its 3 x 3 block of cells, the cell indices wrapped modulo the
+cell counts and the separation taken as the minimum image (no copies of the domain). The list
+(CSR: ``ptr``, ``idx``) holds every pair closer than ``h + skin`` and is rebuilt when a
+particle has moved more than ``skin / 2`` since the last build: O(N) per build.
+
+Each particle's neighbours are stored in ascending index order, so every sum over
+neighbours runs in the same order whenever the list was built: results do not depend on the
+rebuild schedule, which makes restarts bit-for-bit.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+
+@njit(cache=True, inline="always")
+def min_image(d: float, L: float) -> float:
+    if d > 0.5 * L:
+        return d - L
+    if d < -0.5 * L:
+        return d + L
+    return d
+
+
+@njit(cache=True)
+def _bin(x, y, Lx, Ly, ncx, ncy):
+    n = x.size
+    cell = np.empty(n, np.int64)
+    for i in range(n):
+        cx = int(x[i] / Lx * ncx)
+        cy = int(y[i] / Ly * ncy)
+        cx = min(max(cx, 0), ncx - 1)
+        cy = min(max(cy, 0), ncy - 1)
+        cell[i] = cx + ncx * cy
+    counts = np.zeros(ncx * ncy + 1, np.int64)
+    for i in range(n):
+        counts[cell[i] + 1] += 1
+    for c in range(ncx * ncy):
+        counts[c + 1] += counts[c]
+    order = np.empty(n, np.int64)
+    fill = counts[:-1].copy()
+    for i in range(n):
+        c = cell[i]
+        order[fill[c]] = i
+        fill[c] += 1
+    return cell, counts, order
+
+
+@njit(cache=True, parallel=True)
+def _count(x, y, Lx, Ly, ncx, ncy, cell, start, order, rc2, nn):
+    n = x.size
+    for i in prange(n):
+        cx = cell[i] % ncx
+        cy = cell[i] // ncx
+        k = 0
+        for oy in range(-1, 2):
+            yy = (cy + oy) % ncy
+            for ox in range(-1, 2):
+                xx = (cx + ox) % ncx
+                c = xx + ncx * yy
+                for p in range(start[c], start[c + 1]):
+                    j = order[p]
+                    if j == i:
+                        continue
+                    dx = min_image(x[i] - x[j], Lx)
+                    dy = min_image(y[i] - y[j], Ly)
+                    if dx * dx + dy * dy < rc2:
+                        k += 1
+        nn[i] = k
+
+
+@njit(cache=True, parallel=True)
+def _fill(x, y, Lx, Ly, ncx, ncy, cell, start, order, rc2, ptr, idx):
+    n = x.size
+    for i in prange(n):
+        cx = cell[i] % ncx
+        cy = cell[i] // ncx
+        k = ptr[i]
+        for oy in range(-1, 2):
+            yy = (cy + oy) % ncy
+            for ox in range(-1, 2):
+                xx = (cx + ox) % ncx
+                c = xx + ncx * yy
+                for p in range(start[c], start[c + 1]):
+                    j = order[p]
+                    if j == i:
+                        continue
+                    dx = min_image(x[i] - x[j], Lx)
+                    dy = min_image(y[i] - y[j], Ly)
+                    if dx * dx + dy * dy < rc2:
+                        idx[k] = j
+                        k += 1
+        # insertion sort of the row: canonical (ascending) order
+        a = ptr[i]
+        b = ptr[i + 1]
+        for s in range(a + 1, b):
+            v = idx[s]
+            t = s - 1
+            while t >= a and idx[t] > v:
+                idx[t + 1] = idx[t]
+                t -= 1
+            idx[t + 1] = v
+
+
+@njit(cache=True, parallel=True)
+def max_displacement2(x, y, xr, yr, Lx, Ly) -> float:
+    n = x.size
+    d2 = np.empty(n)
+    for i in prange(n):
+        dx = min_image(x[i] - xr[i], Lx)
+        dy = min_image(y[i] - yr[i], Ly)
+        d2[i] = dx * dx + dy * dy
+    return d2.max() if n > 0 else 0.0
+
+
+class NeighbourList:
+    """Verlet list over all particles; call :meth:`update` after every position change."""
+
+    def __init__(self, Lx: float, Ly: float, h: float, skin: float) -> None:
+        self.Lx, self.Ly, self.h, self.skin = Lx, Ly, h, skin
+        rc = h + skin
+        self.ncx = int(math.floor(Lx / rc))
+        self.ncy = int(math.floor(Ly / rc))
+        if self.ncx < 3 or self.ncy < 3:
+            raise ValueError("domain must span at least 3 cells of size h + skin each way")
+        self.rc2 = rc * rc
+        self.ptr = np.zeros(1, np.int64)
+        self.idx = np.zeros(0, np.int32)
+        self.xr = np.zeros(0)
+        self.yr = np.zeros(0)
+        self.builds = 0
+
+    def build(self, x: np.ndarray, y: np.ndarray) -> None:
+        cell, start, order = _bin(x, y, self.Lx, self.Ly, self.ncx, self.ncy)
+        nn = np.empty(x.size, np.int64)
+        _count(x, y, self.Lx, self.Ly, self.ncx, self.ncy, cell, start, order, self.rc2, nn)
+        ptr = np.zeros(x.size + 1, np.int64)
+        np.cumsum(nn, out=ptr[1:])
+        idx = np.empty(int(ptr[-1]), np.int32)
+        _fill(x, y, self.Lx, self.Ly, self.ncx, self.ncy, cell, start, order, self.rc2, ptr, idx)
+        self.ptr, self.idx = ptr, idx
+        self.xr, self.yr = x.copy(), y.copy()
+        self.builds += 1
+
+    def update(self, x: np.ndarray, y: np.ndarray) -> bool:
+        """Rebuild if any particle moved more than skin/2 since the last build; True if rebuilt."""
+        if self.xr.size != x.size or self.skin == 0.0 or \
+                max_displacement2(x, y, self.xr, self.yr, self.Lx, self.Ly) > (0.5 * self.skin) ** 2:
+            self.build(x, y)
+            return True
+        return False

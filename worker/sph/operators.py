@@ -1,0 +1,289 @@
+"""The fluid rates of change in one fused neighbour pass: equations (1)-(3) with (5)-(8).
+
+For a fluid particle ``i`` with neighbours ``j`` (``r = r_i - r_j``, ``F = W'(r)/r`` so that
+``grad_i W = F r``, ``w_j`` the particle volume) a single loop accumulates
+
+* ``M = sum w F r r``                    -> renormalisation ``L = -M^-1`` (the paper's B, (6))
+* ``P = sum w F r r r / r^2``, ``Q = sum w F r r r``, ``T = sum w F r r r r / r^2``
+                                          -> ``Bhat`` from the 3 x 3 system (8)
+* ``G_u = sum w F (u_j - u_i) r``        -> ``<grad u> = L G_u``                        (5)
+* ``S_u = sum 2 w F (u_i - u_j) r r / r^2``
+                                          -> ``<lap u> = Bhat : (S_u - 2 P . <grad u>)``  (7)
+
+The last line is Fatehi and Manzari's consistent Laplacian (7) rearranged: the term
+``e . <grad u>_i`` inside their sum is pulled out as the third-order moment ``P``, so gradient
+and Laplacian need one pass, not two. Both operators are exact for linear (gradient) and
+quadratic (Laplacian) fields on any particle set whose moment matrices are invertible
+(tests: ``tests/unit/sph/test_operators.py``).
+
+Boundary values seen by a fluid particle:
+
+* wall neighbours carry the extrapolated (antisymmetric) velocity of :mod:`walls`, so the
+  no-slip condition sits on the grain surface; their pressure comes from the Neumann
+  condition (9); their concentration is the fluid particle's own (no flux into the solid);
+* deposit neighbours carry zero velocity and a pair viscosity ``(1 + k) mu / 2`` (``k`` the
+  deposit viscosity factor), and no flux of ``C``.
+
+The numerical filter is the delta-SPH density diffusion of Molteni and Colagrossi (2009),
+``delta h c sum_j 2 (rho_j - rho_i) (r_ji . grad W) / r^2 w_j`` over fluid neighbours only.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from worker.sph.kernel import KIND_DEPOSIT, KIND_FLUID, KIND_WALL, wendland_f, wendland_w
+from worker.sph.neighbours import min_image
+
+
+@njit(cache=True, inline="always")
+def _solve3(a11, a12, a13, a21, a22, a23, a31, a32, a33, b1, b2, b3):
+    det = (a11 * (a22 * a33 - a23 * a32) - a12 * (a21 * a33 - a23 * a31)
+           + a13 * (a21 * a32 - a22 * a31))
+    if det == 0.0:
+        return 0.0, 0.0, 0.0, False
+    x1 = (b1 * (a22 * a33 - a23 * a32) - a12 * (b2 * a33 - a23 * b3)
+          + a13 * (b2 * a32 - a22 * b3)) / det
+    x2 = (a11 * (b2 * a33 - a23 * b3) - b1 * (a21 * a33 - a23 * a31)
+          + a13 * (a21 * b3 - b2 * a31)) / det
+    x3 = (a11 * (a22 * b3 - b2 * a32) - a12 * (a21 * b3 - b2 * a31)
+          + b1 * (a21 * a32 - a22 * a31)) / det
+    return x1, x2, x3, True
+
+
+@njit(cache=True, parallel=True)
+def fluid_rates(x, y, vx, vy, rho, C, P, vol, kind, vwx, vwy, ptr, idx,
+                Lx, Ly, h, c, mu, k_dep, Dc, gx, gy, delta,
+                ax, ay, drho, dC, dmin):
+    """Write ``dv/dt``, ``drho/dt``, ``dC/dt`` of every fluid particle (zero for solids).
+
+    ``dmin`` receives each fluid particle's distance to its nearest wall or deposit particle
+    (``inf`` when none is within ``h``), for the deposition rule.
+    """
+    n = x.size
+    h2 = h * h
+    mu_dep_rel = 0.5 * (1.0 + k_dep)
+    for i in prange(n):
+        if kind[i] != KIND_FLUID:
+            ax[i] = 0.0
+            ay[i] = 0.0
+            drho[i] = 0.0
+            dC[i] = 0.0
+            dmin[i] = np.inf
+            continue
+        xi = x[i]
+        yi = y[i]
+        vxi = vx[i]
+        vyi = vy[i]
+        Pi = P[i]
+        Ci = C[i]
+        rhoi = rho[i]
+        m11 = 0.0
+        m12 = 0.0
+        m22 = 0.0
+        p111 = 0.0
+        p112 = 0.0
+        p122 = 0.0
+        p222 = 0.0
+        q111 = 0.0
+        q112 = 0.0
+        q122 = 0.0
+        q222 = 0.0
+        t1111 = 0.0
+        t1112 = 0.0
+        t1122 = 0.0
+        t1222 = 0.0
+        t2222 = 0.0
+        gvx1 = 0.0
+        gvx2 = 0.0
+        gvy1 = 0.0
+        gvy2 = 0.0
+        gp1 = 0.0
+        gp2 = 0.0
+        gc1 = 0.0
+        gc2 = 0.0
+        sx11 = 0.0
+        sx12 = 0.0
+        sx22 = 0.0
+        sy11 = 0.0
+        sy12 = 0.0
+        sy22 = 0.0
+        sc11 = 0.0
+        sc12 = 0.0
+        sc22 = 0.0
+        d111 = 0.0
+        d112 = 0.0
+        d122 = 0.0
+        d222 = 0.0
+        dd = 0.0
+        dm2 = np.inf
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            rx = min_image(xi - x[j], Lx)
+            ry = min_image(yi - y[j], Ly)
+            r2 = rx * rx + ry * ry
+            if r2 >= h2:
+                continue
+            r = math.sqrt(r2)
+            s = vol[j] * wendland_f(r, h)
+            s2 = s / r2
+            kj = kind[j]
+            if kj == KIND_FLUID:
+                uxj = vx[j]
+                uyj = vy[j]
+                Cj = C[j]
+                dd += s * (rho[j] - rhoi)
+            elif kj == KIND_WALL:
+                uxj = vwx[j]
+                uyj = vwy[j]
+                Cj = Ci
+                if r2 < dm2:
+                    dm2 = r2
+            else:
+                uxj = 0.0
+                uyj = 0.0
+                Cj = Ci
+                if r2 < dm2:
+                    dm2 = r2
+            xx = rx * rx
+            xy = rx * ry
+            yy = ry * ry
+            m11 += s * xx
+            m12 += s * xy
+            m22 += s * yy
+            a = s2 * xx
+            b = s2 * xy
+            e = s2 * yy
+            p111 += a * rx
+            p112 += a * ry
+            p122 += e * rx
+            p222 += e * ry
+            sxx = s * xx
+            syy = s * yy
+            q111 += sxx * rx
+            q112 += sxx * ry
+            q122 += syy * rx
+            q222 += syy * ry
+            t1111 += a * xx
+            t1112 += a * xy
+            t1122 += a * yy
+            t1222 += e * xy
+            t2222 += e * yy
+            du = uxj - vxi
+            dv = uyj - vyi
+            dp = P[j] - Pi
+            dc = Cj - Ci
+            gvx1 += s * du * rx
+            gvx2 += s * du * ry
+            gvy1 += s * dv * rx
+            gvy2 += s * dv * ry
+            gp1 += s * dp * rx
+            gp2 += s * dp * ry
+            gc1 += s * dc * rx
+            gc2 += s * dc * ry
+            if kj == KIND_DEPOSIT:
+                fv = -2.0 * mu_dep_rel
+                d111 += a * rx
+                d112 += a * ry
+                d122 += e * rx
+                d222 += e * ry
+            else:
+                fv = -2.0
+            sx11 += fv * du * a
+            sx12 += fv * du * b
+            sx22 += fv * du * e
+            sy11 += fv * dv * a
+            sy12 += fv * dv * b
+            sy22 += fv * dv * e
+            sc11 -= 2.0 * dc * a
+            sc12 -= 2.0 * dc * b
+            sc22 -= 2.0 * dc * e
+        dmin[i] = math.sqrt(dm2)
+        det = m11 * m22 - m12 * m12
+        if not det > 0.0:
+            # too few neighbours for the renormalisation: body force only
+            ax[i] = gx
+            ay[i] = gy
+            drho[i] = 0.0
+            dC[i] = 0.0
+            continue
+        L11 = -m22 / det
+        L12 = m12 / det
+        L22 = -m11 / det
+        # gradients (5)
+        dvx1 = L11 * gvx1 + L12 * gvx2
+        dvx2 = L12 * gvx1 + L22 * gvx2
+        dvy1 = L11 * gvy1 + L12 * gvy2
+        dvy2 = L12 * gvy1 + L22 * gvy2
+        dp1 = L11 * gp1 + L12 * gp2
+        dp2 = L12 * gp1 + L22 * gp2
+        dc1 = L11 * gc1 + L12 * gc2
+        dc2 = L12 * gc1 + L22 * gc2
+        # Bhat from (8): sum_ab Bhat_ab A_abcd = -delta_cd, A = T + P L Q
+        pl111 = p111 * L11 + p112 * L12
+        pl112 = p111 * L12 + p112 * L22
+        pl121 = p112 * L11 + p122 * L12
+        pl122 = p112 * L12 + p122 * L22
+        pl221 = p122 * L11 + p222 * L12
+        pl222 = p122 * L12 + p222 * L22
+        # A[ab][cd], cd in (11, 12, 22); Q_1cd = (q111, q112, q122), Q_2cd = (q112, q122, q222)
+        A1111 = t1111 + pl111 * q111 + pl112 * q112
+        A1112 = t1112 + pl111 * q112 + pl112 * q122
+        A1122 = t1122 + pl111 * q122 + pl112 * q222
+        A1211 = t1112 + pl121 * q111 + pl122 * q112
+        A1212 = t1122 + pl121 * q112 + pl122 * q122
+        A1222 = t1222 + pl121 * q122 + pl122 * q222
+        A2211 = t1122 + pl221 * q111 + pl222 * q112
+        A2212 = t1222 + pl221 * q112 + pl222 * q122
+        A2222 = t2222 + pl221 * q122 + pl222 * q222
+        b11, b12, b22, ok = _solve3(A1111, 2.0 * A1211, A2211,
+                                    A1112, 2.0 * A1212, A2212,
+                                    A1122, 2.0 * A1222, A2222,
+                                    -1.0, 0.0, -1.0)
+        if not ok:
+            ax[i] = gx - dp1 / rhoi
+            ay[i] = gy - dp2 / rhoi
+            drho[i] = -rhoi * (dvx1 + dvy2)
+            dC[i] = 0.0
+            continue
+        # Laplacians (7): Bhat : (S - 2 P . grad)
+        e111 = p111 + (mu_dep_rel - 1.0) * d111
+        e112 = p112 + (mu_dep_rel - 1.0) * d112
+        e122 = p122 + (mu_dep_rel - 1.0) * d122
+        e222 = p222 + (mu_dep_rel - 1.0) * d222
+        lx11 = sx11 - 2.0 * (e111 * dvx1 + e112 * dvx2)
+        lx12 = sx12 - 2.0 * (e112 * dvx1 + e122 * dvx2)
+        lx22 = sx22 - 2.0 * (e122 * dvx1 + e222 * dvx2)
+        ly11 = sy11 - 2.0 * (e111 * dvy1 + e112 * dvy2)
+        ly12 = sy12 - 2.0 * (e112 * dvy1 + e122 * dvy2)
+        ly22 = sy22 - 2.0 * (e122 * dvy1 + e222 * dvy2)
+        lc11 = sc11 - 2.0 * (p111 * dc1 + p112 * dc2)
+        lc12 = sc12 - 2.0 * (p112 * dc1 + p122 * dc2)
+        lc22 = sc22 - 2.0 * (p122 * dc1 + p222 * dc2)
+        lapvx = b11 * lx11 + 2.0 * b12 * lx12 + b22 * lx22
+        lapvy = b11 * ly11 + 2.0 * b12 * ly12 + b22 * ly22
+        lapc = b11 * lc11 + 2.0 * b12 * lc12 + b22 * lc22
+        ax[i] = gx - dp1 / rhoi + mu * lapvx / rhoi
+        ay[i] = gy - dp2 / rhoi + mu * lapvy / rhoi
+        drho[i] = -rhoi * (dvx1 + dvy2) - 2.0 * delta * h * c * dd
+        dC[i] = Dc * lapc
+
+
+@njit(cache=True, parallel=True)
+def shepard_sum(x, y, vol, ptr, idx, Lx, Ly, h, out):
+    """``sum_j w_j W_ij`` including the particle itself (kernel normalisation check)."""
+    n = x.size
+    h2 = h * h
+    for i in prange(n):
+        acc = vol[i] * wendland_w(0.0, h)
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            rx = min_image(x[i] - x[j], Lx)
+            ry = min_image(y[i] - y[j], Ly)
+            r2 = rx * rx + ry * ry
+            if r2 < h2:
+                acc += vol[j] * wendland_w(math.sqrt(r2), h)
+        out[i] = acc

@@ -1,0 +1,175 @@
+"""Wall and deposit particles: no-slip velocity extrapolation, normals (10), pressure from (9).
+
+Velocity. Wall particles never move (velocity zero). For the fluid's viscous and divergence
+operators a grain-wall particle at depth ``d_w`` below the surface carries the antisymmetric
+extrapolation of the nearby fluid velocity,
+
+    v_w = - min(d_w / dbar, cap) * vbar,    vbar = sum_f W w v_f / sum_f W w,
+                                            dbar = sum_f W w sd_f / sum_f W w,
+
+so that a velocity varying linearly with distance from the surface vanishes *on* the surface
+(the Morris 1997 / Adami 2012 idea; with ``v_w = 0`` the no-slip condition would sit half a
+spacing inside the grain and a 20-particle channel would run ~10 % fast). Deposit particles
+have no analytic surface and carry ``v = 0``.
+
+Normal. ``n_i = sum_f w_f grad W_if / |...|`` over fluid neighbours, as (10); where a solid
+particle sees too little fluid for that sum to be meaningful (``|sum| h < 0.05``) the stored
+normal is used (the exact geometric normal for grain walls, the (10) normal at deposition
+time for deposits).
+
+Pressure. The Neumann condition (9), ``grad P . n = rho g . n``, gives each solid particle the
+kernel-weighted extrapolation of its neighbours' pressures
+
+    P_i = sum_j W_ij w_j [P_j + rho0 (g . n_i)(n_i . r_ij)] / sum_j W_ij w_j,
+
+``j`` over all neighbours, fluid and solid, so wall pressures depend on each other and the
+condition is iterated (Jacobi, ``wall_iterations`` sweeps per stage, default 3, the paper's
+count), starting from the previous values. This is the paper's (11) with the kernel-weighted
+average in place of the renormalised-gradient division: with walls filled to the kernel
+depth, a first-layer wall particle has a complete kernel support, ``sum_j w_j B grad W_ij``
+vanishes and (11) divides by nearly zero; the weighted form has positive weights and
+converges for any wall thickness.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from worker.sph.kernel import KIND_FLUID, KIND_WALL, wendland_f, wendland_w
+from worker.sph.neighbours import min_image
+
+
+@njit(cache=True, parallel=True)
+def wall_prepare(x, y, vx, vy, vol, kind, sd, ptr, idx, Lx, Ly, h, dx, cap, rho0,
+                 gx, gy, nstore_x, nstore_y, vwx, vwy, base, den, fluid_share, vbx, vby):
+    """Extrapolated wall velocities and the fluid part of each solid particle's pressure sum.
+
+    Also returns, per solid particle, the fluid share of its kernel sum and the mean fluid
+    velocity around it (used by the re-entrainment rule).
+    """
+    n = x.size
+    h2 = h * h
+    for i in prange(n):
+        if kind[i] == KIND_FLUID:
+            vwx[i] = vx[i]
+            vwy[i] = vy[i]
+            continue
+        sw = 0.0
+        sall = 0.0
+        svx = 0.0
+        svy = 0.0
+        ssd = 0.0
+        nx_ = 0.0
+        ny_ = 0.0
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            if kind[j] != KIND_FLUID:
+                rx = min_image(x[i] - x[j], Lx)
+                ry = min_image(y[i] - y[j], Ly)
+                r2 = rx * rx + ry * ry
+                if r2 < h2:
+                    sall += wendland_w(math.sqrt(r2), h) * vol[j]
+                continue
+            rx = min_image(x[i] - x[j], Lx)
+            ry = min_image(y[i] - y[j], Ly)
+            r2 = rx * rx + ry * ry
+            if r2 >= h2:
+                continue
+            r = math.sqrt(r2)
+            ww = wendland_w(r, h) * vol[j]
+            sall += ww
+            sw += ww
+            svx += ww * vx[j]
+            svy += ww * vy[j]
+            ssd += ww * sd[j]
+            f = wendland_f(r, h) * vol[j]
+            nx_ += f * rx
+            ny_ += f * ry
+        nn = math.sqrt(nx_ * nx_ + ny_ * ny_)
+        if nn * h > 0.05:
+            nx_ /= nn
+            ny_ /= nn
+        else:
+            nx_ = nstore_x[i]
+            ny_ = nstore_y[i]
+        den[i] = sall
+        fluid_share[i] = sw / sall if sall > 0.0 else 0.0
+        if sw > 0.0:
+            vbx[i] = svx / sw
+            vby[i] = svy / sw
+        else:
+            vbx[i] = 0.0
+            vby[i] = 0.0
+        if kind[i] == KIND_WALL and sw > 0.0:
+            dbar = max(ssd / sw, 0.1 * dx)
+            ratio = min(-sd[i] / dbar, cap)
+            vwx[i] = -ratio * svx / sw
+            vwy[i] = -ratio * svy / sw
+        else:
+            vwx[i] = 0.0
+            vwy[i] = 0.0
+        # constant part of the Neumann extrapolation: the normal (g . n) correction
+        gn = gx * nx_ + gy * ny_
+        acc = 0.0
+        if gn != 0.0:
+            for k in range(ptr[i], ptr[i + 1]):
+                j = idx[k]
+                rx = min_image(x[i] - x[j], Lx)
+                ry = min_image(y[i] - y[j], Ly)
+                r2 = rx * rx + ry * ry
+                if r2 < h2:
+                    acc += wendland_w(math.sqrt(r2), h) * vol[j] * (nx_ * rx + ny_ * ry)
+        base[i] = rho0 * gn * acc
+
+
+@njit(cache=True, parallel=True)
+def wall_pressure_sweep(x, y, P, Pout, vol, kind, ptr, idx, Lx, Ly, h, base, den):
+    """One Jacobi sweep of the Neumann condition: ``Pout`` for solids, ``P`` copied for fluid."""
+    n = x.size
+    h2 = h * h
+    for i in prange(n):
+        if kind[i] == KIND_FLUID:
+            Pout[i] = P[i]
+            continue
+        if not den[i] > 0.0:
+            Pout[i] = 0.0
+            continue
+        acc = base[i]
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            rx = min_image(x[i] - x[j], Lx)
+            ry = min_image(y[i] - y[j], Ly)
+            r2 = rx * rx + ry * ry
+            if r2 < h2:
+                acc += wendland_w(math.sqrt(r2), h) * vol[j] * P[j]
+        Pout[i] = acc / den[i]
+
+
+@njit(cache=True, parallel=True)
+def fluid_normals(x, y, vol, kind, ptr, idx, Lx, Ly, h, nx_out, ny_out, mask):
+    """(10) over fluid neighbours for the particles flagged in ``mask`` (new deposits)."""
+    n = x.size
+    h2 = h * h
+    for i in prange(n):
+        if not mask[i]:
+            continue
+        sx = 0.0
+        sy = 0.0
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            if kind[j] != KIND_FLUID:
+                continue
+            rx = min_image(x[i] - x[j], Lx)
+            ry = min_image(y[i] - y[j], Ly)
+            r2 = rx * rx + ry * ry
+            if r2 < h2:
+                f = wendland_f(math.sqrt(r2), h) * vol[j]
+                sx += f * rx
+                sy += f * ry
+        nn = math.sqrt(sx * sx + sy * sy)
+        if nn > 0.0:
+            nx_out[i] = sx / nn
+            ny_out[i] = sy / nn
