@@ -45,6 +45,7 @@ class SPHConfig:
     Cr: float = 0.3                  # Courant number, dt_acoustic = Cr dx / c
     dt: float | None = None          # override the time step (must not exceed the limits)
     delta: float = 0.1               # delta-SPH density diffusion coefficient (the filter)
+    shift_A: float = 2.0             # particle shifting coefficient (0: off)
     # --- asphaltene -----------------------------------------------------------------------
     C_in: float = 1.0                # injected floc concentration (any unit; outputs use C/C_in)
     C_cr_ratio: float = 0.5          # C_cr = C_cr_ratio * C_in
@@ -66,7 +67,7 @@ class SPHConfig:
     chunk_steps: int = 50            # steps between progress callbacks / cancellation checks
     threads: int = 1
     skin_factor: float = 0.1         # neighbour-list skin = skin_factor * h
-    wall_extrapolation_cap: float = 10.0
+    wall_extrapolation_cap: float = 3.0
     wall_iterations: int = 3         # Jacobi sweeps of the wall pressure condition per stage
 
     # ------------------------------------------------------------------------------------

@@ -8,7 +8,9 @@ One step of length ``dt`` from state ``n``::
     v, rho, C  += dt D_{n+1/2};   x_{n+1} = x_n + dt v_{n+1/2}  (corrector)
 
 then periodic wrapping with the inflow concentration rule (a fluid particle that leaves
-through the outflow face re-enters carrying ``C_in``), then the deposition and
+through the outflow face re-enters carrying ``C_in``), then particle shifting (keeps the
+particle distribution uniform: the renormalised pressure gradient has no repulsion of its
+own and moving particles would otherwise cluster), then the deposition and
 re-entrainment rules. Every kernel writes per-particle outputs only, so the result is the
 same for any number of threads; the neighbour list keeps neighbours in index order, so it
 does not matter when the list was rebuilt: a restart from a checkpoint continues bit for bit.
@@ -155,6 +157,43 @@ def nearest_solid(x, y, kind, C, C_cr, ptr, idx, Lx, Ly, h, dmin):
         dmin[i] = math.sqrt(d2)
 
 
+@njit(cache=True, parallel=True)
+def _shift(x, y, vx, vy, rho, P, kind, grads, A, h, dt, umax, Lx, Ly, c2, rho0, cap):
+    """Particle shifting (Skillen et al. 2013): dr = -A h |u|max dt grad(sum w W), capped.
+
+    Velocity and density are corrected to the new position to first order with the
+    gradients of the last stage; C is a Lagrangian label and is left as it is.
+    """
+    n = x.size
+    D = A * h * umax * dt
+    for i in prange(n):
+        if kind[i] != KIND_FLUID:
+            continue
+        sx = -D * grads[i, 6]
+        sy = -D * grads[i, 7]
+        m = math.sqrt(sx * sx + sy * sy)
+        if m > cap:
+            sx *= cap / m
+            sy *= cap / m
+        x[i] = _wrap(x[i] + sx, Lx)
+        y[i] = _wrap(y[i] + sy, Ly)
+        vx[i] += sx * grads[i, 0] + sy * grads[i, 1]
+        vy[i] += sx * grads[i, 2] + sy * grads[i, 3]
+        rho[i] += (sx * grads[i, 4] + sy * grads[i, 5]) / c2
+        P[i] = c2 * (rho[i] - rho0)
+
+
+@njit(cache=True)
+def _max_fluid_speed(vx, vy, kind):
+    m = 0.0
+    for i in range(vx.size):
+        if kind[i] == KIND_FLUID:
+            s = vx[i] * vx[i] + vy[i] * vy[i]
+            if s > m:
+                m = s
+    return math.sqrt(m)
+
+
 class Solver:
     """Holds the state, scratch arrays and neighbour list; :meth:`step` advances by ``dt``."""
 
@@ -172,6 +211,7 @@ class Solver:
         self.vwx, self.vwy, self.base, self.den = z(), z(), z(), z()
         self.fluid_share, self.vbx, self.vby, self.Ptmp = z(), z(), z(), z()
         self.flag = np.zeros(n, np.bool_)
+        self.grads = np.zeros((n, 8))
         self.nlist = NeighbourList(self.Lx, self.Ly, self.h, cfg.skin_factor * self.h)
         self.nlist.build(state.x, state.y)
         self.n_spinup_steps = int(math.ceil(cfg.spinup_time / self.dt - 1e-9))
@@ -214,7 +254,7 @@ class Solver:
         fluid_rates(x, y, vx, vy, rho, C, s.P, self.vol, s.kind, self.vwx, self.vwy,
                     ptr, idx, self.Lx, self.Ly, self.h, cfg.c, cfg.mu,
                     cfg.deposit_viscosity_factor, cfg.Dc, cfg.g, 0.0, cfg.delta,
-                    self.ax, self.ay, self.drho, self.dC, self.dmin)
+                    self.ax, self.ay, self.drho, self.dC, self.dmin, self.grads)
 
     def step(self) -> None:
         cfg, s = self.cfg, self.state
@@ -229,6 +269,10 @@ class Solver:
         _correct(s.x, s.y, s.vx, s.vy, s.rho, s.C, s.P, s.kind, self.vxh, self.vyh,
                  self.ax, self.ay, self.drho, self.dC, dt, self.Lx, self.Ly, cfg.g,
                  inject, cfg.C_in, cfg.rho0, self.c2)
+        if cfg.shift_A > 0.0:
+            umax = _max_fluid_speed(s.vx, s.vy, s.kind)
+            _shift(s.x, s.y, s.vx, s.vy, s.rho, s.P, s.kind, self.grads, cfg.shift_A, self.h,
+                   dt, umax, self.Lx, self.Ly, self.c2, cfg.rho0, 0.05 * self.h)
         self.nlist.update(s.x, s.y)
         s.step += 1
         if cfg.deposition and inject and s.step % cfg.deposition_every == 0:

@@ -57,11 +57,13 @@ def _solve3(a11, a12, a13, a21, a22, a23, a31, a32, a33, b1, b2, b3):
 @njit(cache=True, parallel=True)
 def fluid_rates(x, y, vx, vy, rho, C, P, vol, kind, vwx, vwy, ptr, idx,
                 Lx, Ly, h, c, mu, k_dep, Dc, gx, gy, delta,
-                ax, ay, drho, dC, dmin):
+                ax, ay, drho, dC, dmin, grads):
     """Write ``dv/dt``, ``drho/dt``, ``dC/dt`` of every fluid particle (zero for solids).
 
     ``dmin`` receives each fluid particle's distance to its nearest wall or deposit particle
-    (``inf`` when none is within ``h``), for the deposition rule.
+    (``inf`` when none is within ``h``), for the deposition rule. ``grads[i]`` (N x 8)
+    receives ``grad vx, grad vy, grad P`` and the gradient of the kernel sum
+    ``sum_j w_j grad W_ij``, for particle shifting.
     """
     n = x.size
     h2 = h * h
@@ -73,6 +75,7 @@ def fluid_rates(x, y, vx, vy, rho, C, P, vol, kind, vwx, vwy, ptr, idx,
             drho[i] = 0.0
             dC[i] = 0.0
             dmin[i] = np.inf
+            grads[i, :] = 0.0
             continue
         xi = x[i]
         yi = y[i]
@@ -119,6 +122,8 @@ def fluid_rates(x, y, vx, vy, rho, C, P, vol, kind, vwx, vwy, ptr, idx,
         d122 = 0.0
         d222 = 0.0
         dd = 0.0
+        gs1 = 0.0
+        gs2 = 0.0
         dm2 = np.inf
         for k in range(ptr[i], ptr[i + 1]):
             j = idx[k]
@@ -148,6 +153,8 @@ def fluid_rates(x, y, vx, vy, rho, C, P, vol, kind, vwx, vwy, ptr, idx,
                 Cj = Ci
                 if r2 < dm2:
                     dm2 = r2
+            gs1 += s * rx
+            gs2 += s * ry
             xx = rx * rx
             xy = rx * ry
             yy = ry * ry
@@ -202,8 +209,11 @@ def fluid_rates(x, y, vx, vy, rho, C, P, vol, kind, vwx, vwy, ptr, idx,
             sc12 -= 2.0 * dc * b
             sc22 -= 2.0 * dc * e
         dmin[i] = math.sqrt(dm2)
+        grads[i, 6] = gs1
+        grads[i, 7] = gs2
         det = m11 * m22 - m12 * m12
         if not det > 0.0:
+            grads[i, 0:6] = 0.0
             # too few neighbours for the renormalisation: body force only
             ax[i] = gx
             ay[i] = gy
@@ -222,6 +232,12 @@ def fluid_rates(x, y, vx, vy, rho, C, P, vol, kind, vwx, vwy, ptr, idx,
         dp2 = L12 * gp1 + L22 * gp2
         dc1 = L11 * gc1 + L12 * gc2
         dc2 = L12 * gc1 + L22 * gc2
+        grads[i, 0] = dvx1
+        grads[i, 1] = dvx2
+        grads[i, 2] = dvy1
+        grads[i, 3] = dvy2
+        grads[i, 4] = dp1
+        grads[i, 5] = dp2
         # Bhat from (8): sum_ab Bhat_ab A_abcd = -delta_cd, A = T + P L Q
         pl111 = p111 * L11 + p112 * L12
         pl112 = p111 * L12 + p112 * L22

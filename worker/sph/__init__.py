@@ -1,0 +1,14 @@
+"""Pore-scale SPH solver (paper section 3, spec ``physics.md`` section 2).
+
+Public API::
+
+    from worker.sph import SPHConfig, run
+    result = run(SPHConfig(nx=1, t_end=1e-3), "out/")   # RunResult: series, summary, state
+
+Pure numerics (NumPy, Numba, SciPy): no web, queue or database imports.
+"""
+
+from worker.sph.config import SPHConfig, dimensionless_groups, gebart_square
+from worker.sph.simulation import RunResult, run
+
+__all__ = ["SPHConfig", "RunResult", "run", "dimensionless_groups", "gebart_square"]

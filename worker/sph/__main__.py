@@ -1,0 +1,3 @@
+from worker.sph.cli import main
+
+raise SystemExit(main())

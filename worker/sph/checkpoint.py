@@ -1,0 +1,50 @@
+"""Checkpoints: the complete state in one compressed ``.npz``, restartable bit for bit.
+
+Keys: the state arrays (``x y vx vy rho C P kind mass nsx nsy``), ``step``, the series so
+far, ``K_init`` (NaN if not set), the index of the next snapshot, deposit counters, and the
+configuration as JSON (``config_json``), checked on restart so that a checkpoint is only
+continued with the physics it was made with. Written to a temporary name and renamed, so a
+crash mid-write never leaves a truncated checkpoint under the final name.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from worker.sph.integrator import STATE_ARRAYS, State
+
+# Fields that may differ between the checkpointed run and its continuation.
+RUN_CONTROL_FIELDS = {"t_end", "checkpoint_every", "chunk_steps", "threads", "snapshot_times",
+                      "series_every"}
+
+
+def save_checkpoint(path: Path, state: State, extra: dict[str, Any], config: dict) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp.npz")
+    payload = {k: v for k, v in state.arrays().items()}
+    payload["step"] = np.int64(state.step)
+    payload["config_json"] = np.array(json.dumps(config, sort_keys=True))
+    for k, v in extra.items():
+        payload["extra_" + k] = np.asarray(v)
+    np.savez_compressed(tmp, **payload)
+    os.replace(tmp, path)
+
+
+def load_checkpoint(path: Path) -> tuple[State, dict[str, Any], dict]:
+    with np.load(path, allow_pickle=False) as z:
+        arrays = {k: z[k].copy() for k in STATE_ARRAYS}
+        step = int(z["step"])
+        config = json.loads(str(z["config_json"]))
+        extra = {k[6:]: z[k].copy() for k in z.files if k.startswith("extra_")}
+    return State(**arrays, step=step), extra, config
+
+
+def physics_mismatch(a: dict, b: dict) -> list[str]:
+    """Config keys (other than run control) whose values differ."""
+    keys = (set(a) | set(b)) - RUN_CONTROL_FIELDS
+    return sorted(k for k in keys if a.get(k) != b.get(k))

@@ -1,0 +1,73 @@
+"""Command line: ``python -m worker.sph run CONFIG [-o OUT] [--restart CKPT] [--threads N]``.
+
+``CONFIG`` is TOML or JSON with the fields of :class:`~worker.sph.config.SPHConfig`
+(optionally under a ``[sph]`` table). Writes ``summary.json``, ``series.csv``/``.npz``,
+snapshots and checkpoints to ``OUT`` (default: ``CONFIG``'s name without suffix, beside it)
+and draws a progress bar on stderr. ``python -m worker.sph fit OUT`` fits (15) to a run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from worker.sph.config import SPHConfig
+
+
+def _bar(fraction: float, t: float, rate: float) -> None:
+    width = 30
+    done = int(round(width * fraction))
+    sys.stderr.write(f"\r[{'#' * done}{'.' * (width - done)}] {100 * fraction:5.1f}%  "
+                     f"t = {t:.4g} s  {rate:.3g} particle-steps/s")
+    sys.stderr.flush()
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m worker.sph",
+                                     description="Pore-scale SPH solver")
+    sub = parser.add_subparsers(dest="command", required=True)
+    p_run = sub.add_parser("run", help="run a simulation from a TOML/JSON config")
+    p_run.add_argument("config", type=Path)
+    p_run.add_argument("-o", "--out", type=Path, default=None)
+    p_run.add_argument("--restart", type=Path, default=None, help="checkpoint to continue")
+    p_run.add_argument("--threads", type=int, default=None)
+    p_run.add_argument("--no-progress", action="store_true")
+    p_run.add_argument("--fit", action="store_true", help="fit (15) to K/K_init at the end")
+    p_fit = sub.add_parser("fit", help="fit the single-cell model (15) to a run folder")
+    p_fit.add_argument("out", type=Path)
+    args = parser.parse_args(argv)
+
+    if args.command == "fit":
+        from worker.sph.postprocess import fit_run
+        print(json.dumps(fit_run(args.out), indent=2))
+        return 0
+
+    from worker.sph.simulation import run
+
+    cfg = SPHConfig.from_file(args.config)
+    if args.threads is not None:
+        cfg.threads = args.threads
+    out = args.out if args.out is not None else args.config.with_suffix("")
+    result = run(cfg, out, restart_from=args.restart,
+                 progress=None if args.no_progress else _bar)
+    if not args.no_progress:
+        sys.stderr.write("\n")
+    s = result.summary
+    print(f"{result.status}: {s['steps']} steps, dt = {s['dt']:.4g} s, "
+          f"{s['geometry']['n_total']} particles, K_final = {s['K_final']:.5g} m2, "
+          f"deposits = {s['deposits']}; outputs in {out}")
+    for w in s["warnings"]:
+        print("warning:", w)
+    if args.fit:
+        from worker.sph.postprocess import fit_run
+        fit = fit_run(out)
+        (out / "fit_single_cell.json").write_text(json.dumps(fit, indent=2))
+        vals = {p["name"]: p["value"] for p in fit["parameters"]}
+        print(f"fit (15): K_fin/K_init = {vals.get('k_fin_ratio')}, tau = {vals.get('tau')} s")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

@@ -1,0 +1,204 @@
+"""The run: time loop, outputs, checkpoints, progress and cancellation (no numerics here).
+
+``run(config, out_dir)`` advances a :class:`~worker.sph.integrator.Solver` in chunks of
+``chunk_steps`` steps; between chunks it calls ``progress(fraction, simulated_time,
+particle_steps_per_second)`` and ``should_cancel()``. A cancelled run writes a checkpoint and
+returns ``status == "cancelled"``; ``run(config, out_dir, restart_from=checkpoint)`` continues
+it and produces the same series, snapshots and final state as an uninterrupted run.
+
+Times in the series and snapshots are injection times: ``t = 0`` when injection starts, after
+``spinup_time`` of flow establishment (negative during the spin-up).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numba
+import numpy as np
+
+from worker.sph.checkpoint import load_checkpoint, physics_mismatch, save_checkpoint
+from worker.sph.config import SPHConfig, dimensionless_groups, gebart_square, warnings_for
+from worker.sph.diagnostics import SERIES_COLUMNS, SeriesRecorder
+from worker.sph.geometry import build_geometry
+from worker.sph.integrator import Solver, State
+from worker.sph.kernel import KIND_DEPOSIT, KIND_FLUID
+from worker.sph.snapshots import write_series, write_snapshot
+
+ProgressCallback = Callable[[float, float, float], None]
+CancelCheck = Callable[[], bool]
+
+
+@dataclass
+class RunResult:
+    status: str                          # "finished" or "cancelled"
+    series: dict[str, np.ndarray]
+    summary: dict[str, Any]
+    state: State
+    out_dir: Path | None
+    checkpoints: list[Path] = field(default_factory=list)
+    snapshots: list[Path] = field(default_factory=list)
+
+
+def _json_safe(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {k: _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_json_safe(v) for v in obj]
+    if isinstance(obj, (float, np.floating)):
+        v = float(obj)
+        return v if math.isfinite(v) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    return obj
+
+
+def run(config: SPHConfig | dict | str | Path, out_dir: str | Path | None = None, *,
+        restart_from: str | Path | None = None,
+        progress: ProgressCallback | None = None,
+        should_cancel: CancelCheck | None = None) -> RunResult:
+    """Run (or continue) a simulation; write outputs under ``out_dir`` when it is given.
+
+    ``config``: an :class:`SPHConfig`, a dict of its fields, or a TOML/JSON file path.
+    Files: ``summary.json``, ``series.csv``/``series.npz``, ``snapshots/snap_NNNN.npz`` and
+    ``checkpoints/ckpt_SSSSSSSSS.npz`` (formats in :mod:`snapshots` and :mod:`checkpoint`).
+    """
+    if isinstance(config, (str, Path)):
+        cfg = SPHConfig.from_file(config)
+    elif isinstance(config, dict):
+        cfg = SPHConfig.from_dict(config)
+    else:
+        cfg = config
+        cfg.validate()
+    out = Path(out_dir) if out_dir is not None else None
+    numba.set_num_threads(max(1, min(cfg.threads, numba.config.NUMBA_NUM_THREADS)))
+
+    geom = build_geometry(cfg)
+    recorder = SeriesRecorder(cfg.mu, cfg.rho0, cfg.g, cfg.c, geom.Lx * geom.Ly)
+    next_snap = 0
+    counters = (0, 0)
+    if restart_from is not None:
+        state, extra, saved_cfg = load_checkpoint(Path(restart_from))
+        bad = physics_mismatch(saved_cfg, cfg.to_dict())
+        if bad:
+            raise ValueError(f"checkpoint was made with different physics: {bad}")
+        if state.x.size != geom.n_total:
+            raise ValueError("checkpoint particle count does not match the geometry")
+        k_init = float(extra["K_init"])
+        recorder.load(extra["series"], None if math.isnan(k_init) else k_init)
+        next_snap = int(extra["next_snapshot"])
+        counters = tuple(int(v) for v in extra["counters"])
+    else:
+        state = State.initial(cfg, geom)
+    solver = Solver(cfg, geom, state)
+    solver.deposits_made, solver.deposits_released = counters
+    snap_times = sorted(float(t) for t in cfg.snapshot_times)
+    checkpoints: list[Path] = []
+    snapshots: list[Path] = []
+
+    def k_init_value() -> float:
+        return recorder.K_init if recorder.K_init is not None else float("nan")
+
+    def checkpoint() -> None:
+        if out is None:
+            return
+        path = out / "checkpoints" / f"ckpt_{state.step:09d}.npz"
+        save_checkpoint(path, state, {
+            "series": recorder.as_array(), "K_init": k_init_value(),
+            "next_snapshot": next_snap,
+            "counters": np.array([solver.deposits_made, solver.deposits_released])},
+            cfg.to_dict())
+        checkpoints.append(path)
+
+    def maybe_snapshots() -> None:
+        nonlocal next_snap
+        while next_snap < len(snap_times) and \
+                solver.injection_time >= snap_times[next_snap] - 1e-12 * max(1.0, solver.dt):
+            if out is not None:
+                p = out / "snapshots" / f"snap_{next_snap:04d}.npz"
+                write_snapshot(p, solver.injection_time, state, cfg.C_in, geom.Lx, geom.Ly)
+                snapshots.append(p)
+            next_snap += 1
+
+    def maybe_k_init() -> None:
+        if recorder.K_init is None and state.step >= solver.n_spinup_steps:
+            k = recorder.permeability(state)
+            recorder.K_init = k if k != 0.0 else None
+
+    if restart_from is None:
+        maybe_k_init()
+        recorder.sample(solver.injection_time, state)
+        maybe_snapshots()
+
+    status = "finished"
+    t_wall = time.perf_counter()
+    steps_done = 0
+    n = geom.n_total
+    while state.step < solver.n_steps:
+        chunk_end = min(state.step + cfg.chunk_steps, solver.n_steps)
+        t_chunk = time.perf_counter()
+        steps_chunk = chunk_end - state.step
+        while state.step < chunk_end:
+            maybe_k_init()
+            solver.step()
+            if state.step % cfg.series_every == 0 or state.step == solver.n_steps:
+                maybe_k_init()
+                recorder.sample(solver.injection_time, state)
+            maybe_snapshots()
+            if cfg.checkpoint_every and state.step % cfg.checkpoint_every == 0:
+                checkpoint()
+        steps_done += steps_chunk
+        elapsed = time.perf_counter() - t_chunk
+        rate = steps_chunk * n / elapsed if elapsed > 0 else float("inf")
+        if progress is not None:
+            progress(state.step / solver.n_steps, solver.injection_time, rate)
+        if should_cancel is not None and state.step < solver.n_steps and should_cancel():
+            status = "cancelled"
+            if not (cfg.checkpoint_every and state.step % cfg.checkpoint_every == 0):
+                checkpoint()
+            break
+    wall = time.perf_counter() - t_wall
+
+    series_arr = recorder.as_array()
+    series = {c: series_arr[:, k] for k, c in enumerate(SERIES_COLUMNS)}
+    fluid = state.kind == KIND_FLUID
+    U = recorder.permeability(state) * cfg.rho0 * cfg.g / cfg.mu
+    groups_est = dimensionless_groups(cfg)
+    groups = dimensionless_groups(cfg, U if U != 0 else None)
+    max_derr = float(np.nanmax(series["max_density_error"])) if series_arr.size else 0.0
+    max_mach = float(np.nanmax(series["mach"])) if series_arr.size else 0.0
+    summary = {
+        "status": status,
+        "config": cfg.to_dict(),
+        "geometry": geom.summary(),
+        "dt": solver.dt,
+        "dt_limits": cfg.time_step_limits(),
+        "steps": state.step,
+        "n_steps": solver.n_steps,
+        "spinup_steps": solver.n_spinup_steps,
+        "dimensionless_groups_estimated": groups_est,
+        "dimensionless_groups": groups,
+        "warnings": warnings_for(groups, max_derr, max_mach),
+        "K_init": recorder.K_init,
+        "K_final": float(series["K"][-1]) if series_arr.size else None,
+        "K_gebart": gebart_square(cfg.D, cfg.S) if cfg.geometry == "array" else None,
+        "deposits": int((state.kind == KIND_DEPOSIT).sum()),
+        "deposits_made": solver.deposits_made,
+        "deposits_released": solver.deposits_released,
+        "n_fluid": int(fluid.sum()),
+        "wall_time_s": wall,
+        "particle_steps_per_second": steps_done * n / wall if wall > 0 else None,
+        "neighbour_builds": solver.nlist.builds,
+    }
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        write_series(out, series_arr)
+        (out / "summary.json").write_text(json.dumps(_json_safe(summary), indent=2))
+    return RunResult(status=status, series=series, summary=summary, state=state, out_dir=out,
+                     checkpoints=checkpoints, snapshots=snapshots)
