@@ -15,7 +15,11 @@ from worker.sph.snapshots import read_series
 
 
 def fit_single_cell(t: np.ndarray, k_ratio: np.ndarray, **kwargs: Any) -> dict[str, Any]:
-    """Fit (15) to ``(t, K/K_init)`` for ``t >= 0``; returns the fit's ``to_dict()``."""
+    """Fit (15) to ``(t, K/K_init)`` for ``t >= 0``; returns the fit's ``to_dict()``.
+
+    The onset time is fitted too (``free=["t_onset"]``) unless the caller says otherwise:
+    deposition starts when the front reaches the grains, not at injection.
+    """
     from worker.models import fit_model
 
     t = np.asarray(t, dtype=float)
@@ -23,6 +27,7 @@ def fit_single_cell(t: np.ndarray, k_ratio: np.ndarray, **kwargs: Any) -> dict[s
     keep = (t >= 0) & np.isfinite(y)
     if keep.sum() < 5:
         raise ValueError("need at least 5 samples with t >= 0 and finite K/K_init")
+    kwargs.setdefault("free", ["t_onset"])
     return fit_model("single_cell", t[keep], y[keep], **kwargs).to_dict()
 
 
