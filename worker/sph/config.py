@@ -2,7 +2,11 @@
 
 Repairs: ``rho0 = 1e3`` kg/m3 (the paper prints 1e-3), ``dt = Cr dx / c`` (the paper prints the
 inverse), and ``dt`` is the minimum of the acoustic, viscous (with the deposit viscosity when
-deposition is on) and body-force limits. ``Dc`` defaults to the paper's "1e-7 mm2/s" read
+deposition is on) and body-force limits. The viscous limit's coefficient is 0.04, not the
+spec's 0.125 (which suits the classical SPH Laplacian): the consistent Laplacian (7, 8) with
+the no-slip extrapolation is stiffer, and runs at the paper's geometry went unstable at
+0.058 (S/dx = 60) and 0.096 (channel, 40 across) while 0.05 was stable at S/dx = 60 and 120;
+``viscous_coefficient`` restores 0.125 if wanted. ``Dc`` defaults to the paper's "1e-7 mm2/s" read
 literally (1e-13 m2/s); it is a user parameter and the Peclet number is reported.
 
 All lengths are in m, times in s, SI units throughout. The flow is driven along +x by ``g``.
@@ -44,6 +48,7 @@ class SPHConfig:
     c: float = 0.2                   # artificial sound speed
     Cr: float = 0.3                  # Courant number, dt_acoustic = Cr dx / c
     dt: float | None = None          # override the time step (must not exceed the limits)
+    viscous_coefficient: float = 0.04  # dt_viscous = coef h^2 / nu_max (spec: 0.125, see below)
     delta: float = 0.1               # delta-SPH density diffusion coefficient (the filter)
     shift_A: float = 2.0             # particle shifting coefficient (0: off)
     # --- asphaltene -----------------------------------------------------------------------
@@ -127,6 +132,8 @@ class SPHConfig:
             raise ValueError("checkpoint_every must be >= 0, wall_iterations >= 1")
         if not 0 <= self.skin_factor <= 1:
             raise ValueError("skin_factor must be in [0, 1]")
+        if not self.viscous_coefficient > 0:
+            raise ValueError("viscous_coefficient must be > 0")
         if self.dt is not None and self.dt <= 0:
             raise ValueError("dt must be > 0")
 
@@ -156,7 +163,7 @@ class SPHConfig:
         nu_max = max(nu_max, self.nu)
         limits = {
             "acoustic": self.Cr * dx / self.c,
-            "viscous": 0.125 * h * h / nu_max,
+            "viscous": self.viscous_coefficient * h * h / nu_max,
             "body_force": 0.25 * math.sqrt(h / abs(self.g)) if self.g != 0 else math.inf,
         }
         if self.Dc > 0:
