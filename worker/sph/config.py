@@ -51,6 +51,7 @@ class SPHConfig:
     viscous_coefficient: float = 0.04  # dt_viscous = coef h^2 / nu_max (spec: 0.125, see below)
     delta: float = 0.1               # delta-SPH density diffusion coefficient (the filter)
     shift_A: float = 2.0             # particle shifting coefficient (0: off)
+    volume_correction: bool = True   # keep the fluid volume sum m/rho at its fixed value
     # --- asphaltene -----------------------------------------------------------------------
     C_in: float = 1.0                # injected floc concentration (any unit; outputs use C/C_in)
     C_cr_ratio: float = 0.5          # C_cr = C_cr_ratio * C_in

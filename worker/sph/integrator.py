@@ -10,7 +10,9 @@ One step of length ``dt`` from state ``n``::
 then periodic wrapping with the inflow concentration rule (a fluid particle that leaves
 through the outflow face re-enters carrying ``C_in``), then particle shifting (keeps the
 particle distribution uniform: the renormalised pressure gradient has no repulsion of its
-own and moving particles would otherwise cluster), then the deposition and
+own and moving particles would otherwise cluster), then the global fluid-volume
+constraint (rescales densities so that sum m/rho is the fluid's fixed volume), then the
+deposition and
 re-entrainment rules. Every kernel writes per-particle outputs only, so the result is the
 same for any number of threads; the neighbour list keeps neighbours in index order, so it
 does not matter when the list was rebuilt: a restart from a checkpoint continues bit for bit.
@@ -184,6 +186,32 @@ def _shift(x, y, vx, vy, rho, P, kind, grads, A, h, dt, umax, Lx, Ly, c2, rho0, 
 
 
 @njit(cache=True)
+def _volume_correction(rho, P, kind, mass, rho0, c2):
+    """Rescale fluid densities so that the fluid volume sum m/rho equals sum m/rho0.
+
+    In the closed periodic pore space the fluid's volume is fixed (deposits take theirs out
+    at m/rho0), so the mean density is set by mass and volume; the renormalised continuity
+    equation is not conservative and would let it drift (18 % in 0.4 s of a moving-particle
+    run without this). Uniform rescaling leaves pressure gradients unchanged to O(drift).
+    Sequential sums: deterministic.
+    """
+    v = 0.0
+    v0 = 0.0
+    for i in range(rho.size):
+        if kind[i] == KIND_FLUID:
+            v += mass[i] / rho[i]
+            v0 += mass[i] / rho0
+    if v0 == 0.0:
+        return 1.0
+    f = v / v0
+    for i in range(rho.size):
+        if kind[i] == KIND_FLUID:
+            rho[i] *= f
+            P[i] = c2 * (rho[i] - rho0)
+    return f
+
+
+@njit(cache=True)
 def _max_fluid_speed(vx, vy, kind):
     m = 0.0
     for i in range(vx.size):
@@ -273,6 +301,8 @@ class Solver:
             umax = _max_fluid_speed(s.vx, s.vy, s.kind)
             _shift(s.x, s.y, s.vx, s.vy, s.rho, s.P, s.kind, self.grads, cfg.shift_A, self.h,
                    dt, umax, self.Lx, self.Ly, self.c2, cfg.rho0, 0.05 * self.h)
+        if cfg.volume_correction:
+            _volume_correction(s.rho, s.P, s.kind, s.mass, cfg.rho0, self.c2)
         self.nlist.update(s.x, s.y)
         s.step += 1
         if cfg.deposition and inject and s.step % cfg.deposition_every == 0:

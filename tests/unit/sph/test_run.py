@@ -46,6 +46,17 @@ def test_mass_and_particle_count_are_conserved_with_deposition(tiny_run):
     assert (st.C[dep] > 0.5).all()
 
 
+def test_fluid_volume_is_held_fixed(tiny_run):
+    """The non-conservative continuity equation would let the mean density drift; the
+    volume constraint keeps sum m/rho over the fluid at sum m/rho0 (to round-off)."""
+    st = tiny_run[0].state
+    f = st.kind == KIND_FLUID
+    v = (st.mass[f] / st.rho[f]).sum()
+    v0 = (st.mass[f] / 1e3).sum()
+    assert abs(v / v0 - 1) < 1e-12
+    assert np.abs(st.rho[f] / 1e3 - 1).max() > 1e-8       # but densities are not all frozen
+
+
 def test_outputs_written(tiny_run):
     res, out = tiny_run
     summary = json.loads((out / "summary.json").read_text())
