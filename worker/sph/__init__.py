@@ -11,4 +11,4 @@ Pure numerics (NumPy, Numba, SciPy): no web, queue or database imports.
 from worker.sph.config import SPHConfig, dimensionless_groups, gebart_square
 from worker.sph.simulation import RunResult, run
 
-__all__ = ["SPHConfig", "RunResult", "run", "dimensionless_groups", "gebart_square"]
+__all__ = ["RunResult", "SPHConfig", "dimensionless_groups", "gebart_square", "run"]

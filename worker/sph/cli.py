@@ -18,7 +18,7 @@ from worker.sph.config import SPHConfig
 
 def _bar(fraction: float, t: float, rate: float) -> None:
     width = 30
-    done = int(round(width * fraction))
+    done = round(width * fraction)
     sys.stderr.write(f"\r[{'#' * done}{'.' * (width - done)}] {100 * fraction:5.1f}%  "
                      f"t = {t:.4g} s  {rate:.3g} particle-steps/s")
     sys.stderr.flush()

@@ -78,7 +78,7 @@ class SPHConfig:
 
     # ------------------------------------------------------------------------------------
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> "SPHConfig":
+    def from_dict(cls, data: dict[str, Any]) -> SPHConfig:
         names = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(data) - names)
         if unknown:
@@ -88,7 +88,7 @@ class SPHConfig:
         return cfg
 
     @classmethod
-    def from_file(cls, path: str | Path) -> "SPHConfig":
+    def from_file(cls, path: str | Path) -> SPHConfig:
         """Read a TOML or JSON file (a top-level ``[sph]`` table is accepted in TOML)."""
         path = Path(path)
         text = path.read_bytes()

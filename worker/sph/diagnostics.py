@@ -34,11 +34,9 @@ def _moments(vx, vy, rho, mass, kind, rho0):
             sx += vx[i] * mass[i] / rho[i]
             sp2 = vx[i] * vx[i] + vy[i] * vy[i]
             sp += math.sqrt(sp2)
-            if sp2 > smax:
-                smax = sp2
+            smax = max(smax, sp2)
             e = abs(rho[i] / rho0 - 1.0)
-            if e > derr:
-                derr = e
+            derr = max(derr, e)
             nf += 1
             mass_pore += mass[i]
         elif k == KIND_DEPOSIT:

@@ -55,7 +55,7 @@ class State:
     step: int = 0
 
     @classmethod
-    def initial(cls, cfg: SPHConfig, geom: Geometry) -> "State":
+    def initial(cls, cfg: SPHConfig, geom: Geometry) -> State:
         n = geom.n_total
         nsx = np.zeros(n)
         nsy = np.zeros(n)
@@ -154,8 +154,7 @@ def nearest_solid(x, y, kind, C, C_cr, ptr, idx, Lx, Ly, h, dmin):
                 rx = min_image(x[i] - x[j], Lx)
                 ry = min_image(y[i] - y[j], Ly)
                 r2 = rx * rx + ry * ry
-                if r2 < d2:
-                    d2 = r2
+                d2 = min(d2, r2)
         dmin[i] = math.sqrt(d2)
 
 
@@ -217,8 +216,7 @@ def _max_fluid_speed(vx, vy, kind):
     for i in range(vx.size):
         if kind[i] == KIND_FLUID:
             s = vx[i] * vx[i] + vy[i] * vy[i]
-            if s > m:
-                m = s
+            m = max(m, s)
     return math.sqrt(m)
 
 
@@ -232,7 +230,7 @@ class Solver:
         self.Lx, self.Ly = geom.Lx, geom.Ly
         self.c2 = cfg.c * cfg.c
         n = geom.n_total
-        z = lambda: np.zeros(n)  # noqa: E731
+        z = lambda: np.zeros(n)
         self.vol, self.sd = z(), z()
         self.ax, self.ay, self.drho, self.dC, self.dmin = z(), z(), z(), z(), z()
         self.xh, self.yh, self.vxh, self.vyh, self.rhoh, self.Ch = z(), z(), z(), z(), z(), z()
@@ -242,8 +240,8 @@ class Solver:
         self.grads = np.zeros((n, 8))
         self.nlist = NeighbourList(self.Lx, self.Ly, self.h, cfg.skin_factor * self.h)
         self.nlist.build(state.x, state.y)
-        self.n_spinup_steps = int(math.ceil(cfg.spinup_time / self.dt - 1e-9))
-        self.n_steps = self.n_spinup_steps + int(math.ceil(cfg.t_end / self.dt - 1e-9))
+        self.n_spinup_steps = math.ceil(cfg.spinup_time / self.dt - 1e-9)
+        self.n_steps = self.n_spinup_steps + math.ceil(cfg.t_end / self.dt - 1e-9)
         self.deposits_made = 0
         self.deposits_released = 0
 

@@ -125,8 +125,8 @@ class NeighbourList:
     def __init__(self, Lx: float, Ly: float, h: float, skin: float) -> None:
         self.Lx, self.Ly, self.h, self.skin = Lx, Ly, h, skin
         rc = h + skin
-        self.ncx = int(math.floor(Lx / rc))
-        self.ncy = int(math.floor(Ly / rc))
+        self.ncx = math.floor(Lx / rc)
+        self.ncy = math.floor(Ly / rc)
         if self.ncx < 3 or self.ncy < 3:
             raise ValueError("domain must span at least 3 cells of size h + skin each way")
         self.rc2 = rc * rc

@@ -145,14 +145,12 @@ def fluid_rates(x, y, vx, vy, rho, C, P, vol, kind, vwx, vwy, ptr, idx,
                 uxj = vwx[j]
                 uyj = vwy[j]
                 Cj = Ci
-                if r2 < dm2:
-                    dm2 = r2
+                dm2 = min(dm2, r2)
             else:
                 uxj = 0.0
                 uyj = 0.0
                 Cj = Ci
-                if r2 < dm2:
-                    dm2 = r2
+                dm2 = min(dm2, r2)
             gs1 += s * rx
             gs2 += s * ry
             xx = rx * rx

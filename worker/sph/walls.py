@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit, prange
 
 from worker.sph.kernel import KIND_FLUID, KIND_WALL, wendland_f, wendland_w

@@ -1,7 +1,6 @@
 """Flow validation at coarse resolution (fine resolutions: validation/sph_validation.py)."""
 
 import numpy as np
-import pytest
 
 from worker.sph import SPHConfig, run
 from worker.sph.kernel import KIND_FLUID

@@ -35,7 +35,7 @@ def test_gradient_of_linear_and_laplacian_of_quadratic_are_exact(jittered):
     vy = -0.1 + 0.1 * X + 0.3 * Y - 0.04 * X * X + 0.06 * X * Y + 0.01 * Y * Y
     P = 2.0 + 0.5 * X - 0.7 * Y
     C = 1 + 0.1 * X * X + 0.2 * X * Y + 0.3 * Y * Y
-    (ax, ay, drho, dC, _), grads = _rates(x, y, L, h, nl, vx, vy, P, C, vol)
+    (ax, ay, _drho, dC, _), grads = _rates(x, y, L, h, nl, vx, vy, P, C, vol)
     inner = _interior(x, y, L, h)
     assert inner.sum() > 200
     # a = -grad P / rho + mu lap v (rho = 1, mu = 1): both exact to round-off
@@ -90,7 +90,7 @@ def test_kernel_is_normalised():
     for hf, tol, expected in ((4.5, 1e-3, 1.0), (2.5, 2e-4, 1.01378)):
         n = 24
         i, j = np.meshgrid(np.arange(n), np.arange(n))
-        x, y = ((i + 0.5)).ravel().astype(float), ((j + 0.5)).ravel().astype(float)
+        x, y = (i + 0.5).ravel().astype(float), (j + 0.5).ravel().astype(float)
         nl = NeighbourList(n, n, hf, 0.0)
         nl.build(x, y)
         out = np.empty(x.size)

@@ -58,7 +58,7 @@ def test_fluid_volume_is_held_fixed(tiny_run):
 
 
 def test_outputs_written(tiny_run):
-    res, out = tiny_run
+    _, out = tiny_run
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "finished"
     assert {"Re", "Pe", "Ma", "V_cr_over_U"} <= set(summary["dimensionless_groups"])
@@ -95,7 +95,7 @@ def test_deterministic_across_thread_counts_and_cancel_then_resume(tmp_path):
     import numba
     if numba.config.NUMBA_NUM_THREADS < 2:
         pytest.skip("needs 2 threads")
-    short = dict(t_end=3e-4, spinup_time=3e-4, checkpoint_every=0, snapshot_times=[])
+    short = {"t_end": 3e-4, "spinup_time": 3e-4, "checkpoint_every": 0, "snapshot_times": []}
     a = run(tiny(threads=1, **short))
     calls = []
     b = run(tiny(threads=2, chunk_steps=20, **short), tmp_path,
