@@ -3,9 +3,11 @@
     DATABASE_URL=postgresql+psycopg://postgres@127.0.0.1:5432/test \\
     BROKER_URL=redis://127.0.0.1:6379/0 python bench/bench_load.py [--clients 50] [--seconds 60]
 
-Each client signs in with its own personal token and, in a closed loop with no think time,
-reads the experiment list, one experiment, or one job's status. Prints request count,
-errors and latency percentiles. Target: no errors, p99 under 100 ms.
+Each client signs in with its own personal token and reads the experiment list, one
+experiment, or one job's status: every ``--interval`` seconds (a client polling, as the pages
+and lab scripts do), or with ``--interval 0`` back to back (a closed loop that measures the
+capacity of the machine, load generator included). Prints request count, errors and latency
+percentiles. Target: no errors, p99 under 100 ms.
 """
 
 from __future__ import annotations
@@ -49,9 +51,11 @@ def seed(base: str, token: str, n_experiments: int = 20) -> tuple[list[int], lis
     return experiment_ids, job_ids
 
 
-async def client_loop(base: str, token: str, deadline: float, experiment_ids: list[int],
-                      job_ids: list[int], latencies: list[float], errors: list[str]) -> None:
+async def client_loop(base: str, token: str, deadline: float, interval: float,
+                      experiment_ids: list[int], job_ids: list[int], latencies: list[float],
+                      errors: list[str]) -> None:
     rng = random.Random(token)
+    await asyncio.sleep(rng.uniform(0, interval))  # clients do not start in lockstep
     async with httpx.AsyncClient(base_url=base, timeout=10,
                                  headers={"Authorization": f"Bearer {token}"}) as client:
         while time.perf_counter() < deadline:
@@ -69,7 +73,10 @@ async def client_loop(base: str, token: str, deadline: float, experiment_ids: li
                     errors.append(f"{response.status_code} {path}")
             except httpx.HTTPError as exc:
                 errors.append(f"{type(exc).__name__} {path}")
-            latencies.append(time.perf_counter() - t0)
+            elapsed = time.perf_counter() - t0
+            latencies.append(elapsed)
+            if interval:
+                await asyncio.sleep(max(0.0, interval - elapsed))
 
 
 def main() -> None:
@@ -77,6 +84,8 @@ def main() -> None:
     parser.add_argument("--clients", type=int, default=50)
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--interval", type=float, default=0.5,
+                        help="seconds between one client's requests; 0 = back to back")
     args = parser.parse_args()
     admin_url = os.environ.get("DATABASE_URL")
     if not admin_url or not admin_url.startswith("postgres"):
@@ -91,23 +100,29 @@ def main() -> None:
         run_cli(env, "migrate")
         run_cli(env, "users", "create", "--email", "load@lab.example", "--role", "staff",
                 "--password-stdin", stdin="load-testing-passphrase\n")
-        tokens = [run_cli(env, "tokens", "create", "--email", "load@lab.example",
-                          "--name", f"client {i}").strip() for i in range(args.clients)]
+        first = run_cli(env, "tokens", "create", "--email", "load@lab.example",
+                        "--name", "client 0").strip()
         server = ApiServer(env, folder / "api.log", workers=args.workers)
+        with httpx.Client(base_url=server.base_url,
+                          headers={"Authorization": f"Bearer {first}"}) as admin:
+            tokens = [first] + [admin.post("/api/v1/tokens", json={"name": f"client {i}"})
+                                .json()["token"] for i in range(1, args.clients)]
         experiment_ids, job_ids = seed(server.base_url, tokens[0])
         latencies: list[float] = []
         errors: list[str] = []
         deadline = time.perf_counter() + args.seconds
 
         async def run_all() -> None:
-            await asyncio.gather(*(client_loop(server.base_url, t, deadline, experiment_ids,
-                                               job_ids, latencies, errors) for t in tokens))
+            await asyncio.gather(*(client_loop(server.base_url, t, deadline, args.interval,
+                                               experiment_ids, job_ids, latencies, errors)
+                                   for t in tokens))
 
         started = time.perf_counter()
         asyncio.run(run_all())
         elapsed = time.perf_counter() - started
         q = statistics.quantiles(latencies, n=100)
-        print(f"{args.clients} clients, {args.workers} uvicorn workers, PostgreSQL, "
+        pace = f"every {args.interval:g} s" if args.interval else "back to back"
+        print(f"{args.clients} clients ({pace}), {args.workers} uvicorn workers, PostgreSQL, "
               f"{elapsed:.0f} s: {len(latencies)} requests ({len(latencies) / elapsed:.0f}/s), "
               f"{len(errors)} errors")
         print(f"latency p50 {q[49] * 1e3:.1f} ms, p90 {q[89] * 1e3:.1f} ms, "

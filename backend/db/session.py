@@ -25,7 +25,9 @@ def make_engine(url: str) -> Engine:
             cur.close()
 
         return engine
-    return create_engine(url, pool_pre_ping=True, pool_size=10, max_overflow=20)
+    # A connection per request thread (AnyIO runs up to 40 at once): connections beyond
+    # pool_size are opened and closed for every request, which costs more than the query.
+    return create_engine(url, pool_pre_ping=True, pool_size=40, max_overflow=10)
 
 
 @lru_cache
