@@ -4,7 +4,8 @@
     BROKER_URL=redis://127.0.0.1:6379/0 python bench/bench_load.py [--clients 50] [--seconds 60]
 
 Each client signs in with its own personal token and reads the experiment list, one
-experiment, or one job's status: every ``--interval`` seconds (a client polling, as the pages
+experiment, or one job's status, for ``--seconds`` after a ``--warmup`` (connections
+opened, pools filled; not counted): every ``--interval`` seconds (a client polling, as the pages
 and lab scripts do), or with ``--interval 0`` back to back (a closed loop that measures the
 capacity of the machine, load generator included). Prints request count, errors and latency
 percentiles. Target: no errors, p99 under 100 ms.
@@ -51,9 +52,9 @@ def seed(base: str, token: str, n_experiments: int = 20) -> tuple[list[int], lis
     return experiment_ids, job_ids
 
 
-async def client_loop(base: str, token: str, deadline: float, interval: float,
-                      experiment_ids: list[int], job_ids: list[int], latencies: list[float],
-                      errors: list[str]) -> None:
+async def client_loop(base: str, token: str, measure_from: float, deadline: float,
+                      interval: float, experiment_ids: list[int], job_ids: list[int],
+                      latencies: list[float], errors: list[str]) -> None:
     rng = random.Random(token)
     await asyncio.sleep(rng.uniform(0, interval))  # clients do not start in lockstep
     async with httpx.AsyncClient(base_url=base, timeout=10,
@@ -69,12 +70,13 @@ async def client_loop(base: str, token: str, deadline: float, interval: float,
             t0 = time.perf_counter()
             try:
                 response = await client.get(path)
-                if response.status_code != 200:
+                if response.status_code != 200:  # errors count during the warm-up too
                     errors.append(f"{response.status_code} {path}")
             except httpx.HTTPError as exc:
                 errors.append(f"{type(exc).__name__} {path}")
             elapsed = time.perf_counter() - t0
-            latencies.append(elapsed)
+            if t0 >= measure_from:  # after the warm-up: connections opened, code paths hot
+                latencies.append(elapsed)
             if interval:
                 await asyncio.sleep(max(0.0, interval - elapsed))
 
@@ -84,6 +86,8 @@ def main() -> None:
     parser.add_argument("--clients", type=int, default=50)
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--warmup", type=float, default=5.0,
+                        help="seconds of load before latencies are recorded")
     parser.add_argument("--interval", type=float, default=0.5,
                         help="seconds between one client's requests; 0 = back to back")
     args = parser.parse_args()
@@ -110,21 +114,22 @@ def main() -> None:
         experiment_ids, job_ids = seed(server.base_url, tokens[0])
         latencies: list[float] = []
         errors: list[str] = []
-        deadline = time.perf_counter() + args.seconds
+        measure_from = time.perf_counter() + args.warmup
+        deadline = measure_from + args.seconds
 
         async def run_all() -> None:
-            await asyncio.gather(*(client_loop(server.base_url, t, deadline, args.interval,
+            await asyncio.gather(*(client_loop(server.base_url, t, measure_from, deadline,
+                                               args.interval,
                                                experiment_ids, job_ids, latencies, errors)
                                    for t in tokens))
 
-        started = time.perf_counter()
         asyncio.run(run_all())
-        elapsed = time.perf_counter() - started
+        elapsed = args.seconds
         q = statistics.quantiles(latencies, n=100)
         pace = f"every {args.interval:g} s" if args.interval else "back to back"
         print(f"{args.clients} clients ({pace}), {args.workers} uvicorn workers, PostgreSQL, "
-              f"{elapsed:.0f} s: {len(latencies)} requests ({len(latencies) / elapsed:.0f}/s), "
-              f"{len(errors)} errors")
+              f"{elapsed:.0f} s after {args.warmup:g} s warm-up: {len(latencies)} requests "
+              f"({len(latencies) / elapsed:.0f}/s), {len(errors)} errors")
         print(f"latency p50 {q[49] * 1e3:.1f} ms, p90 {q[89] * 1e3:.1f} ms, "
               f"p99 {q[98] * 1e3:.1f} ms, max {max(latencies) * 1e3:.1f} ms (target p99 < 100 ms)")
         if errors:
