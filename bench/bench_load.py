@@ -30,8 +30,13 @@ import httpx
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from tests.services import (ApiServer, create_postgres_database, delete_redis_keys,  # noqa: E402
-                            drop_postgres_database, run_cli)
+from tests.services import (  # noqa: E402
+    ApiServer,
+    create_postgres_database,
+    delete_redis_keys,
+    drop_postgres_database,
+    run_cli,
+)
 from tests.synthetic import metadata_for, slim_tube_log  # noqa: E402
 
 

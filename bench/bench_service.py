@@ -13,9 +13,7 @@ from __future__ import annotations
 
 import json
 import os
-import socket
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
@@ -29,13 +27,15 @@ import orjson
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
+from tests.services import (  # noqa: E402
+    ApiServer,
+    WorkerProcess,
+    create_postgres_database,
+    delete_redis_keys,
+    drop_postgres_database,
+    run_cli,
+)
 from tests.synthetic import metadata_for, slim_tube_log  # noqa: E402
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def main() -> None:
@@ -43,45 +43,30 @@ def main() -> None:
     data_dir = Path(tempfile.mkdtemp(prefix="slimtube-bench-"))
     env = dict(os.environ, DATA_DIR=str(data_dir), CELERY_QUEUE=f"bench-{tag}")
     admin_url = os.environ.get("DATABASE_URL")
-    db_name = None
     if admin_url:
-        from tests.services import create_postgres_database
-
-        db_name = f"slimtube_bench_{tag}"
-        env["DATABASE_URL"] = create_postgres_database(admin_url, db_name)
-    subprocess.run([sys.executable, "-m", "backend", "migrate"], env=env, check=True, cwd=REPO)
-    port = free_port()
-    from backend.launcher import api_command, wait_until_up, worker_command
-
-    api = subprocess.Popen(api_command("127.0.0.1", port), env=env, cwd=REPO,
-                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    worker_log = data_dir / "worker.log"
-    worker = subprocess.Popen(worker_command(), env=env, cwd=REPO,
-                              stdout=open(worker_log, "wb"), stderr=subprocess.STDOUT)
-    base = f"http://127.0.0.1:{port}/api/v1"
+        env["DATABASE_URL"] = create_postgres_database(admin_url, f"slimtube_bench_{tag}")
+    run_cli(env, "users", "create", "--email", "bench@lab.example", "--role", "staff",
+            "--password-stdin", stdin="benchmarking-passphrase\n")
+    token = run_cli(env, "tokens", "create", "--email", "bench@lab.example",
+                    "--name", "bench").strip()
+    api = ApiServer(env, data_dir / "api.log")
+    worker = WorkerProcess(data_dir / "worker.log", "bench@%h", env=env)
     try:
-        assert wait_until_up(f"{base}/experiments"), "API did not start"
-        deadline = time.monotonic() + 60
-        while b" ready." not in worker_log.read_bytes() and time.monotonic() < deadline:
-            time.sleep(0.2)
-        run(base, env)
+        worker.wait_ready()
+        run(f"{api.base_url}/api/v1", env, token)
     finally:
-        api.terminate()
-        worker.terminate()
-        api.wait(10)
-        worker.wait(20)
-        from tests.services import delete_redis_keys, drop_postgres_database
-
-        if db_name and admin_url:
+        api.stop()
+        worker.stop()
+        if admin_url:
             drop_postgres_database(admin_url, env["DATABASE_URL"])
         if env.get("BROKER_URL", "").startswith("redis"):
             delete_redis_keys(env["BROKER_URL"], f"*bench-{tag}*")
 
 
-def run(base: str, env: dict) -> None:
+def run(base: str, env: dict, token: str) -> None:
     print(f"database: {env.get('DATABASE_URL', 'SQLite (embedded)').split('@')[-1]}; "
           f"broker: {env.get('BROKER_URL', 'filesystem (embedded)')}")
-    client = httpx.Client(timeout=60)
+    client = httpx.Client(timeout=60, headers={"Authorization": f"Bearer {token}"})
     upload_times, ids = [], []
     for seed in range(5):
         raw, truth = slim_tube_log(n_points=100_000, step_min=0.1, noise=0.002, seed=seed)

@@ -82,12 +82,13 @@ def delete_redis_keys(url: str, pattern: str) -> None:
 class WorkerProcess:
     """A real ``celery worker`` subprocess sharing the tests' settings via the environment."""
 
-    def __init__(self, log_path: Path, hostname: str, concurrency: int = 1) -> None:
+    def __init__(self, log_path: Path, hostname: str, concurrency: int = 1,
+                 env: dict[str, str] | None = None) -> None:
         self.log_path = log_path
         self._log = open(log_path, "wb")
         self.process = subprocess.Popen(
             worker_command(concurrency=concurrency, hostname=hostname),
-            stdout=self._log, stderr=subprocess.STDOUT, env=dict(os.environ),
+            stdout=self._log, stderr=subprocess.STDOUT, env=env or dict(os.environ),
             cwd=Path(__file__).resolve().parent.parent,
         )
 
