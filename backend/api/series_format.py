@@ -6,9 +6,9 @@ import io
 
 import numpy as np
 
-PA_PER_PSI = 6894.757293168
+from backend.ingest.units import MILLIDARCY_M2, PSI_PA
+
 PA_PER_BAR = 1e5
-M2_PER_MD = 9.8692e-16
 M3_S_PER_CM3_H = 1e-6 / 3600.0
 
 # name: (unit, stored source array, factor dividing the stored SI value)
@@ -19,12 +19,12 @@ COLUMNS: dict[str, tuple[str, str, float]] = {
     "p_in_pa": ("Pa", "p_in_pa", 1.0),
     "p_out_pa": ("Pa", "p_out_pa", 1.0),
     "dp_pa": ("Pa", "dp_pa", 1.0),
-    "dp_psi": ("psi", "dp_pa", PA_PER_PSI),
+    "dp_psi": ("psi", "dp_pa", PSI_PA),
     "dp_bar": ("bar", "dp_pa", PA_PER_BAR),
     "rate_m3_s": ("m3/s", "rate_m3_s", 1.0),
     "rate_cm3_h": ("cm3/h", "rate_m3_s", M3_S_PER_CM3_H),
     "k_m2": ("m2", "k_m2", 1.0),
-    "k_md": ("mD", "k_m2", M2_PER_MD),
+    "k_md": ("mD", "k_m2", MILLIDARCY_M2),
     "k_over_k0": ("1", "k_over_k0", 1.0),
     "flags": ("bitmask", "flags", 1.0),
     "source_line": ("line of the uploaded file", "source_line", 1.0),

@@ -19,8 +19,6 @@ from backend.db import series_store
 from backend.db.models import Experiment, FitResult, Job, ModelComparison, RawFile, SeriesArray
 from backend.ingest.pipeline import IngestResult, ingest
 
-M2_PER_MD = 9.8692e-16
-
 # Per-point arrays kept for every experiment, all SI; lab units are derived on read.
 STORED_SERIES = ("time_s", "source_line", "p_in_pa", "p_out_pa", "dp_pa", "rate_m3_s",
                  "k_m2", "k_over_k0", "pvi", "flags")

@@ -14,6 +14,7 @@ from backend.ingest.errors import IngestError
 PSI_PA = 6894.757293168
 ATM_PA = 101325.0
 DARCY_M2 = 9.8692e-13
+MILLIDARCY_M2 = DARCY_M2 * 1e-3
 
 PRESSURE: dict[str, float] = {
     "pa": 1.0,

@@ -35,10 +35,9 @@ from backend.db import series_store
 from backend.db.models import Experiment
 from backend.ingest.darcy import FLAG_BITS
 from backend.ingest.errors import IngestError
+from backend.ingest.units import MILLIDARCY_M2
 
 router = APIRouter(prefix="/experiments", tags=["experiments"])
-
-M2_PER_MD = 9.8692e-16
 
 
 def to_out(experiment: Experiment) -> ExperimentOut:
@@ -53,7 +52,7 @@ def to_out(experiment: Experiment) -> ExperimentOut:
         raw_size_bytes=experiment.raw_size_bytes,
         n_points=experiment.n_points,
         k0_m2=experiment.k0_m2,
-        k0_md=experiment.k0_m2 / M2_PER_MD,
+        k0_md=experiment.k0_m2 / MILLIDARCY_M2,
         final_k_over_k0=experiment.final_k_over_k0,
         pvi_end=experiment.pvi_end,
         metadata=experiment.metadata_json,
@@ -69,7 +68,7 @@ def to_list_item(experiment: Experiment) -> ExperimentListItem:
         id=experiment.id, name=experiment.name, test_date=experiment.test_date,
         temperature_c=experiment.temperature_c, created_at=experiment.created_at,
         n_points=experiment.n_points, k0_m2=experiment.k0_m2,
-        k0_md=experiment.k0_m2 / M2_PER_MD, final_k_over_k0=experiment.final_k_over_k0,
+        k0_md=experiment.k0_m2 / MILLIDARCY_M2, final_k_over_k0=experiment.final_k_over_k0,
         pvi_end=experiment.pvi_end,
         mean_rate_m3_s=experiment.summary_json.get("mean_rate_m3_s"),
         owner_id=experiment.owner_id, url=f"/api/v1/experiments/{experiment.id}")
