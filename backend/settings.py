@@ -42,6 +42,34 @@ class Settings(BaseSettings):
     login_window_s: int = Field(default=300, gt=0)
     personal_token_max_days: int = Field(default=365, gt=0)
     cors_origins: list[str] = Field(default_factory=list)
+    # --- long jobs: heartbeats, stale-job detection ----------------------------------------
+    job_heartbeat_s: float = Field(
+        default=5.0, gt=0, description="How often a running job writes its heartbeat")
+    job_stale_after_s: float = Field(
+        default=60.0, gt=0, description="A running job silent this long is requeued")
+    # --- pore-scale runs --------------------------------------------------------------------
+    results_dir: Path | None = Field(
+        default=None, description="Snapshots and checkpoints; default data_dir/results "
+        "(a volume shared by every worker and the API)")
+    sph_max_particles: int = Field(default=300_000, gt=0, description="Largest accepted run")
+    sph_max_t_end_s: float = Field(default=120.0, gt=0, description="Longest simulated time")
+    sph_max_particle_steps: float = Field(
+        default=2.0e11, gt=0, description="Largest accepted particles x steps")
+    sph_throughput: float = Field(
+        default=7.0e5, gt=0, description="Particle-steps/s assumed for estimates until runs "
+        "on this installation have measured it")
+    sph_threads: int = Field(default=1, ge=1, description="numba threads per run")
+    sph_checkpoint_every_s: float = Field(
+        default=180.0, gt=0, description="Wall time between checkpoints of a run")
+    sph_progress_every_s: float = Field(
+        default=1.0, gt=0, description="Wall time between progress writes of a run")
+    sph_series_flush_s: float = Field(
+        default=10.0, gt=0, description="Wall time between writes of a running run's series")
+    sph_time_limit_factor: float = Field(
+        default=4.0, ge=1, description="Soft time limit = this x the estimate (+ allowance)")
+    sph_time_limit_min_s: float = Field(
+        default=600.0, gt=0, description="Soft time limit floor (compilation, slow machines)")
+    sweep_max_points: int = Field(default=64, ge=1, description="Largest accepted sweep")
 
     @computed_field  # type: ignore[prop-decorator]
     @property
@@ -54,6 +82,10 @@ class Settings(BaseSettings):
     @property
     def celery_broker_url(self) -> str:
         return self.broker_url or "filesystem://"
+
+    @property
+    def results_path(self) -> Path:
+        return (self.results_dir or self.data_dir / "results").resolve()
 
     @property
     def broker_folder(self) -> Path:

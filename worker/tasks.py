@@ -1,133 +1,24 @@
 """Celery tasks: the one place where numerics meet the database.
 
-Each task loads its inputs by job id, runs pure code from ``worker.models`` (later
-``worker.sph``), and writes status, progress, results and provenance back to the job row.
+Each task loads its inputs by job id, runs pure code from ``worker.models`` or ``worker.sph``,
+and writes status, progress, results and provenance back to the job row; the claim,
+heartbeat and finish around each body are in :mod:`worker.job_lifecycle`.
 """
 
 from __future__ import annotations
 
-import logging
-import socket
-import traceback
-from collections.abc import Callable
-
 import numpy as np
-from sqlalchemy.exc import OperationalError
 from sqlalchemy.orm import Session
 
 from backend.api.schemas.fits import ComparisonRequest, FitRequest, JointFitRequest
 from backend.crud import experiments as experiments_crud
 from backend.db import series_store
-from backend.db.models import (Experiment, FitResult, Job, JobStatus, JointFit, ModelComparison,
-                               utcnow)
-from backend.db.session import session_factory
-from backend.settings import get_settings
+from backend.db.models import Experiment, FitResult, JointFit, ModelComparison
+from worker import watchdog  # noqa: F401 - connects the worker's start-up hooks
 from worker.celery_app import celery_app
+from worker.job_lifecycle import JobContext, retrying
 from worker.models import compare_models, fit_joint, fit_model
-from worker.provenance import provenance
-
-log = logging.getLogger(__name__)
-
-TRANSIENT_ERRORS = (OperationalError, ConnectionError, TimeoutError)
-
-
-class JobCancelled(Exception):
-    """Raised inside a task when the job's row says it was cancelled."""
-
-
-class JobContext:
-    """A running job's handle on its row: progress, heartbeat, cancellation checks."""
-
-    def __init__(self, session: Session, job: Job) -> None:
-        self.session = session
-        self.job = job
-
-    def progress(self, fraction: float, message: str) -> None:
-        self.session.refresh(self.job, ["cancel_requested"])
-        if self.job.cancel_requested:
-            raise JobCancelled()
-        self.job.progress = float(min(max(fraction, 0.0), 1.0))
-        self.job.progress_message = message[:500]
-        self.job.heartbeat_at = utcnow()
-        self.session.commit()
-
-
-def run_job(job_id: int, body: Callable[[JobContext], None]) -> None:
-    """Start, run and finish a job row around ``body``; never leaves it ``running``."""
-    settings = get_settings()
-    with session_factory(settings)() as session:
-        job = session.get(Job, job_id)
-        if job is None:
-            log.warning("job %s not found; dropping its message", job_id)
-            return
-        if JobStatus(job.status).is_final:
-            log.info("job %s is already %s; nothing to do", job_id, job.status)
-            return
-        job.deliveries += 1
-        if job.deliveries > settings.job_max_deliveries:
-            _finish(session, job, JobStatus.failed,
-                    error=f"gave up after {job.deliveries - 1} deliveries "
-                    f"(limit {settings.job_max_deliveries}); last progress: "
-                    f"{job.progress:.0%} {job.progress_message}")
-            return
-        job.status = JobStatus.running.value
-        job.started_at = job.started_at or utcnow()
-        job.heartbeat_at = utcnow()
-        job.worker_hostname = socket.gethostname()
-        job.provenance = provenance()
-        job.progress_message = "started"
-        session.commit()
-        context = JobContext(session, job)
-        try:
-            body(context)
-        except JobCancelled:
-            session.rollback()
-            _finish(session, job, JobStatus.cancelled, message="cancelled while running")
-        except TRANSIENT_ERRORS:
-            session.rollback()
-            raise  # retried by Celery with backoff
-        except Exception as exc:  # a job must end with a reason, never silently
-            session.rollback()
-            summary = "".join(traceback.format_exception(exc, limit=-4))
-            _finish(session, job, JobStatus.failed,
-                    error=f"{type(exc).__name__}: {exc}\n{summary}"[:20000])
-        else:
-            _finish(session, job, JobStatus.succeeded, message="done")
-
-
-def _finish(session: Session, job: Job, status: JobStatus, *, message: str | None = None,
-            error: str | None = None) -> None:
-    job.status = status.value
-    job.finished_at = utcnow()
-    job.heartbeat_at = job.finished_at
-    if status is JobStatus.succeeded:
-        job.progress = 1.0
-    if message:
-        job.progress_message = message
-    job.error = error
-    session.commit()
-
-
-def retrying(task, job_id: int, body: Callable[[JobContext], None]) -> None:  # noqa: ANN001
-    """Run a job, retrying transient failures with exponential backoff up to the task's cap."""
-    try:
-        run_job(job_id, body)
-    except TRANSIENT_ERRORS as exc:
-        if task.request.retries >= task.max_retries:
-            _fail_after_retries(job_id, exc)
-            return
-        raise task.retry(exc=exc, countdown=min(60, 2 ** task.request.retries)) from exc
-
-
-def _fail_after_retries(job_id: int, exc: Exception) -> None:
-    try:
-        with session_factory()() as session:
-            job = session.get(Job, job_id)
-            if job is not None:
-                _finish(session, job, JobStatus.failed,
-                        error=f"transient error persisted after retries: {exc}")
-    except TRANSIENT_ERRORS:
-        log.exception("could not mark job %s failed", job_id)
+from worker.simulation_job import simulation_body
 
 
 @celery_app.task(name="worker.tasks.run_fit", bind=True, max_retries=5)
@@ -146,6 +37,12 @@ def run_comparison(self, job_id: int) -> None:  # noqa: ANN001
 def run_joint_fit(self, job_id: int) -> None:  # noqa: ANN001
     """Fit one model to several experiments with shared parameters."""
     retrying(self, job_id, _joint_fit_body)
+
+
+@celery_app.task(name="worker.tasks.run_simulation", bind=True, max_retries=5)
+def run_simulation(self, job_id: int) -> None:  # noqa: ANN001
+    """Run (or resume from its last checkpoint) a pore-scale SPH simulation."""
+    retrying(self, job_id, simulation_body)
 
 
 class Curve:

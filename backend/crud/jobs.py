@@ -17,25 +17,53 @@ class BrokerUnavailable(RuntimeError):
 def submit(session: Session, *, kind: str, task_name: str, parameters: dict[str, Any],
            experiment_id: int | None = None, owner_id: int | None = None) -> Job:
     """Store a queued job, then publish its id; if publishing fails, leave no orphan job."""
+    job = new_job(session, kind=kind, task_name=task_name, parameters=parameters,
+                  experiment_id=experiment_id, owner_id=owner_id)
+    session.commit()
+    publish_or_remove(session, [job], [job])
+    return job
+
+
+def new_job(session: Session, *, kind: str, task_name: str, parameters: dict[str, Any],
+            experiment_id: int | None = None, owner_id: int | None = None,
+            task_options: dict[str, Any] | None = None) -> Job:
+    """Add a queued job row (flushed, not committed); publish it with :func:`publish_or_remove`."""
+    job = Job(kind=kind, status=JobStatus.queued.value, parameters=parameters,
+              experiment_id=experiment_id, owner_id=owner_id, progress_message="queued",
+              task_name=task_name, task_options=task_options or {})
+    session.add(job)
+    session.flush()
+    return job
+
+
+def publish(job: Job) -> str:
+    """Hand a committed job to the broker; returns the Celery task id."""
     from worker.celery_app import celery_app  # the broker is only needed when submitting
 
-    job = Job(kind=kind, status=JobStatus.queued.value, parameters=parameters,
-              experiment_id=experiment_id, owner_id=owner_id, progress_message="queued")
-    session.add(job)
-    session.commit()
+    result = celery_app.send_task(
+        job.task_name, args=[job.id], **(job.task_options or {}),
+        retry=True,
+        retry_policy={"max_retries": 2, "interval_start": 0.0, "interval_step": 0.3},
+    )
+    return result.id
+
+
+def publish_or_remove(session: Session, jobs: list[Job], rows: list[Any]) -> None:
+    """Publish committed jobs; if the broker fails, delete ``rows`` (jobs and what belongs
+    to them, parents last) so that nothing is half-stored, and raise :class:`BrokerUnavailable`.
+
+    A job published before the failure finds its row gone and is dropped by the worker.
+    """
     try:
-        result = celery_app.send_task(
-            task_name, args=[job.id],
-            retry=True,
-            retry_policy={"max_retries": 2, "interval_start": 0.0, "interval_step": 0.3},
-        )
+        for job in jobs:
+            job.celery_task_id = publish(job)
     except Exception as exc:  # kombu raises several types for an unreachable broker
-        session.delete(job)
+        session.rollback()
+        for row in rows:
+            session.delete(row)
         session.commit()
         raise BrokerUnavailable(f"the job queue (broker) is unavailable: {exc}") from exc
-    job.celery_task_id = result.id
     session.commit()
-    return job
 
 
 def request_cancel(session: Session, job: Job) -> Job:

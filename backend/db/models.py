@@ -212,6 +212,11 @@ class Job(Base):
     provenance: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     owner_id: Mapped[int | None] = mapped_column(
         ForeignKey("users.id", ondelete="SET NULL"), index=True)
+    # What to publish again when the job's worker is lost (the watchdog requeues it).
+    task_name: Mapped[str | None] = mapped_column(String(100))
+    task_options: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    # Set by the delivery that runs the job; a delivery whose token was replaced stops.
+    claim_token: Mapped[str | None] = mapped_column(String(32))
 
     fit_result: Mapped[FitResult | None] = relationship(
         back_populates="job", cascade="all, delete-orphan", lazy="raise"
@@ -272,3 +277,82 @@ class JointFit(Base):
     report: Mapped[dict[str, Any]] = mapped_column(JSON)
     owner_id: Mapped[int | None] = mapped_column(
         ForeignKey("users.id", ondelete="SET NULL"), index=True)
+
+
+class Sweep(Base):
+    """Pore-scale runs over a grid of one or two varied parameters, one job per point."""
+
+    __tablename__ = "sweeps"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    name: Mapped[str] = mapped_column(String(200), default="")
+    base_parameters: Mapped[dict[str, Any]] = mapped_column(JSON)
+    varied: Mapped[dict[str, Any]] = mapped_column(JSON)  # {parameter: [values]}
+    n_points: Mapped[int] = mapped_column(Integer)
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    owner_id: Mapped[int | None] = mapped_column(
+        ForeignKey("users.id", ondelete="SET NULL"), index=True)
+
+
+class Simulation(Base):
+    """A pore-scale SPH run: its parameters, cost estimate, progress and results metadata.
+
+    Status and error live on the job row; snapshots and checkpoints are files under the
+    results directory, the series and the cell fit are stored here.
+    """
+
+    __tablename__ = "simulations"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    job_id: Mapped[int] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"), unique=True)
+    parameters: Mapped[dict[str, Any]] = mapped_column(JSON)
+    # sha256 of the canonical parameters: identical requests find the existing run.
+    parameters_sha256: Mapped[str] = mapped_column(String(64), index=True)
+    estimate: Mapped[dict[str, Any]] = mapped_column(JSON)
+    parent_id: Mapped[int | None] = mapped_column(
+        ForeignKey("simulations.id", ondelete="SET NULL"), index=True)
+    sweep_id: Mapped[int | None] = mapped_column(
+        ForeignKey("sweeps.id", ondelete="CASCADE"), index=True)
+    sweep_point: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    results_path: Mapped[str] = mapped_column(String(500))
+    steps_done: Mapped[int] = mapped_column(Integer, default=0)
+    n_steps: Mapped[int] = mapped_column(Integer)
+    n_particles: Mapped[int] = mapped_column(Integer)
+    simulated_time_s: Mapped[float | None] = mapped_column(Float)
+    particle_steps_per_s: Mapped[float | None] = mapped_column(Float)
+    checkpoint_step: Mapped[int | None] = mapped_column(Integer)
+    resumed_from_steps: Mapped[list[int]] = mapped_column(JSON, default=list)
+    summary: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    cell_fit: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    owner_id: Mapped[int | None] = mapped_column(
+        ForeignKey("users.id", ondelete="SET NULL"), index=True)
+
+    job: Mapped[Job] = relationship(lazy="joined")
+
+
+class SimulationSeries(Base):
+    """One column of a run's time series (``t``, ``K_ratio``, ...), as one blob."""
+
+    __tablename__ = "simulation_series"
+
+    simulation_id: Mapped[int] = mapped_column(
+        ForeignKey("simulations.id", ondelete="CASCADE"), primary_key=True)
+    name: Mapped[str] = mapped_column(String(64), primary_key=True)
+    dtype: Mapped[str] = mapped_column(String(16))
+    length: Mapped[int] = mapped_column(Integer)
+    data: Mapped[bytes] = mapped_column(LargeBinary)
+
+
+class SimulationSnapshot(Base):
+    """Where one particle snapshot of a run is, and what it shows."""
+
+    __tablename__ = "simulation_snapshots"
+
+    simulation_id: Mapped[int] = mapped_column(
+        ForeignKey("simulations.id", ondelete="CASCADE"), primary_key=True)
+    index: Mapped[int] = mapped_column(Integer, primary_key=True)
+    t: Mapped[float] = mapped_column(Float)
+    path: Mapped[str] = mapped_column(String(500))  # relative to the run's results folder
+    n_particles: Mapped[int] = mapped_column(Integer)
+    deposits: Mapped[int] = mapped_column(Integer)

@@ -30,6 +30,12 @@ POLICY = {
     "create_comparison": STAFF, "list_experiment_comparisons": VIEWER, "get_comparison": VIEWER,
     "create_joint_fit": STAFF, "list_joint_fits": VIEWER, "get_joint_fit": VIEWER,
     "list_jobs": VIEWER, "get_job": VIEWER, "cancel_job": STAFF,
+    "list_simulation_parameters": VIEWER, "estimate_simulation": VIEWER,
+    "create_simulation": STAFF, "list_simulations": VIEWER, "get_simulation": VIEWER,
+    "cancel_simulation": STAFF, "rerun_simulation": STAFF, "get_simulation_series": VIEWER,
+    "list_simulation_snapshots": VIEWER, "get_simulation_snapshot": VIEWER,
+    "get_simulation_cell_fit": VIEWER, "get_simulation_prediction": VIEWER,
+    "create_sweep": STAFF, "list_sweeps": VIEWER, "get_sweep": VIEWER,
 }
 
 
@@ -46,7 +52,7 @@ def test_policy_names_every_operation(app) -> None:
 
 
 @pytest.mark.parametrize("who", ["anonymous", "viewer", "staff", "admin"])
-def test_each_role_against_each_endpoint(app, accounts, who) -> None:
+def test_each_role_against_each_endpoint(app, accounts, who, idle_queue) -> None:
     account = accounts.get(who)
     role = account.role if account else PUBLIC
     with TestClient(app, headers=account.headers if account else None) as client:

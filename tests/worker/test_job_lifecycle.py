@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from backend.db.models import Job
-from worker.tasks import JobContext, run_job
+from worker.job_lifecycle import JobContext, run_job
 
 
 @pytest.fixture

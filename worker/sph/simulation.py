@@ -33,6 +33,8 @@ from worker.sph.snapshots import write_series, write_snapshot
 
 ProgressCallback = Callable[[float, float, float], None]
 CancelCheck = Callable[[], bool]
+#: Called after every chunk with the series recorder; returns True to checkpoint now.
+ChunkHook = Callable[[SeriesRecorder], bool]
 
 
 @dataclass
@@ -46,24 +48,33 @@ class RunResult:
     snapshots: list[Path] = field(default_factory=list)
 
 
-def _json_safe(obj: Any) -> Any:
+def json_safe(obj: Any) -> Any:
+    """Plain JSON values: numpy scalars and arrays converted, non-finite floats as None."""
     if isinstance(obj, dict):
-        return {k: _json_safe(v) for k, v in obj.items()}
+        return {k: json_safe(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_json_safe(v) for v in obj]
+        return [json_safe(v) for v in obj]
     if isinstance(obj, (float, np.floating)):
         v = float(obj)
         return v if math.isfinite(v) else None
     if isinstance(obj, np.integer):
         return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    if isinstance(obj, np.ndarray):
+        return json_safe(obj.tolist())
     return obj
 
 
 def run(config: SPHConfig | dict | str | Path, out_dir: str | Path | None = None, *,
         restart_from: str | Path | None = None,
         progress: ProgressCallback | None = None,
-        should_cancel: CancelCheck | None = None) -> RunResult:
+        should_cancel: CancelCheck | None = None,
+        on_chunk: ChunkHook | None = None) -> RunResult:
     """Run (or continue) a simulation; write outputs under ``out_dir`` when it is given.
+
+    ``on_chunk(recorder)`` lets a caller read the series so far and ask for a checkpoint by
+    wall-clock time (the service checkpoints every few minutes, not every N steps).
 
     ``config``: an :class:`SPHConfig`, a dict of its fields, or a TOML/JSON file path.
     Files: ``summary.json``, ``series.csv``/``series.npz``, ``snapshots/snap_NNNN.npz`` and
@@ -106,7 +117,7 @@ def run(config: SPHConfig | dict | str | Path, out_dir: str | Path | None = None
         return recorder.K_init if recorder.K_init is not None else float("nan")
 
     def checkpoint() -> None:
-        if out is None:
+        if out is None or (checkpoints and checkpoints[-1].stem == f"ckpt_{state.step:09d}"):
             return
         path = out / "checkpoints" / f"ckpt_{state.step:09d}.npz"
         save_checkpoint(path, state, {
@@ -158,6 +169,8 @@ def run(config: SPHConfig | dict | str | Path, out_dir: str | Path | None = None
         rate = steps_chunk * n / elapsed if elapsed > 0 else float("inf")
         if progress is not None:
             progress(state.step / solver.n_steps, solver.injection_time, rate)
+        if on_chunk is not None and on_chunk(recorder) and state.step < solver.n_steps:
+            checkpoint()
         if should_cancel is not None and state.step < solver.n_steps and should_cancel():
             status = "cancelled"
             if not (cfg.checkpoint_every and state.step % cfg.checkpoint_every == 0):
@@ -199,6 +212,6 @@ def run(config: SPHConfig | dict | str | Path, out_dir: str | Path | None = None
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         write_series(out, series_arr)
-        (out / "summary.json").write_text(json.dumps(_json_safe(summary), indent=2))
+        (out / "summary.json").write_text(json.dumps(json_safe(summary), indent=2))
     return RunResult(status=status, series=series, summary=summary, state=state, out_dir=out,
                      checkpoints=checkpoints, snapshots=snapshots)

@@ -1,0 +1,351 @@
+"""Pore-scale runs: submit (with a cost estimate), watch, cancel, re-run, read the results."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+import numpy as np
+import orjson
+from fastapi import APIRouter, HTTPException, Query, Request, Response, status
+from fastapi import Path as PathParam
+from fastapi.exceptions import RequestValidationError
+from pydantic import ValidationError
+
+from backend.api.deps import CurrentUser, SessionDep, SettingsDep, StaffUser, may_manage
+from backend.api.routes.experiments import get_or_404 as get_experiment_or_404
+from backend.api.routes.fits import csv_response
+from backend.api.schemas.common import MAX_ID, Page, ResourceId
+from backend.api.schemas.simulations import (
+    CellFitOut,
+    EstimateOut,
+    PredictionOut,
+    RerunRequest,
+    SimulationAccepted,
+    SimulationOut,
+    SimulationRequest,
+    SnapshotInfo,
+    SnapshotOut,
+    SPHParameters,
+    parameter_table,
+)
+from backend.api.series_format import to_csv
+from backend.crud import jobs as jobs_crud
+from backend.crud import simulations as crud
+from backend.crud.simulations import ParameterLimitError
+from backend.db import series_store
+from backend.db.models import Experiment, JobStatus, Simulation, SimulationSnapshot
+from backend.settings import Settings
+from worker.models import fit_model
+from worker.models.slim_tube import slim_tube
+
+router = APIRouter(prefix="/simulations", tags=["simulations"])
+
+#: Particles sent for one snapshot unless the caller asks for fewer (or all, with 0).
+SNAPSHOT_DEFAULT_PARTICLES = 20_000
+PREDICTION_POINTS = 2_000
+
+
+def simulation_out(sim: Simulation) -> SimulationOut:
+    job = sim.job
+    summary = sim.summary or {}
+    groups = summary.get("dimensionless_groups") or sim.estimate.get("dimensionless_groups", {})
+    warnings = summary.get("warnings", sim.estimate.get("warnings", []))
+    eta = None
+    if job.status == JobStatus.running.value and sim.particle_steps_per_s:
+        eta = (sim.n_steps - sim.steps_done) * sim.n_particles / sim.particle_steps_per_s
+    base = f"/api/v1/simulations/{sim.id}"
+    return SimulationOut(
+        id=sim.id, status=job.status, progress=job.progress,
+        progress_message=job.progress_message, error=job.error, created_at=sim.created_at,
+        started_at=job.started_at, finished_at=job.finished_at, heartbeat_at=job.heartbeat_at,
+        steps_done=sim.steps_done, n_steps=sim.n_steps, n_particles=sim.n_particles,
+        simulated_time_s=sim.simulated_time_s, t_end_s=sim.parameters["t_end"],
+        particle_steps_per_s=sim.particle_steps_per_s, eta_s=eta, estimate=sim.estimate,
+        dimensionless_groups=groups, warnings=warnings, parameters=sim.parameters,
+        provenance=job.provenance, parent_id=sim.parent_id, sweep_id=sim.sweep_id,
+        sweep_point=sim.sweep_point, deliveries=job.deliveries,
+        resumed_from_steps=list(sim.resumed_from_steps or []),
+        checkpoint_step=sim.checkpoint_step, cancel_requested=job.cancel_requested,
+        owner_id=sim.owner_id, job_id=job.id, job_url=f"/api/v1/jobs/{job.id}",
+        links={"self": base, "series": f"{base}/series", "snapshots": f"{base}/snapshots",
+               "cell_fit": f"{base}/cell-fit", "prediction": f"{base}/prediction"})
+
+
+def get_or_404(session: SessionDep, simulation_id: ResourceId) -> Simulation:
+    sim = session.get(Simulation, simulation_id)
+    if sim is None:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, f"simulation {simulation_id} not found")
+    return sim
+
+
+def validated_parameters(data: dict[str, Any], loc: tuple[str | int, ...]) -> dict[str, Any]:
+    """Parameters from a merged dict, with pydantic's errors reported at ``loc``."""
+    try:
+        return SPHParameters.model_validate(data).normalised()
+    except ValidationError as exc:
+        errors = [{**e, "loc": (*loc, *e["loc"])} for e in exc.errors(include_url=False)]
+        for e in errors:  # the ctx of a ValueError holds the exception object itself
+            if "ctx" in e:
+                e["ctx"] = {k: str(v) for k, v in e["ctx"].items()}
+        raise RequestValidationError(errors) from None
+
+
+def costed(session: SessionDep, settings: Settings, parameters: dict[str, Any],
+           loc: tuple[str, ...] = ("body", "parameters")) -> crud.Cost:
+    try:
+        return crud.estimate(session, settings, parameters)
+    except ParameterLimitError as exc:
+        raise HTTPException(422, exc.detail(loc)) from None
+
+
+def accepted(sim: Simulation, existing: bool, response: Response) -> SimulationAccepted:
+    url = f"/api/v1/simulations/{sim.id}"
+    response.headers["Location"] = url
+    if existing:
+        response.status_code = status.HTTP_200_OK
+    return SimulationAccepted(simulation=simulation_out(sim), simulation_url=url,
+                              existing=existing)
+
+
+@router.get("/parameters", operation_id="list_simulation_parameters")
+def list_parameters(_user: CurrentUser) -> list[dict[str, Any]]:
+    """Every solver parameter: default (the paper's Table 3), unit, range, description."""
+    return parameter_table()
+
+
+@router.post("/estimate", response_model=EstimateOut, operation_id="estimate_simulation")
+def estimate_simulation(session: SessionDep, settings: SettingsDep, _user: CurrentUser,
+                        request: SimulationRequest) -> EstimateOut:
+    """Validate parameters and estimate the cost (particles, steps, minutes); stores nothing."""
+    parameters = request.parameters.normalised()
+    cost = costed(session, settings, parameters)
+    return EstimateOut(parameters=parameters, estimate=crud.estimate_report(cost, parameters))
+
+
+@router.post("", status_code=status.HTTP_202_ACCEPTED, response_model=SimulationAccepted,
+             operation_id="create_simulation",
+             responses={200: {"model": SimulationAccepted,
+                              "description": "An identical run exists and is returned"}})
+def create_simulation(session: SessionDep, settings: SettingsDep, user: StaffUser,
+                      request: SimulationRequest, response: Response) -> SimulationAccepted:
+    """Queue a pore-scale run; identical parameters return the existing run unless
+    ``new_run`` is set. Poll the simulation URL for progress."""
+    parameters = request.parameters.normalised()
+    costed(session, settings, parameters)
+    try:
+        sim, existing = crud.submit(session, settings, parameters, owner_id=user.id,
+                                    new_run=request.new_run)
+    except ParameterLimitError as exc:
+        raise HTTPException(422, exc.detail()) from None
+    return accepted(sim, existing, response)
+
+
+@router.get("", response_model=Page[SimulationOut], operation_id="list_simulations")
+def list_simulations(
+    session: SessionDep, settings: SettingsDep, _user: CurrentUser,
+    limit: Annotated[int, Query(ge=1, le=1000)] = 50,
+    offset: Annotated[int, Query(ge=0, le=MAX_ID)] = 0,
+    status_: Annotated[JobStatus | None, Query(alias="status")] = None,
+    sweep_id: Annotated[int | None, Query(ge=1, le=MAX_ID)] = None,
+) -> Page[SimulationOut]:
+    limit = min(limit, settings.page_size_max)
+    rows, total = crud.list_simulations(session, limit=limit, offset=offset,
+                                        status=status_.value if status_ else None,
+                                        sweep_id=sweep_id)
+    return Page(items=[simulation_out(s) for s in rows], total=total, limit=limit,
+                offset=offset)
+
+
+@router.get("/{simulation_id}", response_model=SimulationOut, operation_id="get_simulation")
+def get_simulation(session: SessionDep, _user: CurrentUser,
+                   simulation_id: ResourceId) -> SimulationOut:
+    """Status, progress, simulated time, speed, ETA, dimensionless groups, warnings."""
+    return simulation_out(get_or_404(session, simulation_id))
+
+
+@router.post("/{simulation_id}/cancel", response_model=SimulationOut,
+             operation_id="cancel_simulation",
+             responses={403: {"description": "Another user's run"},
+                        409: {"description": "The run has already finished"}})
+def cancel_simulation(session: SessionDep, user: StaffUser,
+                      simulation_id: ResourceId) -> SimulationOut:
+    """Stop a run within a few seconds; what was computed is kept (status ``cancelled``)."""
+    sim = get_or_404(session, simulation_id)
+    if not may_manage(user, sim.owner_id):
+        raise HTTPException(status.HTTP_403_FORBIDDEN, f"simulation {simulation_id} belongs "
+                            "to another user; only an admin may cancel it")
+    if JobStatus(sim.job.status).is_final:
+        raise HTTPException(status.HTTP_409_CONFLICT, f"simulation {simulation_id} has "
+                            f"already finished with status {sim.job.status}")
+    jobs_crud.request_cancel(session, sim.job)
+    return simulation_out(sim)
+
+
+@router.post("/{simulation_id}/rerun", status_code=status.HTTP_202_ACCEPTED,
+             response_model=SimulationAccepted, operation_id="rerun_simulation")
+def rerun_simulation(session: SessionDep, settings: SettingsDep, user: StaffUser,
+                     simulation_id: ResourceId, request: RerunRequest,
+                     response: Response) -> SimulationAccepted:
+    """A new run with the parent's parameters and the given changes, linked to its parent."""
+    parent = get_or_404(session, simulation_id)
+    merged = {**parent.parameters, **request.changes}
+    if "t_end" in request.changes and "snapshot_times" not in request.changes:
+        merged["snapshot_times"] = None  # re-spread the default snapshots over the new t_end
+    parameters = validated_parameters(merged, ("body", "changes"))
+    costed(session, settings, parameters, ("body", "changes"))
+    sim, _ = crud.submit(session, settings, parameters, owner_id=user.id, new_run=True,
+                         parent_id=parent.id)
+    return accepted(sim, False, response)
+
+
+@router.get("/{simulation_id}/series", operation_id="get_simulation_series",
+            responses={200: {"content": {"application/json": {}, "text/csv": {}},
+                             "description": "Columns t (s), K (m2), K_ratio, deposits, "
+                             "mean_speed (m/s), max_density_error, mach, fluid_mass"}})
+def get_series(session: SessionDep, _user: CurrentUser, request: Request,
+               simulation_id: ResourceId,
+               format: Annotated[Literal["json", "csv"] | None,
+                                 Query(description="Overrides Accept")] = None) -> Response:
+    """The run's time series so far (written every few seconds while it runs)."""
+    sim = get_or_404(session, simulation_id)
+    series = series_store.load_simulation_series(session, sim.id)
+    if format == "csv" or (format is None and "text/csv" in request.headers.get("accept", "")):
+        return csv_response(to_csv(series), f"simulation-{sim.id}-series.csv")
+    body = {"simulation_id": sim.id, "status": sim.job.status, "columns": list(series),
+            "n_samples": int(next(iter(series.values())).size) if series else 0,
+            "data": series}
+    return Response(orjson.dumps(body, option=orjson.OPT_SERIALIZE_NUMPY),
+                    media_type="application/json")
+
+
+@router.get("/{simulation_id}/snapshots", response_model=list[SnapshotInfo],
+            operation_id="list_simulation_snapshots")
+def list_snapshots(session: SessionDep, _user: CurrentUser,
+                   simulation_id: ResourceId) -> list[SnapshotInfo]:
+    sim = get_or_404(session, simulation_id)
+    return [SnapshotInfo(index=s.index, t=s.t, n_particles=s.n_particles, deposits=s.deposits,
+                         url=f"/api/v1/simulations/{sim.id}/snapshots/{s.index}")
+            for s in crud.snapshots(session, sim.id)]
+
+
+@router.get("/{simulation_id}/snapshots/{index}", response_model=SnapshotOut,
+            operation_id="get_simulation_snapshot")
+def get_snapshot(
+    session: SessionDep, settings: SettingsDep, _user: CurrentUser, simulation_id: ResourceId,
+    index: Annotated[int, PathParam(ge=0, le=MAX_ID)],
+    max_particles: Annotated[int, Query(
+        ge=0, le=10_000_000, description="Downsample to at most this many (0: all)")] =
+        SNAPSHOT_DEFAULT_PARTICLES,
+    velocity: Annotated[bool, Query(description="Include vx, vy")] = False,
+) -> Response:
+    """Particles of one snapshot for plotting (positions, kind, C/C_in, speed)."""
+    sim = get_or_404(session, simulation_id)
+    snap = session.get(SimulationSnapshot, (sim.id, index))
+    if snap is None:
+        raise HTTPException(status.HTTP_404_NOT_FOUND,
+                            f"simulation {sim.id} has no snapshot {index}")
+    path = settings.results_path / sim.results_path / snap.path
+    if not path.is_file():
+        raise HTTPException(status.HTTP_410_GONE, f"snapshot file {snap.path} of simulation "
+                            f"{sim.id} is missing from the results directory")
+    names = ["x", "y", "kind", "c_ratio", "speed"] + (["vx", "vy"] if velocity else [])
+    with np.load(path) as z:
+        n = int(z["kind"].size)
+        keep = _subsample(n, max_particles, seed=index)
+        fields = {k: z[k][keep] for k in names}
+        body = {"index": index, "t": float(z["t"]), "Lx": float(z["Lx"]), "Ly": float(z["Ly"]),
+                "n_total": n, "n_returned": int(fields["x"].size)}
+    body["fields"] = {k: (v.astype(np.float32) if v.dtype.kind == "f" else v.astype(np.int8))
+                      for k, v in fields.items()}
+    return Response(orjson.dumps(body, option=orjson.OPT_SERIALIZE_NUMPY),
+                    media_type="application/json")
+
+
+def _subsample(n: int, limit: int, seed: int) -> np.ndarray:
+    """A fixed random subset (sorted) when ``n`` exceeds ``limit``; every index otherwise."""
+    if limit == 0 or n <= limit:
+        return np.arange(n)
+    return np.sort(np.random.default_rng(seed).choice(n, size=limit, replace=False))
+
+
+def _estimate_entry(report: dict[str, Any], name: str) -> dict[str, float | None]:
+    for p in report.get("parameters", []):
+        if p["name"] == name:
+            return {"value": p.get("value"), "ci95_low": p.get("ci95_low"),
+                    "ci95_high": p.get("ci95_high"), "stderr": p.get("stderr")}
+    return {"value": None, "ci95_low": None, "ci95_high": None, "stderr": None}
+
+
+def finished_cell_fit(sim: Simulation) -> dict[str, Any]:
+    if sim.cell_fit is None:
+        raise HTTPException(status.HTTP_409_CONFLICT,
+                            f"simulation {sim.id} has no cell fit yet (status "
+                            f"{sim.job.status}); it is made when the run finishes")
+    if not sim.cell_fit.get("success"):
+        raise HTTPException(status.HTTP_409_CONFLICT, f"the cell fit of simulation {sim.id} "
+                            f"failed: {sim.cell_fit.get('message', 'no reason recorded')}")
+    return sim.cell_fit
+
+
+@router.get("/{simulation_id}/cell-fit", response_model=CellFitOut,
+            operation_id="get_simulation_cell_fit",
+            responses={409: {"description": "The run has not finished, or the fit failed"}})
+def get_cell_fit(session: SessionDep, _user: CurrentUser,
+                 simulation_id: ResourceId) -> CellFitOut:
+    """The single-cell model (15) fitted to K(t)/K_init: K_fin/K_init and tau, with intervals."""
+    sim = get_or_404(session, simulation_id)
+    report = finished_cell_fit(sim)
+    return CellFitOut(simulation_id=sim.id,
+                      k_fin_over_k_init=_estimate_entry(report, "k_fin_ratio"),
+                      tau_s=_estimate_entry(report, "tau"),
+                      t_onset_s=_estimate_entry(report, "t_onset"), report=report)
+
+
+@router.get("/{simulation_id}/prediction", response_model=PredictionOut,
+            operation_id="get_simulation_prediction",
+            responses={409: {"description": "The run has no cell fit yet"}})
+def get_prediction(
+    session: SessionDep, _user: CurrentUser, simulation_id: ResourceId,
+    experiment: Annotated[int, Query(ge=1, le=MAX_ID, description="Experiment id")],
+    T: Annotated[Literal["fixed", "fit"], Query(
+        description="fixed: T = time at one pore volume injected; fit: T fitted")] = "fixed",
+) -> PredictionOut:
+    """The slim-tube curve (21) from the run's cell fit and the experiment's T, beside the
+    measured K/K0 (both on at most 2,000 points of the experiment's time axis)."""
+    sim = get_or_404(session, simulation_id)
+    report = finished_cell_fit(sim)
+    exp: Experiment = get_experiment_or_404(session, experiment)
+    k_fin = _estimate_entry(report, "k_fin_ratio")["value"]
+    tau = _estimate_entry(report, "tau")["value"]
+    alpha = next((p["value"] for p in report["parameters"] if p["name"] == "alpha"), 3.0)
+    series = series_store.load(session, exp.id, ["time_s", "k_over_k0"])
+    t, y = series["time_s"], series["k_over_k0"]
+    usable = np.isfinite(t) & np.isfinite(y) & (y > 0)
+    t, y = t[usable], y[usable]
+    if t.size < 3:
+        raise HTTPException(422, {"message": f"experiment {exp.id} has fewer than 3 usable "
+                                  "K/K0 points", "field": "experiment"})
+    ci = None
+    if T == "fixed":
+        T_s = exp.summary_json.get("front_transit_time_s")
+        if not T_s:
+            raise HTTPException(422, {"message": f"experiment {exp.id} has no time at one "
+                                      "pore volume injected (pore volume or rate missing)",
+                                      "field": "T", "expected": "fit"})
+    else:
+        fit = fit_model("slim_tube", t, y, fixed={"k_fin_ratio": k_fin, "tau": tau,
+                                                  "alpha": alpha, "t_onset": 0.0},
+                        error_model="relative").to_dict()
+        if not fit["success"]:
+            raise HTTPException(422, {"message": f"T could not be fitted: {fit.get('message')}",
+                                      "field": "T"})
+        entry = _estimate_entry(fit, "T")
+        T_s, ci = entry["value"], [entry["ci95_low"], entry["ci95_high"]]
+    keep = _subsample(t.size, PREDICTION_POINTS, seed=0)
+    predicted = slim_tube(t[keep], k_fin, tau, T_s, alpha)
+    rmse = float(np.sqrt(np.mean((slim_tube(t, k_fin, tau, T_s, alpha) - y) ** 2)))
+    return PredictionOut(
+        simulation_id=sim.id, experiment_id=exp.id, T_mode=T, T_s=float(T_s), T_ci95=ci,
+        k_fin_over_k_init=k_fin, tau_s=tau, alpha=alpha, rmse=rmse,
+        measured={"time_s": t[keep].tolist(), "k_over_k0": y[keep].tolist()},
+        predicted={"time_s": t[keep].tolist(), "k_over_k0": predicted.tolist()})

@@ -1,0 +1,321 @@
+"""Pore-scale runs and sweeps: parameters (the paper's Table 3 as defaults), requests, outputs.
+
+The parameter model is generated from :class:`worker.sph.config.SPHConfig`, so its defaults
+are the solver's (Table 3, repaired) and a field added to the solver appears here; the table
+below adds units, ranges and descriptions. Run-control fields the service decides itself
+(threads, checkpoint and progress cadence) are not exposed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+from dataclasses import dataclass
+from datetime import datetime
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, create_model, field_validator, model_validator
+
+from worker.sph.config import GEOMETRIES, SPHConfig
+
+#: Set by the service, never by a request.
+SERVICE_FIELDS = frozenset({"checkpoint_every", "chunk_steps", "threads"})
+#: Snapshots taken when a request names none: this many, evenly spaced over [0, t_end].
+DEFAULT_SNAPSHOTS = 11
+MAX_SNAPSHOTS = 200
+
+
+@dataclass(frozen=True)
+class ParameterSpec:
+    unit: str
+    description: str
+    ge: float | None = None
+    gt: float | None = None
+    le: float | None = None
+
+
+SPECS: dict[str, ParameterSpec] = {
+    "geometry": ParameterSpec("", "array: periodic square array of grains; channel: plane gap"),
+    "D": ParameterSpec("m", "grain diameter", gt=0, le=1e-2),
+    "S": ParameterSpec("m", "grain centre spacing (> D)", gt=0, le=1e-2),
+    "nx": ParameterSpec("", "grain cells along the flow", ge=1, le=64),
+    "ny": ParameterSpec("", "grain cells across the flow", ge=1, le=64),
+    "channel_width": ParameterSpec("m", "fluid gap between the plates (channel)", gt=0, le=1e-2),
+    "channel_length": ParameterSpec("m", "periodic length along the flow (channel)", gt=0,
+                                    le=1e-2),
+    "dx": ParameterSpec("m", "particle spacing (adjusted to tile the cell)", gt=0, le=1e-3),
+    "h_factor": ParameterSpec("dx", "kernel support radius h / dx", ge=1.5, le=4),
+    "wall_depth_factor": ParameterSpec("h", "wall layers below the grain surface", ge=1, le=3),
+    "rho0": ParameterSpec("kg/m3", "reference density", gt=0, le=1e5),
+    "mu": ParameterSpec("Pa s", "dynamic viscosity", gt=0, le=10),
+    "Dc": ParameterSpec("m2/s", "floc diffusivity", ge=0, le=1e-3),
+    "g": ParameterSpec("m/s2", "body-force acceleration driving the flow along +x", gt=0,
+                       le=1e3),
+    "c": ParameterSpec("m/s", "artificial sound speed", gt=0, le=1e3),
+    "Cr": ParameterSpec("", "Courant number of the acoustic time step", gt=0, le=1),
+    "dt": ParameterSpec("s", "time step override (must not exceed the stability limits)", gt=0),
+    "viscous_coefficient": ParameterSpec("", "viscous time-step coefficient", gt=0, le=0.25),
+    "delta": ParameterSpec("", "delta-SPH density diffusion coefficient", ge=0, le=1),
+    "shift_A": ParameterSpec("", "particle shifting coefficient (0: off)", ge=0, le=10),
+    "volume_correction": ParameterSpec("", "keep the fluid volume at its initial value"),
+    "C_in": ParameterSpec("any", "injected floc concentration", gt=0, le=1e6),
+    "C_cr_ratio": ParameterSpec("C_in", "critical concentration C_cr / C_in", ge=0, le=1),
+    "V_cr": ParameterSpec("m/s", "critical speed: slower flocs may deposit", ge=0, le=10),
+    "capture_factor": ParameterSpec("h", "capture distance / h", gt=0, le=1),
+    "deposit_viscosity_factor": ParameterSpec("mu", "deposit viscosity / mu", ge=1, le=1e4),
+    "deposition": ParameterSpec("", "deposition rule on"),
+    "deposition_every": ParameterSpec("steps", "apply the deposition rule every N steps", ge=1,
+                                      le=1000),
+    "reentrainment": ParameterSpec("", "release deposits under high shear"),
+    "V_release": ParameterSpec("m/s", "release speed (default 2 V_cr)", ge=0, le=10),
+    "release_exposure": ParameterSpec("", "minimum fluid share of a deposit's kernel sum to be "
+                                      "released", ge=0, le=1),
+    "t_end": ParameterSpec("s", "simulated injection time", gt=0),
+    "spinup_time": ParameterSpec("s", "flow establishment before injection", ge=0),
+    "inject": ParameterSpec("", "inflow concentration rule on"),
+    "series_every": ParameterSpec("steps", "steps between time-series samples", ge=1, le=100000),
+    "snapshot_times": ParameterSpec("s", f"injection times of particle snapshots (default "
+                                    f"{DEFAULT_SNAPSHOTS} evenly over [0, t_end])"),
+    "skin_factor": ParameterSpec("h", "neighbour-list skin / h", ge=0, le=1),
+    "wall_extrapolation_cap": ParameterSpec("", "cap of the wall velocity extrapolation", gt=0,
+                                            le=100),
+    "wall_iterations": ParameterSpec("", "sweeps of the wall pressure condition per stage",
+                                     ge=1, le=20),
+}
+
+
+def _field_definitions() -> dict[str, Any]:
+    hints = typing.get_type_hints(SPHConfig)
+    defaults = SPHConfig()
+    fields: dict[str, Any] = {}
+    for f in dataclasses.fields(SPHConfig):
+        if f.name in SERVICE_FIELDS:
+            continue
+        spec = SPECS.get(f.name, ParameterSpec("", "see docs/sph.md"))
+        annotation = hints[f.name]
+        if f.name == "geometry":
+            annotation = Literal[GEOMETRIES]  # type: ignore[valid-type]
+        elif f.name == "snapshot_times":
+            annotation = list[float] | None
+        default = None if f.name == "snapshot_times" else getattr(defaults, f.name)
+        unit = f" [{spec.unit}]" if spec.unit else ""
+        fields[f.name] = (annotation, Field(
+            default=default, description=spec.description + unit, ge=spec.ge, gt=spec.gt,
+            le=spec.le, json_schema_extra={"unit": spec.unit}))
+    return fields
+
+
+class _ParametersBase(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    @field_validator("snapshot_times", check_fields=False)
+    @classmethod
+    def _snapshot_times(cls, value: list[float] | None) -> list[float] | None:
+        if value is None:
+            return None
+        if len(value) > MAX_SNAPSHOTS:
+            raise ValueError(f"at most {MAX_SNAPSHOTS} snapshot times")
+        if any(t < 0 for t in value):
+            raise ValueError("snapshot times are injection times and must be >= 0")
+        return sorted(set(value))
+
+    @model_validator(mode="after")
+    def _consistent(self) -> _ParametersBase:
+        """The solver's own cross-field checks (D < S, ...), then the snapshot range."""
+        self.solver_config().validate()  # ValueError -> 422 naming the fields
+        times = getattr(self, "snapshot_times")
+        if times and times[-1] > self.t_end * (1 + 1e-12):  # type: ignore[attr-defined]
+            raise ValueError(f"snapshot_times: {times[-1]} is after t_end = "
+                             f"{self.t_end}")  # type: ignore[attr-defined]
+        return self
+
+    def normalised(self) -> dict[str, Any]:
+        """Canonical parameters: defaults filled in, snapshot times made explicit."""
+        data = self.model_dump()
+        if not data["snapshot_times"]:
+            t_end = data["t_end"]
+            data["snapshot_times"] = [t_end * k / (DEFAULT_SNAPSHOTS - 1)
+                                      for k in range(DEFAULT_SNAPSHOTS)]
+        return data
+
+    def solver_config(self, **service: Any) -> SPHConfig:
+        data = self.model_dump()
+        data["snapshot_times"] = data["snapshot_times"] or []
+        return SPHConfig(**data, **service)
+
+
+SPHParameters = create_model(  # type: ignore[call-overload]
+    "SPHParameters", __base__=_ParametersBase,
+    __doc__="Solver parameters, SI units; defaults are the paper's Table 3 (repaired).",
+    **_field_definitions())
+
+
+def parameter_table() -> list[dict[str, Any]]:
+    """Every parameter with its default, unit, range and description (for forms and docs)."""
+    rows = []
+    for name, info in SPHParameters.model_fields.items():
+        spec = SPECS.get(name, ParameterSpec("", "see docs/sph.md"))
+        rows.append({"name": name, "default": info.default, "unit": spec.unit,
+                     "description": spec.description, "minimum": spec.ge if spec.ge is not None
+                     else spec.gt, "exclusive_minimum": spec.gt is not None,
+                     "maximum": spec.le, "type": _type_name(info.annotation),
+                     "choices": list(GEOMETRIES) if name == "geometry" else None})
+    return rows
+
+
+def _type_name(annotation: Any) -> str:
+    text = str(annotation)
+    for name in ("bool", "int", "float"):
+        if annotation is getattr(__builtins__, name, None) or text == f"<class '{name}'>":
+            return name
+    if "list" in text:
+        return "list[float]"
+    if "float" in text:
+        return "float | null"
+    return "string"
+
+
+class SimulationRequest(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    parameters: SPHParameters = Field(default_factory=SPHParameters)  # type: ignore[valid-type]
+    new_run: bool = Field(
+        default=False, description="Start a new run even if one with identical parameters exists")
+
+
+class RerunRequest(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    changes: dict[str, Any] = Field(
+        default_factory=dict, description="Parameters to change from the parent run's")
+
+
+class SweepRequest(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    name: str = Field(default="", max_length=200)
+    base: SPHParameters = Field(default_factory=SPHParameters)  # type: ignore[valid-type]
+    vary: dict[str, list[float]] = Field(
+        description="One or two parameters, each with the list of values to run",
+        min_length=1, max_length=2)
+
+
+class Estimate(BaseModel):
+    n_particles: int
+    n_fluid: int
+    n_steps: int
+    dt_s: float
+    particle_steps: float
+    throughput_particle_steps_per_s: float
+    throughput_source: str
+    expected_minutes: float
+    dimensionless_groups: dict[str, float | None]
+    warnings: list[str]
+
+
+class EstimateOut(BaseModel):
+    parameters: dict[str, Any]
+    estimate: Estimate
+
+
+class SimulationOut(BaseModel):
+    id: int
+    status: str
+    progress: float
+    progress_message: str
+    error: str | None
+    created_at: datetime
+    started_at: datetime | None
+    finished_at: datetime | None
+    heartbeat_at: datetime | None
+    steps_done: int
+    n_steps: int
+    n_particles: int
+    simulated_time_s: float | None
+    t_end_s: float
+    particle_steps_per_s: float | None
+    eta_s: float | None
+    estimate: dict[str, Any]
+    dimensionless_groups: dict[str, float | None]
+    warnings: list[str]
+    parameters: dict[str, Any]
+    provenance: dict[str, Any] | None
+    parent_id: int | None
+    sweep_id: int | None
+    sweep_point: dict[str, float] | None
+    deliveries: int
+    resumed_from_steps: list[int]
+    checkpoint_step: int | None
+    cancel_requested: bool
+    owner_id: int | None
+    job_id: int
+    job_url: str
+    links: dict[str, str]
+
+
+class SimulationAccepted(BaseModel):
+    simulation: SimulationOut
+    simulation_url: str
+    existing: bool = Field(description="True when an identical earlier run was returned")
+
+
+class SnapshotInfo(BaseModel):
+    index: int
+    t: float
+    n_particles: int
+    deposits: int
+    url: str
+
+
+class SnapshotOut(BaseModel):
+    index: int
+    t: float
+    Lx: float
+    Ly: float
+    n_total: int
+    n_returned: int
+    fields: dict[str, list[float]] = Field(
+        description="Per-particle columns: x, y (m), kind (0 fluid, 1 wall, 2 deposit), "
+        "c_ratio (C/C_in), speed (m/s), and vx, vy when asked for")
+
+
+class CellFitOut(BaseModel):
+    simulation_id: int
+    k_fin_over_k_init: dict[str, float | None]
+    tau_s: dict[str, float | None]
+    t_onset_s: dict[str, float | None]
+    report: dict[str, Any]
+
+
+class PredictionOut(BaseModel):
+    simulation_id: int
+    experiment_id: int
+    T_mode: Literal["fixed", "fit"]
+    T_s: float
+    T_ci95: list[float | None] | None
+    k_fin_over_k_init: float
+    tau_s: float
+    alpha: float
+    rmse: float
+    measured: dict[str, list[float]]
+    predicted: dict[str, list[float]]
+
+
+class SweepPoint(BaseModel):
+    values: dict[str, float]
+    simulation_id: int
+    status: str
+    progress: float
+    k_fin_over_k_init: float | None
+    tau_s: float | None
+
+
+class SweepOut(BaseModel):
+    id: int
+    name: str
+    varied: dict[str, list[float]]
+    n_points: int
+    created_at: datetime
+    owner_id: int | None
+    status_counts: dict[str, int]
+    points: list[SweepPoint]

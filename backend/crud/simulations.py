@@ -1,0 +1,224 @@
+"""Pore-scale runs and sweeps: cost estimates, limits, submission, identity, reads.
+
+A run is a :class:`~backend.db.models.Simulation` row tied to one ``simulation`` job. Its
+parameters are stored canonical (defaults filled in), and their SHA-256 finds an identical
+earlier run, which is returned instead of a new one unless the caller asks for a new run.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+import statistics
+from dataclasses import dataclass
+from typing import Any
+
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session
+
+from backend.crud import jobs as jobs_crud
+from backend.db.models import Job, JobStatus, Simulation, SimulationSnapshot, Sweep
+from backend.settings import Settings
+from worker.sph.config import SPHConfig, dimensionless_groups, warnings_for
+from worker.sph.geometry import build_geometry
+
+TASK_NAME = "worker.tasks.run_simulation"
+#: Runs whose measured speed sets the estimate (the most recent finished ones).
+THROUGHPUT_SAMPLE = 20
+#: Wall time allowed beyond the solver's own for compilation, start-up and storing results.
+START_ALLOWANCE_S = 120.0
+
+
+class ParameterLimitError(ValueError):
+    """Valid parameters whose run is larger than this installation accepts."""
+
+    def __init__(self, field: str, message: str, expected: str) -> None:
+        super().__init__(message)
+        self.field, self.expected = field, expected
+
+    def detail(self, prefix: tuple[str, ...] = ("body", "parameters")) -> dict[str, Any]:
+        return {"message": str(self), "field": ".".join((*prefix[1:], self.field)),
+                "expected": self.expected}
+
+
+@dataclass(frozen=True)
+class Cost:
+    n_particles: int
+    n_fluid: int
+    n_steps: int
+    dt: float
+    throughput: float
+    throughput_source: str
+
+    @property
+    def particle_steps(self) -> float:
+        return float(self.n_particles) * self.n_steps
+
+    @property
+    def expected_s(self) -> float:
+        return self.particle_steps / self.throughput
+
+    def chunk_steps(self, progress_every_s: float) -> int:
+        """Steps per solver chunk so that progress and cancellation are checked about as
+        often as the service writes progress."""
+        steps = self.throughput * progress_every_s / max(self.n_particles, 1)
+        return int(min(max(steps, 1), 500))
+
+    def time_limits(self, settings: Settings) -> dict[str, float]:
+        soft = max(settings.sph_time_limit_min_s,
+                   settings.sph_time_limit_factor * self.expected_s + START_ALLOWANCE_S)
+        return {"soft_time_limit": round(soft), "time_limit": round(soft + 60)}
+
+
+def canonical_sha256(parameters: dict[str, Any]) -> str:
+    text = json.dumps(parameters, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def measured_throughput(session: Session) -> float | None:
+    """Median particle-steps/s of the most recent finished runs on this installation."""
+    rates = session.scalars(
+        select(Simulation.particle_steps_per_s).join(Job, Job.id == Simulation.job_id)
+        .where(Job.status == JobStatus.succeeded.value, Simulation.particle_steps_per_s > 0)
+        .order_by(Simulation.id.desc()).limit(THROUGHPUT_SAMPLE)).all()
+    return statistics.median(rates) if rates else None
+
+
+def estimate(session: Session, settings: Settings, parameters: dict[str, Any]) -> Cost:
+    """Particles, steps and expected wall time; :class:`ParameterLimitError` past the limits."""
+    cfg = config_from(parameters)
+    if parameters["t_end"] > settings.sph_max_t_end_s:
+        raise ParameterLimitError("t_end", f"t_end = {parameters['t_end']} s is longer than "
+                                  f"this installation accepts", f"<= {settings.sph_max_t_end_s}")
+    dx = cfg.dx_effective
+    if cfg.geometry == "array":
+        lattice = (cfg.nx * cfg.S / dx) * (cfg.ny * cfg.S / dx)
+    else:
+        lattice = (cfg.channel_length / dx) * (cfg.channel_width / dx + 3 * cfg.h_factor)
+    if lattice > 2 * settings.sph_max_particles:  # refuse before laying out a huge lattice
+        raise _too_many(math.ceil(lattice), settings)
+    geometry = build_geometry(cfg)
+    if geometry.n_total > settings.sph_max_particles:
+        raise _too_many(geometry.n_total, settings)
+    dt = cfg.time_step()
+    n_steps = math.ceil(cfg.spinup_time / dt - 1e-9) + math.ceil(cfg.t_end / dt - 1e-9)
+    measured = measured_throughput(session)
+    cost = Cost(n_particles=geometry.n_total, n_fluid=geometry.n_fluid, n_steps=n_steps, dt=dt,
+                throughput=measured or settings.sph_throughput * cfg.threads,
+                throughput_source="median of recent runs" if measured else "configured")
+    if cost.particle_steps > settings.sph_max_particle_steps:
+        raise ParameterLimitError(
+            "t_end", f"the run needs {cost.particle_steps:.3g} particle-steps "
+            f"({cost.n_particles} particles x {n_steps} steps), more than this installation "
+            f"accepts", f"<= {settings.sph_max_particle_steps:.3g} particle-steps: shorten "
+            "t_end or coarsen dx")
+    return cost
+
+
+def _too_many(n: int, settings: Settings) -> ParameterLimitError:
+    return ParameterLimitError("dx", f"the geometry needs about {n} particles, more than this "
+                               "installation accepts", f"at most {settings.sph_max_particles} "
+                               "particles: coarsen dx or use fewer cells")
+
+
+def config_from(parameters: dict[str, Any], **service: Any) -> SPHConfig:
+    return SPHConfig.from_dict({**parameters, **service})
+
+
+def estimate_report(cost: Cost, parameters: dict[str, Any]) -> dict[str, Any]:
+    cfg = config_from(parameters)
+    groups = dimensionless_groups(cfg)
+    return {
+        "n_particles": cost.n_particles, "n_fluid": cost.n_fluid, "n_steps": cost.n_steps,
+        "dt_s": cost.dt, "particle_steps": cost.particle_steps,
+        "throughput_particle_steps_per_s": cost.throughput,
+        "throughput_source": cost.throughput_source,
+        "expected_minutes": cost.expected_s / 60.0,
+        "dimensionless_groups": {k: (v if math.isfinite(v) else None) for k, v in groups.items()},
+        "warnings": warnings_for(groups),
+    }
+
+
+def find_identical(session: Session, sha256: str) -> Simulation | None:
+    """The newest run with these parameters that has not failed or been cancelled."""
+    return session.scalars(
+        select(Simulation).join(Job, Job.id == Simulation.job_id)
+        .where(Simulation.parameters_sha256 == sha256,
+               Job.status.notin_([JobStatus.failed.value, JobStatus.cancelled.value]))
+        .order_by(Simulation.id.desc()).limit(1)).first()
+
+
+def new_simulation(session: Session, settings: Settings, parameters: dict[str, Any], cost: Cost,
+                   *, owner_id: int, parent_id: int | None = None, sweep: Sweep | None = None,
+                   sweep_point: dict[str, float] | None = None) -> Simulation:
+    """Add a run and its job (flushed, not committed, not published)."""
+    job = jobs_crud.new_job(
+        session, kind="simulation", task_name=TASK_NAME, parameters=parameters,
+        owner_id=owner_id, task_options=cost.time_limits(settings))
+    sim = Simulation(
+        job=job, parameters=parameters, parameters_sha256=canonical_sha256(parameters),
+        estimate=estimate_report(cost, parameters), parent_id=parent_id,
+        sweep_id=sweep.id if sweep is not None else None, sweep_point=sweep_point,
+        results_path="", n_steps=cost.n_steps, n_particles=cost.n_particles, steps_done=0,
+        resumed_from_steps=[], owner_id=owner_id)
+    session.add(sim)
+    session.flush()
+    sim.results_path = f"simulations/{sim.id}"
+    job.parameters = {"simulation_id": sim.id, **parameters}
+    return sim
+
+
+def submit(session: Session, settings: Settings, parameters: dict[str, Any], *, owner_id: int,
+           new_run: bool = False, parent_id: int | None = None) -> tuple[Simulation, bool]:
+    """Queue a run, or return an identical existing one; ``(run, existing)``."""
+    cost = estimate(session, settings, parameters)
+    if not new_run:
+        found = find_identical(session, canonical_sha256(parameters))
+        if found is not None:
+            return found, True
+    sim = new_simulation(session, settings, parameters, cost, owner_id=owner_id,
+                         parent_id=parent_id)
+    session.commit()
+    jobs_crud.publish_or_remove(session, [sim.job], [sim, sim.job])
+    return sim, False
+
+
+def sweep_points(vary: dict[str, list[float]]) -> list[dict[str, float]]:
+    names = list(vary)
+    return [dict(zip(names, values)) for values in itertools.product(*(vary[n] for n in names))]
+
+
+def submit_sweep(session: Session, settings: Settings, name: str, base: dict[str, Any],
+                 points: list[tuple[dict[str, float], dict[str, Any], Cost]], vary: dict,
+                 *, owner_id: int) -> Sweep:
+    """Queue one run per point (validated and costed by the caller); all or nothing."""
+    sweep = Sweep(name=name, base_parameters=base, varied=vary, n_points=len(points),
+                  owner_id=owner_id)
+    session.add(sweep)
+    session.flush()
+    sims = [new_simulation(session, settings, parameters, cost, owner_id=owner_id, sweep=sweep,
+                           sweep_point=point) for point, parameters, cost in points]
+    session.commit()
+    jobs = [s.job for s in sims]
+    jobs_crud.publish_or_remove(session, jobs, [*sims, *jobs, sweep])
+    return sweep
+
+
+def list_simulations(session: Session, *, limit: int, offset: int, status: str | None = None,
+                     sweep_id: int | None = None) -> tuple[list[Simulation], int]:
+    query = select(Simulation).join(Job, Job.id == Simulation.job_id)
+    if status:
+        query = query.where(Job.status == status)
+    if sweep_id is not None:
+        query = query.where(Simulation.sweep_id == sweep_id)
+    total = session.scalar(select(func.count()).select_from(query.subquery())) or 0
+    rows = session.scalars(query.order_by(Simulation.id.desc()).limit(limit).offset(offset))
+    return list(rows.unique().all()), total
+
+
+def snapshots(session: Session, simulation_id: int) -> list[SimulationSnapshot]:
+    return list(session.scalars(select(SimulationSnapshot)
+                                .where(SimulationSnapshot.simulation_id == simulation_id)
+                                .order_by(SimulationSnapshot.index)).all())
