@@ -97,10 +97,11 @@ class WorkerProcess:
                  env: dict[str, str] | None = None) -> None:
         self.log_path = log_path
         self._log = open(log_path, "wb")
+        # Its own process group, so that kill() takes the pool processes down with it.
         self.process = subprocess.Popen(
             worker_command(concurrency=concurrency, hostname=hostname),
             stdout=self._log, stderr=subprocess.STDOUT, env=env or dict(os.environ),
-            cwd=Path(__file__).resolve().parent.parent,
+            cwd=Path(__file__).resolve().parent.parent, start_new_session=True,
         )
 
     def wait_ready(self, timeout_s: float = 60.0) -> None:
@@ -120,6 +121,13 @@ class WorkerProcess:
         terminate(self.process)
         self._log.close()
 
+    def kill(self) -> None:
+        """SIGKILL the worker and its pool processes at once, as a machine failure would."""
+        import signal
+
+        os.killpg(self.process.pid, signal.SIGKILL)
+        self.process.wait()
+        self._log.close()
 
 
 def free_port() -> int:

@@ -15,12 +15,13 @@ from backend.settings import Settings, get_settings
 def broker_transport_options(settings: Settings) -> dict:
     if settings.uses_filesystem_broker:
         folder = settings.broker_folder
-        for sub in ("queue", "processed"):
+        for sub in ("queue", "processed", "control"):
             (folder / sub).mkdir(parents=True, exist_ok=True)
         return {
             "data_folder_in": str(folder / "queue"),
             "data_folder_out": str(folder / "queue"),
             "processed_folder": str(folder / "processed"),
+            "control_folder": str(folder / "control"),  # default: ./control in the cwd
             "store_processed": False,
             "polling_interval": 0.1,
         }

@@ -37,6 +37,7 @@ from backend.db.models import Experiment, JobStatus, Simulation, SimulationSnaps
 from backend.settings import Settings
 from worker.models import fit_model
 from worker.models.slim_tube import slim_tube
+from worker.sph.diagnostics import SERIES_COLUMNS
 
 router = APIRouter(prefix="/simulations", tags=["simulations"])
 
@@ -208,7 +209,8 @@ def get_series(session: SessionDep, _user: CurrentUser, request: Request,
                                  Query(description="Overrides Accept")] = None) -> Response:
     """The run's time series so far (written every few seconds while it runs)."""
     sim = get_or_404(session, simulation_id)
-    series = series_store.load_simulation_series(session, sim.id)
+    stored = series_store.load_simulation_series(session, sim.id)
+    series = {c: stored[c] for c in (*SERIES_COLUMNS, *sorted(stored)) if c in stored}
     if format == "csv" or (format is None and "text/csv" in request.headers.get("accept", "")):
         return csv_response(to_csv(series), f"simulation-{sim.id}-series.csv")
     body = {"simulation_id": sim.id, "status": sim.job.status, "columns": list(series),

@@ -69,8 +69,8 @@ def create_sweep(session: SessionDep, settings: SettingsDep, user: StaffUser,
                                       "expected": "integers"})
     grid = crud.sweep_points(request.vary)
     if len(grid) > settings.sweep_max_points:
-        raise HTTPException(422, {"message": f"the sweep has {len(grid)} points, more than this "
-                                  "installation accepts", "field": "vary",
+        raise HTTPException(422, {"message": f"the sweep has {len(grid)} points; this installation "
+                                  f"accepts at most {settings.sweep_max_points}", "field": "vary",
                                   "expected": f"at most {settings.sweep_max_points} points"})
     base = request.base.normalised()
     points = []

@@ -1,0 +1,177 @@
+"""Pore-scale run submission: validation, cost estimate, identity, cancel, re-run, sweeps.
+
+Runs here go to a queue no worker consumes; running them is tested in tests/worker and
+tests/integration.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from worker.sph.config import SPHConfig
+from worker.sph.geometry import build_geometry
+
+SMALL = {"geometry": "array", "nx": 1, "ny": 1, "dx": 1.25e-5, "t_end": 2e-3}
+
+
+@pytest.fixture(autouse=True)
+def _idle(idle_queue) -> None:
+    """Every test here queues to a queue no worker consumes."""
+
+
+def test_parameter_table_carries_the_solvers_defaults(client) -> None:
+    table = {row["name"]: row for row in client.get("/api/v1/simulations/parameters").json()}
+    defaults = SPHConfig()
+    for name in ("D", "S", "dx", "mu", "rho0", "c", "V_cr", "C_cr_ratio", "t_end", "g"):
+        assert table[name]["default"] == getattr(defaults, name), name
+    assert table["D"]["unit"] == "m" and table["mu"]["unit"] == "Pa s"
+    assert table["geometry"]["choices"] == ["array", "channel"]
+    assert "threads" not in table and "checkpoint_every" not in table  # the service sets these
+
+
+def test_estimate_counts_particles_and_steps(client) -> None:
+    response = client.post("/api/v1/simulations/estimate", json={"parameters": SMALL})
+    assert response.status_code == 200, response.text
+    body = response.json()
+    cfg = SPHConfig(**SMALL)
+    geometry = build_geometry(cfg)
+    estimate = body["estimate"]
+    assert estimate["n_particles"] == geometry.n_total
+    assert estimate["n_steps"] == math.ceil(cfg.t_end / cfg.time_step() - 1e-9)
+    assert estimate["particle_steps"] == estimate["n_particles"] * estimate["n_steps"]
+    assert estimate["expected_minutes"] == pytest.approx(
+        estimate["particle_steps"] / estimate["throughput_particle_steps_per_s"] / 60)
+    assert set(estimate["dimensionless_groups"]) >= {"Re", "Pe", "Ma"}
+    # Default snapshots: 11 evenly over [0, t_end].
+    assert body["parameters"]["snapshot_times"] == pytest.approx(
+        [SMALL["t_end"] * k / 10 for k in range(11)])
+
+
+@pytest.mark.parametrize(("parameters", "loc", "fragment"), [
+    ({"mu": -1.0}, ["body", "parameters", "mu"], "greater than 0"),
+    ({"Cr": 2.0}, ["body", "parameters", "Cr"], "less than or equal to 1"),
+    ({"geometry": "hexagonal"}, ["body", "parameters", "geometry"], "array"),
+    ({"nx": 0}, ["body", "parameters", "nx"], "greater than or equal to 1"),
+    ({"D": 3e-4}, ["body", "parameters"], "need D < S"),
+    ({"shape": "round"}, ["body", "parameters", "shape"], "Extra inputs"),
+    ({"snapshot_times": [0.0, 1.0]}, ["body", "parameters"], "snapshot_times"),
+    ({"capture_factor": 1.5}, ["body", "parameters", "capture_factor"], "less than or equal"),
+    ({"t_end": "soon"}, ["body", "parameters", "t_end"], "valid number"),
+])
+def test_bad_parameters_are_422_naming_them(client, parameters, loc, fragment) -> None:
+    for path in ("/api/v1/simulations", "/api/v1/simulations/estimate"):
+        response = client.post(path, json={"parameters": {**SMALL, **parameters}})
+        assert response.status_code == 422, response.text
+        errors = response.json()["detail"]
+        assert any(e["loc"] == loc and fragment in e["msg"] for e in errors), errors
+    assert client.get("/api/v1/simulations").json()["total"] == 0  # nothing stored
+
+
+@pytest.mark.parametrize(("parameters", "field", "fragment"), [
+    ({"t_end": 1e6}, "parameters.t_end", "longer than this installation accepts"),
+    ({"dx": 2e-7, "nx": 8, "ny": 8}, "parameters.dx", "particles"),
+])
+def test_runs_past_the_limits_are_422_naming_the_field(client, parameters, field,
+                                                       fragment) -> None:
+    response = client.post("/api/v1/simulations", json={"parameters": {**SMALL, **parameters}})
+    assert response.status_code == 422, response.text
+    detail = response.json()["detail"]
+    assert detail["field"] == field and fragment in detail["message"], detail
+
+
+def test_identical_parameters_return_the_existing_run(client, accounts) -> None:
+    first = client.post("/api/v1/simulations", json={"parameters": SMALL})
+    assert first.status_code == 202, first.text
+    body = first.json()
+    sim = body["simulation"]
+    assert body["existing"] is False and first.headers["location"] == body["simulation_url"]
+    assert sim["status"] == "queued" and sim["owner_id"] == accounts["staff"].id
+    assert sim["n_particles"] == body["simulation"]["estimate"]["n_particles"]
+    again = client.post("/api/v1/simulations", json={"parameters": dict(SMALL)})
+    assert again.status_code == 200 and again.json()["existing"] is True
+    assert again.json()["simulation"]["id"] == sim["id"]
+    # Spelling a default out is the same run; asking for a new one is not.
+    spelled = client.post("/api/v1/simulations", json={"parameters": {**SMALL, "mu": 1e-3}})
+    assert spelled.json()["simulation"]["id"] == sim["id"]
+    new = client.post("/api/v1/simulations", json={"parameters": SMALL, "new_run": True})
+    assert new.status_code == 202 and new.json()["simulation"]["id"] != sim["id"]
+    listed = client.get("/api/v1/simulations", params={"status": "queued"}).json()
+    assert listed["total"] == 2
+
+
+def test_cancel_a_queued_run_and_rerun_with_changes(client, app, accounts) -> None:
+    from fastapi.testclient import TestClient
+
+    sim = client.post("/api/v1/simulations", json={"parameters": SMALL}).json()["simulation"]
+    with TestClient(app, headers=accounts["staff2"].headers) as other:
+        assert other.post(f"/api/v1/simulations/{sim['id']}/cancel").status_code == 403
+    cancelled = client.post(f"/api/v1/simulations/{sim['id']}/cancel")
+    assert cancelled.status_code == 200 and cancelled.json()["status"] == "cancelled"
+    assert client.post(f"/api/v1/simulations/{sim['id']}/cancel").status_code == 409
+    # A cancelled run is not "the existing run" for identical parameters.
+    assert client.post("/api/v1/simulations", json={"parameters": SMALL}).status_code == 202
+
+    rerun = client.post(f"/api/v1/simulations/{sim['id']}/rerun",
+                        json={"changes": {"V_cr": 1e-4, "t_end": 4e-3}})
+    assert rerun.status_code == 202, rerun.text
+    child = rerun.json()["simulation"]
+    assert child["parent_id"] == sim["id"]
+    assert child["parameters"]["V_cr"] == 1e-4 and child["parameters"]["D"] == SMALL.get(
+        "D", SPHConfig().D)
+    assert child["parameters"]["snapshot_times"][-1] == pytest.approx(4e-3)
+    bad = client.post(f"/api/v1/simulations/{sim['id']}/rerun", json={"changes": {"mu": 0}})
+    assert bad.status_code == 422
+    assert bad.json()["detail"][0]["loc"] == ["body", "changes", "mu"]
+
+
+def test_results_are_409_until_the_run_has_them(client) -> None:
+    sim = client.post("/api/v1/simulations", json={"parameters": SMALL}).json()["simulation"]
+    base = f"/api/v1/simulations/{sim['id']}"
+    assert client.get(f"{base}/cell-fit").status_code == 409
+    assert client.get(f"{base}/snapshots").json() == []
+    assert client.get(f"{base}/snapshots/0").status_code == 404
+    series = client.get(f"{base}/series").json()
+    assert series["n_samples"] == 0 and series["status"] == "queued"
+    assert client.get("/api/v1/simulations/987654").status_code == 404
+
+
+def test_sweep_queues_one_run_per_point(client) -> None:
+    response = client.post("/api/v1/sweeps", json={
+        "name": "critical speed x concentration", "base": SMALL,
+        "vary": {"V_cr": [1e-4, 2e-4, 4e-4], "C_cr_ratio": [0.3, 0.6]}})
+    assert response.status_code == 202, response.text
+    sweep = response.json()
+    assert sweep["n_points"] == 6 and sweep["status_counts"] == {"queued": 6}
+    values = sorted((p["values"]["V_cr"], p["values"]["C_cr_ratio"]) for p in sweep["points"])
+    assert values == sorted((v, c) for v in (1e-4, 2e-4, 4e-4) for c in (0.3, 0.6))
+    runs = client.get("/api/v1/simulations", params={"sweep_id": sweep["id"]}).json()
+    assert runs["total"] == 6
+    for run in runs["items"]:
+        assert run["parameters"]["V_cr"] == run["sweep_point"]["V_cr"]
+    assert client.get(f"/api/v1/sweeps/{sweep['id']}").json()["points"] == sweep["points"]
+
+
+@pytest.mark.parametrize(("vary", "field", "fragment"), [
+    ({"geometry": [1.0]}, "vary.geometry", "cannot be varied"),
+    ({"nx": [1, 1.5]}, "vary.nx", "whole numbers"),
+    ({"V_cr": []}, "vary.V_cr", "no values"),
+    ({"V_cr": list(range(1, 10)), "C_cr_ratio": [0.1] * 10}, "vary", "at most"),
+])
+def test_bad_sweeps_are_422_and_store_nothing(client, vary, field, fragment) -> None:
+    response = client.post("/api/v1/sweeps", json={"base": SMALL, "vary": vary})
+    assert response.status_code == 422, response.text
+    detail = response.json()["detail"]
+    assert detail["field"] == field and fragment in detail["message"], detail
+    assert client.get("/api/v1/sweeps").json()["total"] == 0
+    assert client.get("/api/v1/simulations").json()["total"] == 0
+
+
+def test_a_bad_sweep_point_names_the_point(client) -> None:
+    response = client.post("/api/v1/sweeps", json={"base": SMALL,
+                                                   "vary": {"C_cr_ratio": [0.5, 2.0]}})
+    assert response.status_code == 422
+    error = response.json()["detail"][0]
+    assert error["loc"][:3] == ["body", "vary", "point 1: {'C_cr_ratio': 2.0}"]
+    assert client.get("/api/v1/simulations").json()["total"] == 0
