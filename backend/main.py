@@ -16,8 +16,18 @@ from starlette.routing import Match, Mount
 from starlette.types import Scope
 
 from backend import __version__
-from backend.api.routes import (auth, comparisons, experiments, fits, health, jobs, joint_fits,
-                                tokens, users)
+from backend.api.routes import (
+    auth,
+    comparisons,
+    experiments,
+    fits,
+    health,
+    jobs,
+    joint_fits,
+    models,
+    tokens,
+    users,
+)
 from backend.api.schemas.common import ErrorBody
 from backend.api.upload_limit import UploadSizeLimit
 from backend.crud.jobs import BrokerUnavailable
@@ -52,7 +62,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         redoc_url=None,
         generate_unique_id_function=_operation_id,
     )
-    for module in (auth, users, tokens, experiments, fits, comparisons, joint_fits, jobs, health):
+    for module in (auth, users, tokens, experiments, fits, models, comparisons, joint_fits, jobs,
+                   health):
         app.include_router(module.router, prefix=API_PREFIX, responses=ERROR_RESPONSES)
 
     @app.exception_handler(IngestError)

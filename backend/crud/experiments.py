@@ -6,7 +6,7 @@ import hashlib
 import json
 import math
 from collections.abc import Mapping
-from dataclasses import asdict, is_dataclass
+from dataclasses import asdict, dataclass, is_dataclass
 from datetime import date
 from typing import Any
 
@@ -127,22 +127,34 @@ def _finite_or_none(value: Any) -> float | None:
     return value if np.isfinite(value) else None
 
 
-def _experiment_row(result: IngestResult, raw: bytes, raw_sha: str, key: str, filename: str,
-                    user_metadata: dict[str, Any]) -> Experiment:
+def summary_of(result: IngestResult) -> dict[str, Any]:
+    """The stored summary: the ingest summary plus mean rate and front transit time."""
     meta, parsed, derived = result.metadata, result.parsed, result.derived
     summary = _jsonable(result.summary)
     summary["mean_rate_m3_s"] = _finite_or_none(np.nanmean(derived.rate_m3_s))
     summary["front_transit_time_s"] = front_transit_time_s(
         parsed.time_s, derived.pvi, meta.pore_volume_m3, derived.rate_m3_s
     )
-    parse_info = {
+    return summary
+
+
+def parse_info_of(result: IngestResult) -> dict[str, Any]:
+    """How the file was read: encoding, delimiter, decimal separator, header, columns."""
+    parsed = result.parsed
+    return _jsonable({
         "encoding": parsed.encoding,
         "delimiter": parsed.delimiter,
         "decimal_separator": parsed.decimal_separator,
         "start_time": parsed.start_time.isoformat() if parsed.start_time else None,
         "header": parsed.header,
         "columns": [_jsonable(c) for c in parsed.columns],
-    }
+    })
+
+
+def _experiment_row(result: IngestResult, raw: bytes, raw_sha: str, key: str, filename: str,
+                    user_metadata: dict[str, Any]) -> Experiment:
+    meta, parsed = result.metadata, result.parsed
+    summary = summary_of(result)
     return Experiment(
         name=meta.name,
         test_date=meta.test_date,
@@ -157,15 +169,52 @@ def _experiment_row(result: IngestResult, raw: bytes, raw_sha: str, key: str, fi
         pvi_end=_finite_or_none(summary.get("pvi_end")),
         metadata_json=_jsonable(meta),
         user_metadata_json=_jsonable(user_metadata),
-        parse_json=_jsonable(parse_info),
+        parse_json=parse_info_of(result),
         summary_json=summary,
     )
+
+
+@dataclass
+class Preview:
+    """What an upload would store, without storing it."""
+
+    result: IngestResult
+    summary: dict[str, Any]
+    parse: dict[str, Any]
+    metadata: dict[str, Any]
+    arrays: dict[str, np.ndarray]
+    existing_id: int | None
+
+
+def preview_upload(session: Session, raw: bytes, user_metadata: Mapping[str, Any]) -> Preview:
+    """Parse and derive exactly as :func:`create_from_upload` would, writing nothing.
+
+    Raises the same ``IngestError``. ``existing_id`` names the stored experiment that an
+    upload of these bytes with this metadata would return instead of a copy.
+    """
+    key = identity_sha256(hashlib.sha256(raw).hexdigest(), user_metadata)
+    existing = find_by_identity(session, key)
+    result = ingest(raw, user_metadata)
+    return Preview(result=result, summary=summary_of(result), parse=parse_info_of(result),
+                   metadata=_jsonable(result.metadata), arrays=_series_arrays(result),
+                   existing_id=existing.id if existing is not None else None)
+
+
+SORTABLE = {
+    "created_at": Experiment.created_at, "name": Experiment.name,
+    "test_date": Experiment.test_date, "temperature_c": Experiment.temperature_c,
+    "n_points": Experiment.n_points, "k0": Experiment.k0_m2,
+    "final_k_over_k0": Experiment.final_k_over_k0, "pvi_end": Experiment.pvi_end,
+}
 
 
 def list_experiments(
     session: Session, *, limit: int, offset: int, name: str | None = None,
     date_from: date | None = None, date_to: date | None = None,
+    sort: str = "created_at", order: str = "desc",
 ) -> tuple[list[Experiment], int]:
+    """A page of experiments, filtered, sorted by ``sort`` (a key of :data:`SORTABLE`, empty
+    values last either way) then by id in the same direction, so pages never overlap."""
     query = select(Experiment)
     if name:
         query = query.where(Experiment.name.ilike(f"%{name}%"))
@@ -176,9 +225,12 @@ def list_experiments(
     total = session.scalar(select(func.count()).select_from(query.subquery())) or 0
     # List rows need neither how the file was parsed nor the metadata as sent.
     light = query.options(defer(Experiment.parse_json), defer(Experiment.user_metadata_json))
-    rows = session.scalars(
-        light.order_by(Experiment.created_at.desc(), Experiment.id.desc()).limit(limit).offset(offset)
-    ).all()
+    column = SORTABLE[sort]
+    if order == "asc":
+        ordering = (column.asc().nulls_last(), Experiment.id.asc())
+    else:
+        ordering = (column.desc().nulls_last(), Experiment.id.desc())
+    rows = session.scalars(light.order_by(*ordering).limit(limit).offset(offset)).all()
     return list(rows), total
 
 

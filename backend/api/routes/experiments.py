@@ -21,7 +21,13 @@ from fastapi import (
 from backend.api.csv_export import rows_to_csv
 from backend.api.deps import AdminUser, CurrentUser, SessionDep, SettingsDep, StaffUser
 from backend.api.schemas.common import MAX_ID, IsoDate, Page, ResourceId
-from backend.api.schemas.experiments import ExperimentListItem, ExperimentOut, PermeabilitySeries
+from backend.api.schemas.experiments import (
+    ExperimentListItem,
+    ExperimentOut,
+    ExperimentPreview,
+    PermeabilitySeries,
+    PreviewRows,
+)
 from backend.api.series_format import (
     COLUMNS,
     DEFAULT_COLUMNS,
@@ -134,6 +140,60 @@ def create_experiment(
     return to_out(experiment)
 
 
+PREVIEW_ROWS = 20
+PREVIEW_COLUMNS = ("source_line", "time_s", "time_h", "pvi", "p_in_pa", "p_out_pa", "dp_pa",
+                   "dp_psi", "rate_cm3_h", "k_md", "k_over_k0", "flags")
+
+
+@router.post(
+    "/preview",
+    response_model=ExperimentPreview,
+    operation_id="preview_experiment",
+    responses={
+        413: {"description": "File over the configured size limit"},
+        415: {"description": "Unreadable encoding"},
+        422: {"description": "The log or metadata cannot be used; detail names line/field"},
+    },
+)
+def preview_experiment(
+    session: SessionDep,
+    _user: StaffUser,
+    file: Annotated[UploadFile, File(description="The pressure log as exported by the lab")],
+    metadata: Annotated[
+        str | None, Form(description="JSON object of test metadata, as for create_experiment")
+    ] = None,
+) -> Response:
+    """Parse and check an upload exactly as ``create_experiment`` would, storing nothing.
+
+    Answers the detected columns with their units, the metadata as it would be used, the
+    summary and the first rows, or the same 4xx error the upload would get.
+    """
+    user_metadata = _parse_metadata_field(metadata)
+    preview = crud.preview_upload(session, file.file.read(), user_metadata)
+    head = {name: values[:PREVIEW_ROWS] for name, values in preview.arrays.items()}
+    rows = build_columns(head, PREVIEW_COLUMNS)
+    summary = preview.summary
+    body = ExperimentPreview(
+        filename=file.filename or "upload",
+        n_points=int(preview.result.parsed.time_s.size),
+        k0_md=float(summary["k0_m2"]) / MILLIDARCY_M2,
+        final_k_over_k0=summary.get("final_k_over_k0"),
+        pvi_end=summary.get("pvi_end"),
+        metadata=preview.metadata, summary=summary, parse=preview.parse,
+        warnings=list(preview.result.parsed.warnings),
+        rows=PreviewRows(columns=list(rows), units=units_of(rows), data={}),
+        existing_experiment_id=preview.existing_id,
+    ).model_dump(mode="json")
+    body["rows"]["data"] = rows  # numpy arrays, NaN as null, written by orjson
+    return Response(orjson.dumps(body, option=orjson.OPT_SERIALIZE_NUMPY),
+                    media_type="application/json")
+
+
+# The keys of crud.SORTABLE (checked by a test).
+SortKey = Literal["created_at", "name", "test_date", "temperature_c", "n_points", "k0",
+                  "final_k_over_k0", "pvi_end"]
+
+
 LIST_CSV_COLUMNS = ("id", "name", "test_date", "temperature_c", "n_points", "k0_md",
                     "final_k_over_k0", "pvi_end", "mean_rate_m3_s", "created_at", "owner_id")
 
@@ -150,11 +210,15 @@ def list_experiments(
     name: Annotated[str | None, Query(max_length=200, description="Substring of the name")] = None,
     date_from: Annotated[IsoDate | None, Query(description="Test date on or after")] = None,
     date_to: Annotated[IsoDate | None, Query(description="Test date on or before")] = None,
+    sort: Annotated[SortKey, Query(description="Column to sort by (k0: baseline K0)")] = "created_at",
+    order: Annotated[Literal["asc", "desc"], Query(description="Sort direction; empty values "
+                                                   "come last either way")] = "desc",
     format: Annotated[Literal["json", "csv"], Query(description="json or csv")] = "json",
 ) -> Page[ExperimentListItem] | Response:
     limit = min(limit, settings.page_size_max)
     rows, total = crud.list_experiments(session, limit=limit, offset=offset, name=name,
-                                        date_from=date_from, date_to=date_to)
+                                        date_from=date_from, date_to=date_to, sort=sort,
+                                        order=order)
     items = [to_list_item(r) for r in rows]
     if format == "csv":
         table = [[getattr(e, c) for c in LIST_CSV_COLUMNS] + [r.metadata_json.get("notes")]

@@ -60,3 +60,31 @@ class PermeabilitySeries(BaseModel):
     units: dict[str, str]
     flag_bits: dict[str, int]
     data: dict[str, list[float | None]]
+
+
+class PreviewRows(BaseModel):
+    """The first points of the derived series, column-wise, in the units named."""
+
+    columns: list[str]
+    units: dict[str, str]
+    data: dict[str, list[float | None]]
+
+
+class ExperimentPreview(BaseModel):
+    """What an upload would store: how the file was read, the metadata as it would be used,
+    the summary, warnings and the first rows; nothing is stored."""
+
+    filename: str
+    n_points: int
+    k0_md: float = Field(description="Baseline permeability K0, mD")
+    final_k_over_k0: float | None
+    pvi_end: float | None
+    metadata: dict[str, Any] = Field(description="Test metadata as it would be used, SI units")
+    summary: dict[str, Any]
+    parse: dict[str, Any] = Field(description="Delimiter, encoding, columns with their roles "
+                                  "and detected units (and where each unit came from)")
+    warnings: list[str]
+    rows: PreviewRows
+    existing_experiment_id: int | None = Field(
+        description="The stored experiment that saving this file with this metadata would "
+        "return instead of a copy, if any")
