@@ -1,0 +1,236 @@
+// Page 3: one experiment. K/K0 (or K in mD) against time or pore volumes injected, flagged
+// points marked, fitted models overlaid with their parameters, residuals, fits and a model
+// comparison run on the job queue, CSV downloads.
+import { api, apiUrl } from "../api.js";
+import { field, fmt, h, statusLine, table } from "../dom.js";
+import { follow } from "../jobs.js";
+import { draw, interp } from "../plot.js";
+
+const SERIES_COLUMNS = "time_s,time_h,pvi,k_md,k_over_k0,flags";
+const COLORS = ["#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf", "#8c564b", "#e377c2", "#bcbd22"];
+const DEFAULT_COMPARISON = ["slim_tube", "long_tube", "single_cell", "civan_power_law"];
+
+export async function render(view, ctx) {
+  const id = Number(ctx.params[0]);
+  const signal = ctx.signal;
+  const [experiment, series, fits, comparisons, models] = await Promise.all([
+    api(`/experiments/${id}`, { signal }),
+    api(`/experiments/${id}/permeability?columns=${SERIES_COLUMNS}`, { signal }),
+    api(`/experiments/${id}/fits`, { signal }),
+    api(`/experiments/${id}/comparisons`, { signal }),
+    api("/models", { signal }),
+  ]);
+  const state = { x: ctx.query.get("x") === "pvi" ? "pvi" : "time", y: ctx.query.get("y") === "k" ? "k" : "ratio",
+                  fits, shown: new Set(fits.filter((f) => f.success).slice(-3).map((f) => f.id)), comparisons };
+  const d = series.data;
+  const n = d.time_s.length;
+  const flagged = [];
+  for (let i = 0; i < n; i++) if (d.flags[i]) flagged.push(i);
+  // time <-> pvi for fits made against the other variable (both non-decreasing).
+  const mapIdx = [];
+  for (let i = 0; i < n; i++) if (Number.isFinite(d.time_s[i]) && Number.isFinite(d.pvi[i])) mapIdx.push(i);
+  const tS = mapIdx.map((i) => d.time_s[i]), pv = mapIdx.map((i) => d.pvi[i]);
+
+  const mainPlot = h("div", { id: "main-plot", class: "plot", role: "img", "aria-label": "Permeability curve" });
+  const residualPlot = h("div", { id: "residual-plot", class: "plot small", role: "img", "aria-label": "Residuals of the shown fits" });
+  const fitsBox = h("div", { id: "fits" });
+  const compareBox = h("div", { id: "comparison" });
+  const plotStatus = statusLine({ id: "plot-status" });
+
+  const s = experiment.summary;
+  const meta = experiment.metadata;
+  const radio = (name, value, label, checked) => h("label", { class: "radio" },
+    h("input", { type: "radio", name, value, checked, onChange: () => { state[name] = value; redraw(); } }), label);
+
+  view.append(
+    h("div", { class: "title-row" }, h("h2", {}, experiment.name),
+      h("a", { href: "#/experiments" }, "← all experiments")),
+    h("dl", { class: "summary inline", id: "experiment-summary" },
+      dt("Test date", experiment.test_date ?? "—"), dt("Temperature (°C)", fmt(experiment.temperature_c, 3) || "—"),
+      dt("Rate (cm³/h)", fmt(s.mean_rate_m3_s * 3.6e9, 4)), dt("Viscosity (cP)", fmt(s.viscosity_pa_s * 1e3, 4)),
+      dt("K0 (mD)", fmt(experiment.k0_md, 4)), dt("Final K/K0", fmt(experiment.final_k_over_k0, 3)),
+      dt("PVI at the end", fmt(experiment.pvi_end, 3)), dt("Points", experiment.n_points),
+      dt("Flagged", flagged.length), dt("Tube", `${fmt(meta.tube_length_m, 4)} m × ${fmt(meta.tube_inner_diameter_m * 1e3, 3)} mm`),
+      dt("File", experiment.raw_filename)),
+    h("div", { class: "toolbar" },
+      h("fieldset", { class: "toggle" }, h("legend", {}, "Against"),
+        radio("x", "time", "time (h)", state.x === "time"), radio("x", "pvi", "pore volumes injected", state.x === "pvi")),
+      h("fieldset", { class: "toggle" }, h("legend", {}, "Show"),
+        radio("y", "ratio", "K/K0", state.y === "ratio"), radio("y", "k", "K (mD)", state.y === "k")),
+      h("div", { class: "downloads" }, "Download: ",
+        h("a", { id: "series-csv", href: apiUrl(`/experiments/${id}/permeability`, { format: "csv", columns: "all" }), download: "" }, "series CSV"),
+        " · ", h("a", { href: apiUrl(`/experiments/${id}/raw`), download: "" }, "raw file"))),
+    mainPlot, plotStatus,
+    h("h3", {}, "Residuals (measured − model, K/K0)"), residualPlot,
+    h("section", { "aria-labelledby": "fits-h" }, h("h3", { id: "fits-h" }, "Fitted models"), fitsBox),
+    ctx.canWrite ? fitForm() : null,
+    h("section", { "aria-labelledby": "cmp-h" }, h("h3", { id: "cmp-h" }, "Model comparison"), compareBox,
+      ctx.canWrite ? comparisonForm() : null),
+  );
+
+  // Fit curves in the current x: hours or pore volumes, whichever variable the fit used.
+  function fitX(fit) {
+    const x = fit.report.curve.x;
+    if (fit.x_variable === "time") return state.x === "time" ? x.map((v) => v / 3600) : interp(x, tS, pv);
+    return state.x === "pvi" ? x : interp(x, pv, tS).map((v) => (v === null ? null : v / 3600));
+  }
+  const xMeasured = () => (state.x === "time" ? d.time_h : d.pvi);
+
+  async function redraw() {
+    const scale = state.y === "k" ? experiment.k0_md : 1;
+    const xs = xMeasured();
+    const ys = scale === 1 ? d.k_over_k0 : d.k_md;
+    const traces = [{ type: "scattergl", mode: "markers", name: state.y === "k" ? "K measured (mD)" : "K/K0 measured",
+      x: xs, y: ys, marker: { size: 3, color: "#1f4e9c" }, hovertemplate: "%{x:.4g}, %{y:.4g}<extra>measured</extra>" }];
+    if (flagged.length) {
+      traces.push({ type: "scattergl", mode: "markers", name: `flagged (${flagged.length})`,
+        x: flagged.map((i) => xs[i]), y: flagged.map((i) => ys[i]),
+        text: flagged.map((i) => flagText(d.flags[i])),
+        marker: { size: 7, symbol: "x", color: "#e8590c" }, hovertemplate: "%{text}<extra>flagged</extra>" });
+    }
+    const residualTraces = [];
+    state.fits.forEach((fit, k) => {
+      if (!state.shown.has(fit.id) || !fit.success) return;
+      const color = COLORS[k % COLORS.length];
+      traces.push({ type: "scatter", mode: "lines", name: fitLabel(fit), x: fitX(fit),
+        y: fit.report.curve.y.map((v) => (v === null ? null : v * scale)), line: { color, width: 2 } });
+      const r = residualPoints(fit);
+      if (r) residualTraces.push({ type: "scattergl", mode: "markers", name: fitLabel(fit), x: r.x, y: r.y, marker: { size: 3, color } });
+    });
+    const xTitle = state.x === "time" ? "time (h)" : "pore volumes injected";
+    plotStatus.set(`${n} points${flagged.length ? `, ${flagged.length} flagged (×)` : ""}.`);
+    await draw(mainPlot, traces, { xaxis: { title: { text: xTitle } },
+      yaxis: { title: { text: state.y === "k" ? "K (mD)" : "K/K0" }, rangemode: "tozero" } });
+    await draw(residualPlot, residualTraces.length ? residualTraces
+      : [{ type: "scattergl", mode: "markers", x: [], y: [], name: "no fit shown" }],
+    { xaxis: { title: { text: xTitle } }, yaxis: { title: { text: "residual" }, zeroline: true }, showlegend: residualTraces.length > 1,
+      annotations: residualTraces.length ? [] : [{ text: "Show a fit to see its residuals", showarrow: false, xref: "paper", yref: "paper", x: 0.5, y: 0.5 }] });
+  }
+
+  // The fit used the points with finite x and K/K0 > 0, in order; residuals follow them.
+  function residualPoints(fit) {
+    const res = fit.report.residuals;
+    if (!Array.isArray(res)) return null;
+    const source = fit.x_variable === "time" ? d.time_s : d.pvi;
+    const xs = xMeasured(), x = [], y = [];
+    let j = 0;
+    for (let i = 0; i < n; i++) {
+      const v = d.k_over_k0[i];
+      if (source[i] === null || !Number.isFinite(source[i]) || v === null || !(v > 0)) continue;
+      if (j < res.length) { x.push(xs[i]); y.push(res[j]); }
+      j++;
+    }
+    return j === res.length ? { x, y } : null;
+  }
+
+  function flagText(bits) {
+    return Object.entries(series.flag_bits).filter(([, b]) => bits & b).map(([name]) => name).join(", ");
+  }
+
+  function drawFits() {
+    if (!state.fits.length) {
+      fitsBox.replaceChildren(h("p", { class: "hint" }, ctx.canWrite ? "No fits yet: run one below." : "No fits yet."));
+      return;
+    }
+    const rows = state.fits.map((fit, k) => h("tr", { dataset: { fitId: fit.id } },
+      h("td", {}, h("input", { type: "checkbox", id: `show-fit-${fit.id}`, checked: state.shown.has(fit.id), disabled: !fit.success,
+        "aria-label": `Show ${fitLabel(fit)} on the plot`,
+        onChange: (ev) => { if (ev.target.checked) state.shown.add(fit.id); else state.shown.delete(fit.id); drawFits(); redraw(); } })),
+      h("td", {}, h("span", { class: "swatch", style: `background:${COLORS[k % COLORS.length]}` }), fitLabel(fit)),
+      h("td", {}, fit.x_variable === "time" ? "time" : "PVI"),
+      h("td", {}, fit.success ? "converged" : h("span", { class: "error" }, `failed: ${fit.report.message ?? ""}`)),
+      h("td", { class: "num" }, fmt(fit.rmse, 3)), h("td", { class: "num" }, fmt(fit.aic, 5)), h("td", { class: "num" }, fmt(fit.bic, 5)),
+      h("td", {}, h("a", { href: apiUrl(`/fits/${fit.id}`, { format: "csv" }), download: "" }, "CSV"))));
+    const shown = state.fits.filter((f) => state.shown.has(f.id));
+    fitsBox.replaceChildren(
+      h("div", { class: "table-wrap" }, table(["Show", "Model", "Against", "Status", "RMSE", "AIC", "BIC", "Parameters"], rows, { id: "fits-table" })),
+      ...shown.map((fit) => h("div", { class: "params", dataset: { fitId: fit.id } },
+        h("h4", {}, `${fitLabel(fit)}: parameters (T ${fit.report.T_mode ?? ""}, ${fit.report.n_points} points, ${fit.report.excluded_points ?? 0} left out)`),
+        h("div", { class: "table-wrap" }, table(["Parameter", "Value", "Std. error", "95 % interval", "Unit"],
+          fit.report.parameters.map((p) => [p.name, fmt(p.value, 5), p.fixed ? "" : fmt(p.stderr, 3),
+            p.fixed ? "fixed" : (p.ci95_low === null ? "not identifiable" : `${fmt(p.ci95_low, 4)} … ${fmt(p.ci95_high, 4)}`),
+            p.unit ?? ""]), { class: "compact params-table" })))));
+  }
+
+  function fitLabel(fit) { return `#${fit.id} ${fit.model}`; }
+
+  function fitForm() {
+    const model = h("select", { id: "fit-model", name: "model" },
+      models.map((m) => h("option", { value: m.name, selected: m.name === "slim_tube" }, `${m.name} — ${m.title}`)));
+    const x = h("select", { id: "fit-x", name: "x" }, h("option", { value: "time" }, "time"), h("option", { value: "pvi" }, "pore volumes injected"));
+    const T = h("select", { id: "fit-T", name: "T" }, h("option", { value: "fixed" }, "fixed: front transit time"), h("option", { value: "free" }, "fitted"));
+    const loss = h("select", { id: "fit-loss", name: "loss" }, ["linear", "soft_l1", "huber", "cauchy", "arctan"].map((l) => h("option", { value: l }, l)));
+    const err = h("select", { id: "fit-error-model", name: "error_model" }, h("option", { value: "relative" }, "relative (ln K/K0)"), h("option", { value: "absolute" }, "absolute (K/K0)"));
+    const status = statusLine({ id: "fit-status" });
+    const cancel = h("button", { type: "button", class: "secondary", hidden: true, id: "fit-cancel" }, "Cancel fit");
+    const button = h("button", { type: "submit", id: "fit-button" }, "Run fit");
+    const form = h("form", { id: "fit-form", class: "inline-form", onSubmit: async (ev) => {
+      ev.preventDefault();
+      button.disabled = true;
+      status.set("Queueing the fit…");
+      try {
+        const accepted = await api(`/experiments/${id}/fits`, { method: "POST", signal,
+          json: { model: model.value, x: x.value, T: T.value, loss: loss.value, error_model: err.value } });
+        const job = await follow(accepted.job, { status, cancelButton: cancel, signal, label: `fit of ${model.value}` });
+        if (job.status !== "succeeded") throw new Error(`fit ${job.status}${job.error ? `: ${job.error}` : ""}`);
+        const fit = await api(job.result_url.replace(/^\/api\/v1/, ""), { signal });
+        state.fits.push(fit);
+        if (fit.success) state.shown.add(fit.id);
+        drawFits();
+        await redraw();
+        status.set(fit.success ? `Fit #${fit.id} done: RMSE ${fmt(fit.rmse, 3)}, AIC ${fmt(fit.aic, 5)}.` : `Fit #${fit.id} did not converge: ${fit.report.message}`, fit.success ? "ok" : "error");
+      } catch (e) {
+        if (e.name !== "AbortError") status.set(e.message, "error");
+      } finally { button.disabled = false; }
+    } }, field("Model", model), field("Against", x), field("Transit time T", T), field("Loss", loss), field("Error model", err),
+    h("div", { class: "actions" }, button, cancel), status);
+    return h("section", { "aria-labelledby": "run-fit-h" }, h("h3", { id: "run-fit-h" }, "Run a fit"), form);
+  }
+
+  function drawComparison() {
+    const latest = state.comparisons.at(-1);
+    if (!latest) { compareBox.replaceChildren(h("p", { class: "hint" }, "No comparison yet.")); return; }
+    const r = latest.report;
+    const rows = [...r.rows].sort((a, b) => (a.rank ?? 1e9) - (b.rank ?? 1e9));
+    compareBox.replaceChildren(
+      h("p", {}, `Comparison #${latest.id} (${r.n_points} points against ${r.x_unit === "s" ? "time" : "PVI"}, ${r.loss} loss, ${r.error_model} errors): best `,
+        h("strong", {}, r.best ?? "none"), ". ", h("a", { href: apiUrl(`/comparisons/${latest.id}`, { format: "csv" }), download: "" }, "ranking CSV")),
+      h("div", { class: "table-wrap" }, table(["Rank", "Model", "Status", "AIC", "ΔAIC", "Akaike weight", "RMSE", "Free parameters"],
+        rows.map((row) => [row.rank ?? "—", row.label, row.status === "ok" ? "ok" : `${row.status}: ${row.message ?? ""}`,
+          fmt(row.aic, 5), fmt(row.delta_aic, 3), fmt(row.akaike_weight, 3), fmt(row.rmse, 3), row.n_free ?? ""]),
+        { id: "comparison-table", class: "compact" })));
+  }
+
+  function comparisonForm() {
+    const boxes = models.map((m) => h("label", { class: "check" },
+      h("input", { type: "checkbox", name: "models", value: m.name, checked: DEFAULT_COMPARISON.includes(m.name) }), m.name));
+    const x = h("select", { id: "cmp-x", name: "x" }, h("option", { value: "time" }, "time"), h("option", { value: "pvi" }, "pore volumes injected"));
+    const status = statusLine({ id: "cmp-status" });
+    const cancel = h("button", { type: "button", class: "secondary", hidden: true, id: "cmp-cancel" }, "Cancel comparison");
+    const button = h("button", { type: "submit", id: "cmp-button" }, "Compare models");
+    return h("form", { id: "cmp-form", class: "inline-form", onSubmit: async (ev) => {
+      ev.preventDefault();
+      const chosen = boxes.map((b) => b.querySelector("input")).filter((i) => i.checked).map((i) => i.value);
+      if (!chosen.length) { status.set("Tick at least one model.", "error"); return; }
+      button.disabled = true;
+      status.set("Queueing the comparison…");
+      try {
+        const accepted = await api(`/experiments/${id}/comparisons`, { method: "POST", signal, json: { models: chosen, x: x.value } });
+        const job = await follow(accepted.job, { status, cancelButton: cancel, signal, label: "comparison" });
+        if (job.status !== "succeeded") throw new Error(`comparison ${job.status}${job.error ? `: ${job.error}` : ""}`);
+        state.comparisons.push(await api(job.result_url.replace(/^\/api\/v1/, ""), { signal }));
+        drawComparison();
+        status.set("Comparison done.", "ok");
+      } catch (e) {
+        if (e.name !== "AbortError") status.set(e.message, "error");
+      } finally { button.disabled = false; }
+    } }, h("fieldset", { class: "checks" }, h("legend", {}, "Models to compare"), boxes), field("Against", x),
+    h("div", { class: "actions" }, button, cancel), status);
+  }
+
+  drawFits();
+  drawComparison();
+  await redraw();
+}
+
+const dt = (term, value) => h("div", {}, h("dt", {}, term), h("dd", {}, String(value ?? "")));
