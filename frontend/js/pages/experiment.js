@@ -103,7 +103,8 @@ export async function render(view, ctx) {
       yaxis: { title: { text: state.y === "k" ? "K (mD)" : "K/K0" }, rangemode: "tozero" } });
     await draw(residualPlot, residualTraces.length ? residualTraces
       : [{ type: "scattergl", mode: "markers", x: [], y: [], name: "no fit shown" }],
-    { xaxis: { title: { text: xTitle } }, yaxis: { title: { text: "residual" }, zeroline: true }, showlegend: residualTraces.length > 1,
+    { xaxis: { title: { text: xTitle }, range: residualTraces.length ? undefined : mainPlot.layout?.xaxis?.range },
+      yaxis: { title: { text: "residual" }, zeroline: true }, showlegend: residualTraces.length > 1,
       annotations: residualTraces.length ? [] : [{ text: "Show a fit to see its residuals", showarrow: false, xref: "paper", yref: "paper", x: 0.5, y: 0.5 }] });
   }
 
