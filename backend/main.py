@@ -24,6 +24,7 @@ from backend.api.routes import (
     health,
     jobs,
     joint_fits,
+    models,
     simulations,
     sweeps,
     tokens,
@@ -63,8 +64,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         redoc_url=None,
         generate_unique_id_function=_operation_id,
     )
-    for module in (auth, users, tokens, experiments, fits, comparisons, joint_fits, simulations,
-                   sweeps, jobs, health):
+    for module in (auth, users, tokens, experiments, fits, models, comparisons, joint_fits,
+                   simulations, sweeps, jobs, health):
         app.include_router(module.router, prefix=API_PREFIX, responses=ERROR_RESPONSES)
 
     @app.exception_handler(IngestError)
