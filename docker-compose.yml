@@ -12,8 +12,15 @@ x-app: &app
     JOB_MAX_DELIVERIES: "3"
     JOB_VISIBILITY_TIMEOUT_S: "43200"
     CELERY_QUEUE: slimtube
+    # Snapshots and checkpoints of pore-scale runs: one volume shared by the API (which
+    # serves snapshots) and every worker (a resumed run finds its checkpoint there).
+    RESULTS_DIR: /results
+    JOB_HEARTBEAT_S: "5"
+    JOB_STALE_AFTER_S: "60"
+    SPH_CHECKPOINT_EVERY_S: "180"
   volumes:
-    - results:/data
+    - data:/data
+    - results:/results
   depends_on:
     postgres:
       condition: service_healthy
@@ -79,4 +86,5 @@ services:
 
 volumes:
   pgdata:
+  data:
   results:

@@ -207,3 +207,26 @@ def test_prediction_is_the_slim_tube_curve_21_from_the_cell_fit(client, db_sessi
     low, high = fitted["T_ci95"]
     assert low <= fitted["T_s"] <= high
     assert client.get(url, params={"experiment": 987654}).status_code == 404
+
+
+def test_time_limits_follow_the_estimate_and_a_soft_limit_fails_with_progress(
+        client, settings, fast, db_session) -> None:
+    from celery.exceptions import SoftTimeLimitExceeded
+
+    sim = submit(client)
+    job = db_session.get(Job, sim["job_id"])
+    expected_s = sim["estimate"]["expected_minutes"] * 60
+    soft = max(settings.sph_time_limit_min_s,
+               settings.sph_time_limit_factor * expected_s + 120)
+    assert job.task_options == {"soft_time_limit": round(soft), "time_limit": round(soft) + 60}
+
+    def body(ctx) -> None:
+        ctx.progress(0.37, "step 370 of 1000")
+        raise SoftTimeLimitExceeded()  # what Celery raises in the task at the soft limit
+
+    run_job(sim["job_id"], body, settings=fast)
+    failed = client.get(f"/api/v1/simulations/{sim['id']}").json()
+    assert failed["status"] == "failed"
+    assert failed["error"].startswith("SoftTimeLimitExceeded")
+    assert "last progress: 37% (step 370 of 1000)" in failed["error"]
+    assert "Traceback" in failed["error"]

@@ -63,6 +63,7 @@ def simulation_out(sim: Simulation) -> SimulationOut:
         simulated_time_s=sim.simulated_time_s, t_end_s=sim.parameters["t_end"],
         particle_steps_per_s=sim.particle_steps_per_s, eta_s=eta, estimate=sim.estimate,
         dimensionless_groups=groups, warnings=warnings, parameters=sim.parameters,
+        summary=sim.summary,
         provenance=job.provenance, parent_id=sim.parent_id, sweep_id=sim.sweep_id,
         sweep_point=sim.sweep_point, deliveries=job.deliveries,
         resumed_from_steps=list(sim.resumed_from_steps or []),

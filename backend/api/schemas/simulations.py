@@ -239,6 +239,9 @@ class SimulationOut(BaseModel):
     dimensionless_groups: dict[str, float | None]
     warnings: list[str]
     parameters: dict[str, Any]
+    summary: dict[str, Any] | None = Field(
+        description="The solver's summary once the run has ended (K_init, K_final, deposits, "
+        "wall time, measured dimensionless groups...)")
     provenance: dict[str, Any] | None
     parent_id: int | None
     sweep_id: int | None
