@@ -175,3 +175,31 @@ def test_a_bad_sweep_point_names_the_point(client) -> None:
     error = response.json()["detail"][0]
     assert error["loc"][:3] == ["body", "vary", "point 1: {'C_cr_ratio': 2.0}"]
     assert client.get("/api/v1/simulations").json()["total"] == 0
+
+
+def _outside(row: dict) -> list:
+    """Values just outside a parameter's documented range (and of the wrong type)."""
+    bad = []
+    if row["minimum"] is not None:
+        low = row["minimum"]
+        bad.append(low if row["exclusive_minimum"] else (low - 1 if row["type"] == "int"
+                                                         else low - abs(low) * 0.5 - 1e-9))
+    if row["maximum"] is not None:
+        bad.append(row["maximum"] + 1 if row["type"] == "int" else row["maximum"] * 2 + 1)
+    if row["type"] in ("float", "int", "bool"):
+        bad.append("not a number" if row["type"] != "bool" else "perhaps")
+    return bad
+
+
+def test_every_parameter_out_of_its_range_is_a_422_naming_it(client) -> None:
+    table = client.get("/api/v1/simulations/parameters").json()
+    checked = 0
+    for row in table:
+        for value in _outside(row):
+            response = client.post("/api/v1/simulations/estimate",
+                                   json={"parameters": {**SMALL, row["name"]: value}})
+            assert response.status_code == 422, (row["name"], value, response.text)
+            locs = [e["loc"] for e in response.json()["detail"]]
+            assert ["body", "parameters", row["name"]] in locs, (row["name"], value, locs)
+            checked += 1
+    assert checked > 60  # every ranged parameter, both ends, and its type

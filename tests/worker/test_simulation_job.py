@@ -71,7 +71,7 @@ def test_a_run_stores_series_snapshots_summary_and_cell_fit(client, fast, tmp_pa
     dt = done["estimate"]["dt_s"]
     for snap, wanted in zip(snapshots, done["parameters"]["snapshot_times"]):
         assert wanted - 1e-12 <= snap["t"] < wanted + dt
-    full = client.get(snapshots[-1]["url"], params={"max_particles": 0, "velocity": True}).json()
+    full = client.get(snapshots[-1]["url"], params={"velocity": True}).json()
     assert full["n_total"] == done["n_particles"] == full["n_returned"]
     assert set(full["fields"]) == {"x", "y", "kind", "c_ratio", "speed", "vx", "vy"}
     assert np.allclose(np.hypot(full["fields"]["vx"], full["fields"]["vy"]),

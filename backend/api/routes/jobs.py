@@ -11,19 +11,21 @@ from backend.api.deps import CurrentUser, SessionDep, SettingsDep, StaffUser, ma
 from backend.api.schemas.common import MAX_ID, Page, ResourceId
 from backend.api.schemas.jobs import JobOut
 from backend.crud import jobs as crud
-from backend.db.models import FitResult, Job, JobStatus, JointFit, ModelComparison
+from backend.db.models import FitResult, Job, JobStatus, JointFit, ModelComparison, Simulation
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
 
 
 # Where each kind of job leaves its result.
 RESULTS = {"fit": (FitResult, "fits"), "comparison": (ModelComparison, "comparisons"),
-           "joint_fit": (JointFit, "joint-fits")}
+           "joint_fit": (JointFit, "joint-fits"), "simulation": (Simulation, "simulations")}
 
 
 def job_out(session: SessionDep, job: Job) -> JobOut:
     out = JobOut.model_validate(job)
-    if job.kind in RESULTS and job.status == JobStatus.succeeded.value:
+    # A run's page exists from submission on; other results once the job has succeeded.
+    if job.kind in RESULTS and (job.status == JobStatus.succeeded.value
+                                or job.kind == "simulation"):
         table, collection = RESULTS[job.kind]
         result_id = session.scalar(select(table.id).where(table.job_id == job.id))
         if result_id is not None:

@@ -41,8 +41,6 @@ from worker.sph.diagnostics import SERIES_COLUMNS
 
 router = APIRouter(prefix="/simulations", tags=["simulations"])
 
-#: Particles sent for one snapshot unless the caller asks for fewer (or all, with 0).
-SNAPSHOT_DEFAULT_PARTICLES = 20_000
 PREDICTION_POINTS = 2_000
 
 
@@ -237,8 +235,8 @@ def get_snapshot(
     session: SessionDep, settings: SettingsDep, _user: CurrentUser, simulation_id: ResourceId,
     index: Annotated[int, PathParam(ge=0, le=MAX_ID)],
     max_particles: Annotated[int, Query(
-        ge=0, le=10_000_000, description="Downsample to at most this many (0: all)")] =
-        SNAPSHOT_DEFAULT_PARTICLES,
+        ge=0, le=10_000_000, description="Downsample to at most this many, a fixed random "
+        "subset (0: all)")] = 0,
     velocity: Annotated[bool, Query(description="Include vx, vy")] = False,
 ) -> Response:
     """Particles of one snapshot for plotting (positions, kind, C/C_in, speed)."""
