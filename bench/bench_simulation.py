@@ -18,7 +18,6 @@ import time
 from datetime import datetime
 
 import httpx
-
 from live_service import live_service
 
 SMALL = {"geometry": "array", "nx": 1, "ny": 1, "dx": 1e-5, "spinup_time": 2e-4}
