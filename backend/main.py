@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
 from pathlib import Path
 
+import anyio
 from fastapi import FastAPI, Request
 from fastapi.exception_handlers import http_exception_handler
 from fastapi.middleware.cors import CORSMiddleware
@@ -52,9 +55,21 @@ def _operation_id(route: APIRoute) -> str:
     return route.name
 
 
+def _lifespan(settings: Settings):  # noqa: ANN202
+    @asynccontextmanager
+    async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
+        # Fewer request threads than AnyIO's default 40: with more runnable threads than
+        # cores, every thread waits its turn for the GIL and tail latency grows.
+        anyio.to_thread.current_default_thread_limiter().total_tokens = settings.api_threads
+        yield
+
+    return lifespan
+
+
 def create_app(settings: Settings | None = None) -> FastAPI:
     settings = settings or get_settings()
     app = FastAPI(
+        lifespan=_lifespan(settings),
         title="Slim-tube asphaltene service",
         version=__version__,
         description="Upload slim-tube pressure logs, derive permeability-impairment curves, "

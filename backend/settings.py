@@ -42,6 +42,9 @@ class Settings(BaseSettings):
     login_window_s: int = Field(default=300, gt=0)
     personal_token_max_days: int = Field(default=365, gt=0)
     cors_origins: list[str] = Field(default_factory=list)
+    api_threads: int = Field(
+        default=40, ge=1, le=200, description="Threads per API process for blocking work "
+        "(database queries); at most the connection pool's 40 + 10")
     # --- long jobs: heartbeats, stale-job detection ----------------------------------------
     job_heartbeat_s: float = Field(
         default=5.0, gt=0, description="How often a running job writes its heartbeat")

@@ -16,13 +16,12 @@ import threading
 from datetime import timedelta
 
 from celery.signals import worker_process_init, worker_ready, worker_shutdown
-from sqlalchemy import create_engine, select, update
+from sqlalchemy import select, update
 from sqlalchemy.orm import Session
-from sqlalchemy.pool import NullPool
 
 from backend.crud import jobs as jobs_crud
 from backend.db.models import Job, JobStatus, utcnow
-from backend.db.session import engine_for
+from backend.db.session import engine_for, make_engine
 from backend.settings import Settings, get_settings
 from worker.job_lifecycle import last_progress
 
@@ -71,7 +70,7 @@ class Watchdog:
     def __init__(self, settings: Settings) -> None:
         self.settings = settings
         # Its own engine without a pool: nothing is inherited by forked pool processes.
-        self.engine = create_engine(settings.sqlalchemy_url, poolclass=NullPool)
+        self.engine = make_engine(settings.sqlalchemy_url, pooled=False)
         self.interval = min(30.0, max(1.0, settings.job_stale_after_s / 3))
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._loop, name="job-watchdog", daemon=True)

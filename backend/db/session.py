@@ -2,18 +2,26 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+import time
+from collections.abc import AsyncIterator
 from functools import lru_cache
 
 from sqlalchemy import Engine, create_engine, event
+from sqlalchemy.exc import DisconnectionError
 from sqlalchemy.orm import Session, sessionmaker
+from sqlalchemy.pool import NullPool
+from starlette.concurrency import run_in_threadpool
 
 from backend.settings import Settings, get_settings
 
 
-def make_engine(url: str) -> Engine:
+def make_engine(url: str, *, pooled: bool = True) -> Engine:
+    """The engine for ``url``; ``pooled=False`` opens a connection per use (for a long-lived
+    thread in a process that forks, which must not hand pooled connections to children)."""
+    extra = {} if pooled else {"poolclass": NullPool}
     if url.startswith("sqlite"):
-        engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": 30})
+        engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": 30},
+                               **extra)
 
         @event.listens_for(engine, "connect")
         def _sqlite_pragmas(dbapi_conn, _record) -> None:  # noqa: ANN001
@@ -27,7 +35,36 @@ def make_engine(url: str) -> Engine:
         return engine
     # A connection per request thread (AnyIO runs up to 40 at once): connections beyond
     # pool_size are opened and closed for every request, which costs more than the query.
-    return create_engine(url, pool_pre_ping=True, pool_size=40, max_overflow=10)
+    if not pooled:
+        return create_engine(url, **extra)
+    engine = create_engine(url, pool_size=40, max_overflow=10)
+    _ping_idle_connections(engine)
+    return engine
+
+
+#: A pooled connection idle longer than this is checked with ``SELECT 1`` before use, so the
+#: first request after a database restart reconnects instead of failing; a busy pool skips
+#: the round trip that ``pool_pre_ping`` would add to every request.
+IDLE_PING_S = 1.0
+
+
+def _ping_idle_connections(engine: Engine) -> None:
+    @event.listens_for(engine, "checkin")
+    def _checked_in(_dbapi_conn, record) -> None:  # noqa: ANN001
+        record.info["checked_in_at"] = time.monotonic()
+
+    @event.listens_for(engine, "checkout")
+    def _checked_out(dbapi_conn, record, _proxy) -> None:  # noqa: ANN001
+        last = record.info.get("checked_in_at")
+        if last is None or time.monotonic() - last < IDLE_PING_S:
+            return
+        try:
+            cursor = dbapi_conn.cursor()
+            cursor.execute("SELECT 1")
+            cursor.close()
+            dbapi_conn.rollback()
+        except Exception as exc:  # the pool discards this connection and opens a new one
+            raise DisconnectionError() from exc
 
 
 @lru_cache
@@ -40,6 +77,11 @@ def session_factory(settings: Settings | None = None) -> sessionmaker[Session]:
     return sessionmaker(bind=engine_for(settings.sqlalchemy_url), expire_on_commit=False)
 
 
-def get_session() -> Iterator[Session]:
-    with session_factory()() as session:
+async def get_session() -> AsyncIterator[Session]:
+    """A request's session. Made on the event loop (no I/O until first use); closed in the
+    thread pool, since closing returns the connection with a rollback."""
+    session = session_factory()()
+    try:
         yield session
+    finally:
+        await run_in_threadpool(session.close)
