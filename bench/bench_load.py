@@ -57,13 +57,47 @@ def seed(base: str, token: str, n_experiments: int = 20) -> tuple[list[int], lis
     return experiment_ids, job_ids
 
 
+class KeepAliveClient:
+    """A minimal HTTP/1.1 keep-alive GET client on asyncio streams.
+
+    httpx costs about a millisecond of CPU per request; on this 2-core machine the load
+    generator shares the cores with the servers and PostgreSQL, so a lean client keeps the
+    measurement about the server. Responses must carry Content-Length (the API's do).
+    """
+
+    def __init__(self, base: str, token: str) -> None:
+        host, port = base.removeprefix("http://").split(":")
+        self.host, self.port = host, int(port)
+        self.headers = (f"Host: {host}:{port}\r\nAuthorization: Bearer {token}\r\n"
+                        "Accept: application/json\r\n\r\n").encode()
+        self.reader: asyncio.StreamReader | None = None
+        self.writer: asyncio.StreamWriter | None = None
+
+    async def get(self, path: str) -> tuple[int, bytes]:
+        if self.writer is None:
+            self.reader, self.writer = await asyncio.open_connection(self.host, self.port)
+        self.writer.write(f"GET {path} HTTP/1.1\r\n".encode() + self.headers)
+        head = await self.reader.readuntil(b"\r\n\r\n")
+        status = int(head[9:12])
+        length = 0
+        for line in head.split(b"\r\n"):
+            if line[:15].lower() == b"content-length:":
+                length = int(line[15:])
+        body = await self.reader.readexactly(length)
+        return status, body
+
+    async def close(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
+
+
 async def client_loop(base: str, token: str, measure_from: float, deadline: float,
                       interval: float, experiment_ids: list[int], job_ids: list[int],
                       latencies: list[float], errors: list[str]) -> None:
     rng = random.Random(token)
     await asyncio.sleep(rng.uniform(0, interval))  # clients do not start in lockstep
-    async with httpx.AsyncClient(base_url=base, timeout=10,
-                                 headers={"Authorization": f"Bearer {token}"}) as client:
+    client = KeepAliveClient(base, token)
+    try:
         while time.perf_counter() < deadline:
             choice = rng.random()
             if choice < 0.3:
@@ -74,16 +108,20 @@ async def client_loop(base: str, token: str, measure_from: float, deadline: floa
                 path = f"/api/v1/jobs/{rng.choice(job_ids)}"
             t0 = time.perf_counter()
             try:
-                response = await client.get(path)
-                if response.status_code != 200:  # errors count during the warm-up too
-                    errors.append(f"{response.status_code} {path}")
-            except httpx.HTTPError as exc:
+                status, _body = await client.get(path)
+                if status != 200:  # errors count during the warm-up too
+                    errors.append(f"{status} {path}")
+            except (OSError, asyncio.IncompleteReadError, ValueError) as exc:
                 errors.append(f"{type(exc).__name__} {path}")
+                await client.close()
+                client = KeepAliveClient(base, token)
             elapsed = time.perf_counter() - t0
             if t0 >= measure_from:  # after the warm-up: connections opened, code paths hot
                 latencies.append(elapsed)
             if interval:
                 await asyncio.sleep(max(0.0, interval - elapsed))
+    finally:
+        await client.close()
 
 
 def main() -> None:
@@ -91,6 +129,8 @@ def main() -> None:
     parser.add_argument("--clients", type=int, default=50)
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--threads", type=int, default=None,
+                        help="API_THREADS of the servers (default: the setting's default)")
     parser.add_argument("--warmup", type=float, default=5.0,
                         help="seconds of load before latencies are recorded")
     parser.add_argument("--interval", type=float, default=0.5,
@@ -104,6 +144,8 @@ def main() -> None:
     db_url = create_postgres_database(admin_url, f"slimtube_load_{tag}")
     env = dict(os.environ, DATABASE_URL=db_url, DATA_DIR=str(folder),
                CELERY_QUEUE=f"bench-load-{tag}")
+    if args.threads:
+        env["API_THREADS"] = str(args.threads)
     server = None
     try:
         run_cli(env, "migrate")
@@ -132,7 +174,9 @@ def main() -> None:
         elapsed = args.seconds
         q = statistics.quantiles(latencies, n=100)
         pace = f"every {args.interval:g} s" if args.interval else "back to back"
-        print(f"{args.clients} clients ({pace}), {args.workers} uvicorn workers, PostgreSQL, "
+        threads = env.get("API_THREADS", "default")
+        print(f"{args.clients} clients ({pace}), {args.workers} uvicorn workers ({threads} "
+              f"threads each), PostgreSQL, "
               f"{elapsed:.0f} s after {args.warmup:g} s warm-up: {len(latencies)} requests "
               f"({len(latencies) / elapsed:.0f}/s), {len(errors)} errors")
         print(f"latency p50 {q[49] * 1e3:.1f} ms, p90 {q[89] * 1e3:.1f} ms, "
