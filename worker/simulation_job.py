@@ -45,6 +45,15 @@ def latest_checkpoint(folder: Path) -> Path | None:
     return None
 
 
+#: Checkpoints kept per run: the newest, and one before it in case the newest is damaged.
+CHECKPOINTS_KEPT = 2
+
+
+def prune_checkpoints(folder: Path, keep: int = CHECKPOINTS_KEPT) -> None:
+    for path in sorted((folder / "checkpoints").glob("ckpt_*[0-9].npz"))[:-keep]:
+        path.unlink(missing_ok=True)
+
+
 class RunReporter:
     """The solver's callbacks: throttled progress and series writes, checkpoint cadence."""
 
@@ -75,6 +84,7 @@ class RunReporter:
             checkpoint_step=self.checkpoint_step))
         register_snapshots(self.ctx, self.sim)
         session.commit()
+        prune_checkpoints(run_folder(self.ctx, self.sim))
 
     def should_cancel(self) -> bool:
         return self.ctx.heartbeat is not None and self.ctx.heartbeat.cancel_requested
@@ -151,6 +161,7 @@ def simulation_body(ctx: JobContext) -> None:
     sim.particle_steps_per_s = result.summary.get("particle_steps_per_second")
     if result.checkpoints:
         sim.checkpoint_step = int(result.checkpoints[-1].stem.split("_")[1])
+    prune_checkpoints(folder)
     if result.status == "cancelled":
         session.commit()
         raise JobCancelled(f"cancelled at step {sim.steps_done} of {sim.n_steps}; the series "

@@ -230,3 +230,11 @@ def test_time_limits_follow_the_estimate_and_a_soft_limit_fails_with_progress(
     assert failed["error"].startswith("SoftTimeLimitExceeded")
     assert "last progress: 37% (step 370 of 1000)" in failed["error"]
     assert "Traceback" in failed["error"]
+
+
+def test_only_the_newest_checkpoints_are_kept(client, fast, settings) -> None:
+    sim = submit(client, t_end=1e-2)
+    run_job(sim["job_id"], simulation_body, settings=fast)
+    folder = settings.results_path / f"simulations/{sim['id']}/checkpoints"
+    kept = sorted(p.name for p in folder.glob("ckpt_*.npz"))
+    assert 1 <= len(kept) <= 2, kept
