@@ -6,13 +6,22 @@ Rules the results follow (they are what the API and reports show):
   Jacobian; ``s^2 = sum(W r^2) / (n - p)``. ``W`` holds the user weights and, for a robust loss,
   the iteratively-reweighted-least-squares weights ``rho'((r/f_scale)^2)``, so outliers that the
   loss discounts do not inflate the error bars.
-- 95 % confidence intervals: ``value +- t(0.975, n - p) * stderr`` (Student t, n - p dof).
+- 95 % confidence intervals, by ``interval_method``: "wald" ``value +- t(0.975, n - p) * stderr``
+  (Student t, n - p dof); "profile" the profile-likelihood interval of
+  :mod:`worker.models.profile` (``S(c) - S0 <= t(0.975, n - p)^2 s^2``), which may be open on a
+  side the data do not bound (that bound ``None``, ``ci95_*_bounded`` False); "auto" (default)
+  profiles every free parameter of a model registered with ``interval_method="profile"`` (the
+  PDE models) and any parameter the Wald rules below flag practically not identifiable (finite
+  but too large a standard error, or on a bound), and uses Wald intervals for the rest.
+  Profiles need ``loss="linear"``; with a robust loss "auto" means Wald.
 - A free parameter is *not identifiable* (``identifiable=False``, CI ``None``) when any holds:
   its Jacobian column is zero; it loads on a direction whose singular value is below
   ``1e-10`` of the largest (the data cannot tell it from the others); its standard error exceeds
   its scale (``|value|`` for parameters bounded below by 0, the x span of the data for location
   parameters such as ``t_onset``); or it sits on a bound. Its standard error is still reported
-  when finite.
+  when finite. A profiled parameter is identifiable when its profile interval is bounded on
+  both sides (practical identifiability); a structurally non-identifiable one (zero column or
+  null direction) is never profiled and gets no interval.
 - Information criteria, Gaussian likelihood with ``k`` = number of free parameters and
   ``SSR`` the weighted sum of squared residuals: ``AIC = n ln(SSR/n) + 2k``,
   ``BIC = n ln(SSR/n) + k ln n``. Comparable between models fitted to the same data and weights.
@@ -36,9 +45,11 @@ from scipy.optimize import least_squares
 from scipy.special import stdtrit
 
 from worker.models.conditions import Conditions, missing_conditions
+from worker.models.profile import ProfileError, ProfileInterval, profile_interval
 from worker.models.registry import Model, Parameter, get_model, propose_initial
 
 LOSSES = ("linear", "soft_l1", "huber", "cauchy", "arctan")
+INTERVAL_METHODS = ("auto", "wald", "profile")
 ERROR_MODELS = ("absolute", "relative")
 _TINY = 1e-300  # floor on model values before taking logs (relative errors)
 
@@ -61,6 +72,12 @@ class ParameterEstimate:
     fixed: bool
     identifiable: bool | None
     unit: str
+    # "wald" or "profile" when an interval is reported, None otherwise (fixed, or no interval).
+    interval_method: str | None = None
+    # Whether the data bound each side; False: the interval is open there (ci95 bound None,
+    # it runs to the parameter's bound). None when no interval is reported.
+    ci95_low_bounded: bool | None = None
+    ci95_high_bounded: bool | None = None
 
 
 @dataclass
@@ -108,6 +125,9 @@ class FitResult:
                     "fixed": p.fixed,
                     "identifiable": p.identifiable,
                     "unit": p.unit,
+                    "interval_method": p.interval_method,
+                    "ci95_low_bounded": p.ci95_low_bounded,
+                    "ci95_high_bounded": p.ci95_high_bounded,
                 }
                 for p in self.parameters
             ],
@@ -145,6 +165,7 @@ def fit_model(
     f_scale: float | None = None,
     error_model: str = "absolute",
     conditions: Conditions | Mapping[str, float] | None = None,
+    interval_method: str = "auto",
 ) -> FitResult:
     """Fit ``model`` to ``(x, y)`` by bounded least squares (``scipy.optimize.least_squares``, trf).
 
@@ -165,8 +186,17 @@ def fit_model(
     the experiment's length, area, porosity, rate...; models that declare
     ``required_conditions`` need them (``ValueError`` naming the missing fields otherwise) and
     map ``x`` onto their internal pore-volume clock with them.
+
+    ``interval_method`` ("auto", "wald" or "profile") chooses how the 95 % intervals are
+    computed (module docstring); "profile" needs ``loss="linear"``.
     """
     model = _resolve_model(model)
+    if interval_method not in INTERVAL_METHODS:
+        raise ValueError(f"interval_method must be one of {list(INTERVAL_METHODS)}, "
+                         f"got {interval_method!r}")
+    if interval_method == "profile" and loss != "linear":
+        raise ValueError("interval_method 'profile' needs loss='linear' (the profile follows "
+                         "the sum of squares)")
     xs, ys, ws = _validated_data(x, y, weights)
     if error_model not in ERROR_MODELS:
         raise ValueError(f"error_model must be one of {list(ERROR_MODELS)}, got {error_model!r}")
@@ -200,7 +230,8 @@ def fit_model(
             solution = _solve(model, plan, xs, ys, ws, starts, loss, scale)
         except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
             return _failed_result(model, plan, xs, ys, starts[0], loss, x_unit, curve_points, exc)
-        return _summarise(model, plan, xs, ys, ws, solution, loss, scale, x_unit, curve_points)
+        return _summarise(model, plan, xs, ys, ws, solution, loss, scale, x_unit, curve_points,
+                          interval_method)
 
 
 @dataclass(frozen=True)
@@ -472,8 +503,9 @@ def _summarise(
     f_scale: float,
     x_unit: str,
     curve_points: int,
+    interval_method: str = "auto",
 ) -> FitResult:
-    """Residuals, covariance, identifiability, information criteria and the fitted curve."""
+    """Residuals, covariance, identifiability, intervals, information criteria and the curve."""
     problem = _Residuals(model, plan, x, y, w)
     free_values = np.array([solution.values[name] for name in plan.free_names])
     weighted = problem.fun(free_values)
@@ -497,18 +529,32 @@ def _summarise(
             estimates.append(ParameterEstimate(p.name, value, None, None, None, True, None, unit))
             continue
         i = plan.free_names.index(p.name)
+        structural = math.isfinite(stderr[i]) and bool(np.any(jacobian[:, i] != 0.0))
         identifiable = (
-            math.isfinite(stderr[i])
+            structural
             and stderr[i] <= _identifiability_scale(p, value, x_span)
             and solution.active_mask[i] == 0
             and not _on_bound(value, plan.bounds[p.name])
-            and bool(np.any(jacobian[:, i] != 0.0))
         )
+        reported_stderr = float(stderr[i]) if math.isfinite(stderr[i]) else None
+        profiled = None
+        if structural and _wants_profile(model, interval_method, loss, solution.success,
+                                         identifiable):
+            profiled = _profile(problem, model, plan, free_values, i, x_span,
+                                t_quantile, s2, float(stderr[i]))
+        if profiled is not None:
+            estimates.append(ParameterEstimate(
+                p.name, value, reported_stderr, profiled.low, profiled.high, False,
+                profiled.bounded, unit, "profile", profiled.low is not None,
+                profiled.high is not None,
+            ))
+            continue
         low = float(value - t_quantile * stderr[i]) if identifiable else None
         high = float(value + t_quantile * stderr[i]) if identifiable else None
         estimates.append(ParameterEstimate(
-            p.name, value, float(stderr[i]) if math.isfinite(stderr[i]) else None,
-            low, high, False, bool(identifiable), unit,
+            p.name, value, reported_stderr, low, high, False, bool(identifiable), unit,
+            "wald" if identifiable else None, True if identifiable else None,
+            True if identifiable else None,
         ))
 
     ssr = float(np.sum(weighted**2))
@@ -536,6 +582,38 @@ def _summarise(
         curve_y=_safe_curve(model, curve_x, solution.values),
         error_model="relative" if plan.relative_errors else "absolute",
     )
+
+
+def _wants_profile(model: Model, interval_method: str, loss: str, success: bool,
+                   wald_identifiable: bool) -> bool:
+    """Whether a (structurally identifiable) free parameter gets a profile interval."""
+    if interval_method == "wald" or loss != "linear" or not success:
+        return False
+    if interval_method == "profile":
+        return True
+    return model.interval_method == "profile" or not wald_identifiable
+
+
+def _profile(problem: _Residuals, model: Model, plan: _FitPlan, free_values: np.ndarray,
+             index: int, x_span: float, t_quantile: float, s2: float,
+             stderr: float) -> ProfileInterval | None:
+    """Profile interval of free parameter ``index``; None when a conditional fit breaks down."""
+    name = plan.free_names[index]
+    value = float(free_values[index])
+    log_scale = model.parameter(name).lower >= 0.0 and value > 0.0
+    half_width = t_quantile * stderr
+    if log_scale:
+        first_step = min(max(half_width / value, 1e-6), 1.0) if half_width > 0.0 else 0.5
+    else:
+        first_step = half_width if half_width > 0.0 else 0.1 * x_span
+    jacobian = problem.jac if model.jacobian is not None else None
+    try:
+        return profile_interval(
+            problem.fun, free_values, index, problem.bounds_arrays(), t_quantile**2 * s2,
+            scales=_parameter_scales(model, plan, free_values, x_span), first_step=first_step,
+            log_scale=log_scale, jacobian=jacobian)
+    except (ProfileError, ValueError, ArithmeticError, np.linalg.LinAlgError):
+        return None
 
 
 def _failed_result(

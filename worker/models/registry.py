@@ -84,6 +84,9 @@ class Model:
     required_conditions: tuple[str, ...] = ()
     required_conditions_time: tuple[str, ...] = ()
     description: str = ""
+    # How fit_model(interval_method="auto") computes its 95 % intervals: "wald" (linearised at
+    # the optimum) or "profile" (profile likelihood, for strongly nonlinear models).
+    interval_method: str = "wald"
 
     def __post_init__(self) -> None:
         unknown = self.fixed_by_default - set(self.parameter_names)
@@ -95,6 +98,8 @@ class Model:
         bad = set(self.required_conditions + self.required_conditions_time) - known
         if bad:
             raise ValueError(f"model {self.name}: unknown conditions {sorted(bad)}")
+        if self.interval_method not in ("wald", "profile"):
+            raise ValueError(f"model {self.name}: interval_method must be 'wald' or 'profile'")
 
     @property
     def uses_conditions(self) -> bool:
@@ -264,6 +269,7 @@ MODELS: dict[str, Model] = {
             propose_starts=initial_guesses.deep_bed_starts,
             required_conditions=_PDE_CONDITIONS,
             required_conditions_time=_PDE_TIME_CONDITIONS,
+            interval_method="profile",
         ),
         Model(
             name="wang_civan",
@@ -276,6 +282,7 @@ MODELS: dict[str, Model] = {
             propose_starts=initial_guesses.wang_civan_starts,
             required_conditions=_PDE_CONDITIONS + ("area_m2", "rate_m3_s"),
             required_conditions_time=("pore_volume_m3",),
+            interval_method="profile",
         ),
     )
 }
