@@ -36,7 +36,7 @@ from __future__ import annotations
 import math
 import sys
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from functools import partial
 from typing import Any
 
@@ -378,6 +378,9 @@ class _Solution:
     status: int
     message: str
     nfev: int
+    # Distinct end points of the screened starts (free values, best first): the basins the
+    # multistart found, which seed the profile's conditional fits.
+    basins: list[np.ndarray] = field(default_factory=list)
 
 
 class _Residuals:
@@ -465,6 +468,7 @@ def _solve(
         )
 
     full = _Residuals(model, plan, x, y, w)
+    ends = []
     if len(starts) == 1:
         best_start = starts[0]
     else:
@@ -474,13 +478,16 @@ def _solve(
         else:
             screen = full
         best_cost, best_start = math.inf, starts[0]
+        ends: list[tuple[float, np.ndarray]] = []
         for start in starts:
             try:
                 trial = run(screen, start, max_nfev=40 * p_count)
             except (ValueError, ArithmeticError, np.linalg.LinAlgError):
                 continue
-            if np.isfinite(trial.cost) and trial.cost < best_cost:
-                best_cost, best_start = trial.cost, full.parameters(trial.x)
+            if np.isfinite(trial.cost):
+                ends.append((float(trial.cost), trial.x))
+                if trial.cost < best_cost:
+                    best_cost, best_start = trial.cost, full.parameters(trial.x)
     result = run(full, best_start, max_nfev=None)
     return _Solution(
         values=full.parameters(result.x),
@@ -489,7 +496,18 @@ def _solve(
         status=int(result.status),
         message=str(result.message),
         nfev=int(result.nfev),
+        basins=_distinct(ends),
     )
+
+
+def _distinct(ends: list[tuple[float, np.ndarray]], rtol: float = 1e-2) -> list[np.ndarray]:
+    """Screened end points, best first, without near-duplicates (all parameters within rtol)."""
+    kept: list[np.ndarray] = []
+    for _, point in sorted(ends, key=lambda pair: pair[0]):
+        if not any(np.all(np.abs(point - other) <= rtol * np.maximum(np.abs(other), 1e-300))
+                   for other in kept):
+            kept.append(point)
+    return kept
 
 
 def _summarise(
@@ -541,7 +559,7 @@ def _summarise(
         if structural and _wants_profile(model, interval_method, loss, solution.success,
                                          identifiable):
             profiled = _profile(problem, model, plan, free_values, i, x_span,
-                                t_quantile, s2, float(stderr[i]))
+                                t_quantile, s2, float(stderr[i]), solution.basins)
         if profiled is not None:
             estimates.append(ParameterEstimate(
                 p.name, value, reported_stderr, profiled.low, profiled.high, False,
@@ -596,8 +614,11 @@ def _wants_profile(model: Model, interval_method: str, loss: str, success: bool,
 
 def _profile(problem: _Residuals, model: Model, plan: _FitPlan, free_values: np.ndarray,
              index: int, x_span: float, t_quantile: float, s2: float,
-             stderr: float) -> ProfileInterval | None:
-    """Profile interval of free parameter ``index``; None when a conditional fit breaks down."""
+             stderr: float, basins: list[np.ndarray]) -> ProfileInterval | None:
+    """Profile interval of free parameter ``index``; None when a conditional fit breaks down.
+
+    The ``basins`` the fit's multistart found seed the conditional fits that confirm a limit.
+    """
     name = plan.free_names[index]
     value = float(free_values[index])
     log_scale = model.parameter(name).lower >= 0.0 and value > 0.0
@@ -611,7 +632,8 @@ def _profile(problem: _Residuals, model: Model, plan: _FitPlan, free_values: np.
         return profile_interval(
             problem.fun, free_values, index, problem.bounds_arrays(), t_quantile**2 * s2,
             scales=_parameter_scales(model, plan, free_values, x_span), first_step=first_step,
-            log_scale=log_scale, jacobian=jacobian)
+            log_scale=log_scale, jacobian=jacobian,
+            restarts=basins)
     except (ProfileError, ValueError, ArithmeticError, np.linalg.LinAlgError):
         return None
 

@@ -22,7 +22,7 @@ runs to the bound on that side, and is reported as open there.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,6 +35,7 @@ _LOG_SPAN = math.log(1e6)  # ln-coordinate search stops six decades from the opt
 _LINEAR_STEPS = 1e3  # linear-coordinate search stops 1,000 first steps from the optimum
 _MAX_DOUBLINGS = 16
 _XTOL = 1e-3  # limit located to this fraction of the first step
+_SCREEN_NFEV = 10  # evaluations per free parameter for each restart screened at a crossing
 
 
 @dataclass(frozen=True)
@@ -66,6 +67,7 @@ def profile_interval(
     first_step: float,
     log_scale: bool,
     jacobian: JacobianMatrix | None = None,
+    restarts: Sequence[np.ndarray] = (),
 ) -> ProfileInterval:
     """Profile interval of parameter ``index`` of a least-squares problem (module docstring).
 
@@ -74,7 +76,11 @@ def profile_interval(
     the sum of squares that marks the limit (``t^2 s^2`` for 95 %), ``scales`` typical parameter
     sizes (for the conditional fits), ``first_step`` the first step in the search coordinate
     (``ln c`` when ``log_scale``; the Wald half-width is a good choice). ``jacobian``, if given,
-    returns the full Jacobian matrix of ``residuals``. Raises :class:`ProfileError` when a
+    returns the full Jacobian matrix of ``residuals``. ``restarts`` are further full parameter
+    vectors (e.g. the distinct end points of the fit's multistart) whose other components seed
+    conditional fits wherever the warm-started one says the profile has crossed the threshold:
+    fit surfaces with several basins (Wang-Civan at 5 % noise) otherwise trap the warm-started
+    fits, overstate ``S(c)`` and give too short an interval. Raises :class:`ProfileError` when a
     conditional fit breaks down.
     """
     best = np.asarray(best, dtype=float)
@@ -86,7 +92,7 @@ def profile_interval(
         raise ValueError(f"delta_ssr must be finite and > 0, got {delta_ssr!r}")
     if not (math.isfinite(first_step) and first_step > 0.0):
         raise ValueError(f"first_step must be finite and > 0, got {first_step!r}")
-    profile = _Profile(residuals, best, index, lower, upper, scales, jacobian)
+    profile = _Profile(residuals, best, index, lower, upper, scales, jacobian, restarts)
     target = profile.ssr(value) + delta_ssr
 
     to_value = math.exp if log_scale else float
@@ -117,6 +123,8 @@ def _side(profile: _Profile, origin: float, end: float, direction: float, first_
         if last:
             outer = end
         excess = profile.ssr(to_value(outer)) - target
+        if excess > 0.0 and profile.restarts:  # confirm the crossing from the other starts
+            excess = profile.ssr(to_value(outer), thorough=True) - target
         if excess > 0.0:
             return to_value(_crossing(lambda u: profile.ssr(to_value(u)) - target,
                                       inner, inner_excess, outer, excess, _XTOL * first_step))
@@ -160,12 +168,14 @@ class _Profile:
 
     def __init__(self, residuals: ResidualFunction, best: np.ndarray, index: int,
                  lower: np.ndarray, upper: np.ndarray, scales: np.ndarray,
-                 jacobian: JacobianMatrix | None):
+                 jacobian: JacobianMatrix | None, restarts: Sequence[np.ndarray]):
         self.residuals, self.best, self.index = residuals, best, index
         self.others = np.array([i for i in range(best.size) if i != index], dtype=int)
         self.lower, self.upper = lower[self.others], upper[self.others]
         self.scales = np.asarray(scales, dtype=float)[self.others]
         self.jacobian = jacobian
+        self.restarts = [np.clip(np.asarray(r, dtype=float)[self.others], self.lower, self.upper)
+                         for r in restarts]
         self.evaluations = 0
         self.reset()
 
@@ -178,26 +188,41 @@ class _Profile:
         theta[self.others] = rest
         return theta
 
-    def ssr(self, c: float) -> float:
+    def ssr(self, c: float, thorough: bool = False) -> float:
+        """``S(c)`` from the warm start; ``thorough`` also screens the restarts and keeps the best.
+
+        ``thorough`` redoes the warm-started fit (it is only asked for to confirm a crossing).
+        """
         self.evaluations += 1
         if self.others.size == 0:
             r = self.residuals(self.full(c, self.start))
             cost = float(r @ r)
         else:
-            jac: Callable[[np.ndarray], np.ndarray] | str = "2-point"
-            if self.jacobian is not None:
-                jacobian = self.jacobian
-                jac = lambda rest: jacobian(self.full(c, rest))[:, self.others]  # noqa: E731
-            start = np.clip(self.start, self.lower, self.upper)
-            try:
-                fit = least_squares(lambda rest: self.residuals(self.full(c, rest)), start,
-                                    jac=jac, bounds=(self.lower, self.upper), method="trf",
-                                    x_scale=self.scales, max_nfev=100 * self.others.size)
-            except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
-                raise ProfileError(f"conditional fit failed: {exc}") from None
-            cost = 2.0 * float(fit.cost)
+            cost, rest = self._fit(c, np.clip(self.start, self.lower, self.upper), None)
+            if thorough and self.restarts:
+                screened = [self._fit(c, start, _SCREEN_NFEV * self.others.size)
+                            for start in [self.best[self.others], *self.restarts]]
+                best_cost, best_rest = min(screened, key=lambda pair: pair[0])
+                if best_cost < cost:
+                    polished = self._fit(c, best_rest, None)
+                    cost, rest = min([(best_cost, best_rest), polished], key=lambda pair: pair[0])
             if math.isfinite(cost):
-                self.start = fit.x
+                self.start = rest
         if not math.isfinite(cost):
             raise ProfileError(f"non-finite sum of squares at {c!r}")
         return cost
+
+    def _fit(self, c: float, start: np.ndarray, max_nfev: int | None) -> tuple[float, np.ndarray]:
+        """Conditional least squares at ``c`` from ``start``: (sum of squares, other parameters)."""
+        jac: Callable[[np.ndarray], np.ndarray] | str = "2-point"
+        if self.jacobian is not None:
+            jacobian = self.jacobian
+            jac = lambda rest: jacobian(self.full(c, rest))[:, self.others]  # noqa: E731
+        try:
+            fit = least_squares(lambda rest: self.residuals(self.full(c, rest)), start,
+                                jac=jac, bounds=(self.lower, self.upper), method="trf",
+                                x_scale=self.scales, max_nfev=max_nfev or 100 * self.others.size)
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+            raise ProfileError(f"conditional fit failed: {exc}") from None
+        cost = 2.0 * float(fit.cost)
+        return (cost if math.isfinite(cost) else math.inf), fit.x
