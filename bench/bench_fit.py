@@ -2,7 +2,8 @@
 fit to one digitized run (Ali & Islam 1998, 120 cm3/h; alpha, beta, v_cr, gamma, t_onset free).
 
 Run: ``PYTHONPATH=. python bench/bench_fit.py``. Targets: median under 0.2 s; Wang-Civan under
-20 s on one core (the fitter is single-threaded; numba kernels are compiled and cached first).
+20 s on one core with its default profile-likelihood intervals (also timed with Wald ones; the
+fitter is single-threaded; numba kernels are compiled and cached first).
 """
 
 from __future__ import annotations
@@ -51,15 +52,16 @@ def bench_wang_civan() -> None:
     options = dict(x_unit="PV", conditions=run.conditions, free=["t_onset"])
     fit_model("wang_civan", run.pvi[:6], run.k_ratio[:6], x_unit="PV",
               conditions=run.conditions)  # compile / load the numba kernel
-    times = []
-    for _ in range(3):
-        start = time.perf_counter()
-        result = fit_model("wang_civan", run.pvi, run.k_ratio, **options)
-        times.append(time.perf_counter() - start)
-    print(f"wang_civan fit, {run.label} ({run.pvi.size} points, 5 free): median "
-          f"{statistics.median(times):.2f} s (min {min(times):.2f}, {len(times)} runs); "
-          f"nfev {result.nfev}; AIC {result.aic:.1f}, rmse {result.rmse:.4f}")
-
+    for method in ("auto", "wald"):  # auto: profile-likelihood intervals (the default)
+        times = []
+        for _ in range(3):
+            start = time.perf_counter()
+            result = fit_model("wang_civan", run.pvi, run.k_ratio, interval_method=method,
+                               **options)
+            times.append(time.perf_counter() - start)
+        print(f"wang_civan fit, {run.label} ({run.pvi.size} points, 5 free, intervals {method}): "
+              f"median {statistics.median(times):.2f} s (min {min(times):.2f}, {len(times)} runs); "
+              f"nfev {result.nfev}; AIC {result.aic:.1f}, rmse {result.rmse:.4f}")
 
 if __name__ == "__main__":
     main()

@@ -48,8 +48,12 @@ function draw() {
                   name: `${current.fit.model} fit` });
     for (const p of r.parameters) {
       const tr = document.createElement("tr");
-      const ci = p.ci95_low === null ? (p.fixed ? "fixed" : "not identifiable")
-                                     : `${fmt(p.ci95_low)} – ${fmt(p.ci95_high)}`;
+      // A profile interval may be open on a side the data do not bound (that end null).
+      const open = p.ci95_low === null && p.ci95_high === null;
+      const ci = p.fixed ? "fixed"
+        : (open && p.interval_method !== "profile") ? "not identifiable"
+        : open ? "not bounded by the data"
+        : `${p.ci95_low === null ? "(bound)" : fmt(p.ci95_low)} – ${p.ci95_high === null ? "(bound)" : fmt(p.ci95_high)}`;
       for (const v of [p.name, fmt(p.value, 4), ci, p.unit ?? ""]) {
         const td = document.createElement("td"); td.textContent = v; tr.append(td);
       }

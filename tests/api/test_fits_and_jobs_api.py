@@ -150,3 +150,19 @@ def test_bad_joint_fit_requests(client, experiment, ids, extra, status, fragment
     assert response.status_code == status, response.text
     assert fragment in json.dumps(response.json()["detail"])
     assert client.get("/api/v1/jobs").json()["total"] == 0
+
+
+def test_parameter_csv_keeps_open_profile_bounds_distinct_from_no_interval() -> None:
+    from backend.api.routes.fits import parameters_csv
+
+    text = parameters_csv([
+        {"name": "beta", "value": 3.2e4, "stderr": 4e4, "ci95_low": 9e3, "ci95_high": None,
+         "unit": "1/m", "fixed": False, "identifiable": False, "interval_method": "profile",
+         "ci95_low_bounded": True, "ci95_high_bounded": False},
+        {"name": "tau", "value": 5.0, "stderr": None, "ci95_low": None, "ci95_high": None,
+         "unit": "s", "fixed": False, "identifiable": False},
+    ], {"fit_id": 1})
+    header, beta, tau = text.splitlines()
+    assert header.endswith("identifiable,interval_method,ci95_low_bounded,ci95_high_bounded")
+    assert beta == "1,beta,32000.0,40000.0,9000.0,,1/m,false,false,profile,true,false"
+    assert tau == "1,tau,5.0,,,,s,false,false,,,"

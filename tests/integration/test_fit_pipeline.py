@@ -160,7 +160,7 @@ def test_fit_parameters_as_csv(client, worker) -> None:
                                            json={"model": "slim_tube"}).json()["job_url"])
     rows = client.get(job["result_url"], params={"format": "csv"}).text.splitlines()
     assert rows[0] == ("fit_id,experiment_id,model,name,value,stderr,ci95_low,ci95_high,unit,"
-                       "fixed,identifiable")
+                       "fixed,identifiable,interval_method,ci95_low_bounded,ci95_high_bounded")
     by_name = {r.split(",")[3]: r.split(",") for r in rows[1:]}
     assert set(by_name) == {"k_fin_ratio", "tau", "T", "alpha", "t_onset"}
     assert float(by_name["k_fin_ratio"][4]) == pytest.approx(truth.k_fin_ratio, rel=0.05)

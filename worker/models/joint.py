@@ -190,7 +190,7 @@ def fit_joint(
             single = fit_model(model, xs, ys, fixed=fixed, free=free, initial=initial,
                                bounds=bounds, loss=loss, x_unit=x_unit, curve_points=2,
                                weights=ws, f_scale=f_scale, error_model=error_model,
-                               conditions=conditions)
+                               conditions=conditions, interval_method="wald")
             singles.append(single.values)
         except ValueError as exc:
             raise ValueError(f"dataset {d.label!r}: {exc}") from None

@@ -21,8 +21,10 @@ from worker.models import missing_conditions
 
 router = APIRouter(tags=["fits"])
 
+# An empty ci95 cell with ci95_*_bounded "false" is a profile interval open on that side (it runs
+# to the parameter's bound); empty with no interval_method means no interval was reported.
 PARAMETER_CSV_COLUMNS = ("name", "value", "stderr", "ci95_low", "ci95_high", "unit", "fixed",
-                         "identifiable")
+                         "identifiable", "interval_method", "ci95_low_bounded", "ci95_high_bounded")
 
 
 def require_conditions(experiment: Experiment, model: str, x_unit: str, field: str) -> None:

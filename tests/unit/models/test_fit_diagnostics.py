@@ -11,7 +11,8 @@ from worker.models import Model, Parameter, fit_model, slim_tube
 
 def test_data_far_shorter_than_tau_are_flagged_not_identifiable():
     # Only the first tenth of one cell's decline (t <= 5 with tau = 50): the plateau, tau and T
-    # cannot be separated. Every seed must flag at least one parameter and give it no CI.
+    # cannot be separated. Every seed must flag at least one parameter; a flagged one gets no
+    # interval, or a profile interval open on at least one side ("auto" profiles it).
     x = np.linspace(0.0, 5.0, 100)
     clean = slim_tube(x, 0.17, 50.0, 100.0)
     for seed in range(5):
@@ -19,7 +20,14 @@ def test_data_far_shorter_than_tau_are_flagged_not_identifiable():
         result = fit_model("slim_tube", x, y)
         flagged = [p for p in result.parameters if not p.fixed and not p.identifiable]
         assert flagged, (seed, result.parameters)
-        assert all(p.ci95_low is None and p.ci95_high is None for p in flagged)
+        for p in flagged:
+            if p.interval_method is None:
+                assert p.ci95_low is None and p.ci95_high is None, p
+            else:
+                assert p.interval_method == "profile", p
+                assert p.ci95_low_bounded is False or p.ci95_high_bounded is False, p
+                assert (p.ci95_low is None) == (p.ci95_low_bounded is False), p
+                assert (p.ci95_high is None) == (p.ci95_high_bounded is False), p
         json.dumps(result.to_dict(), allow_nan=False)
 
 
@@ -96,6 +104,7 @@ def test_to_dict_is_json_safe_and_complete():
     }
     assert set(d["parameters"][0]) == {
         "name", "value", "stderr", "ci95_low", "ci95_high", "fixed", "identifiable", "unit",
+        "interval_method", "ci95_low_bounded", "ci95_high_bounded",
     }
     assert d["correlation"]["names"] == ["k_fin_ratio", "tau", "T"]
     assert len(d["curve"]["x"]) == 400 and len(d["residuals"]) == 60
