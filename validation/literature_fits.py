@@ -50,7 +50,8 @@ def main() -> None:
         "`t_onset` free for every model, other options the models' defaults (alpha = 3, n = 3, "
         "Wang-Civan c_in = 0.05, k_p = 500, sigma_sb = 0, sticky surface deposits). "
         "Parameters in model units (time-like in PV; alpha 1/s, beta and gamma and lam 1/m, "
-        "v_cr m/s). `*` marks a parameter the data cannot identify (no interval, or a profile interval open on a side).",
+        "v_cr m/s). `*` marks a parameter the data cannot identify (no interval, or a profile "
+        "interval open on a side).",
         "",
         "| run | n | best (AIC) | weight | rmse | parameters of the best | 2nd | dAIC 2nd | "
         "wang_civan dAIC | statuses |",
