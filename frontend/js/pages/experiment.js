@@ -149,11 +149,21 @@ export async function render(view, ctx) {
         h("h4", {}, `${fitLabel(fit)}: parameters (T ${fit.report.T_mode ?? ""}, ${fit.report.n_points} points, ${fit.report.excluded_points ?? 0} left out)`),
         h("div", { class: "table-wrap" }, table(["Parameter", "Value", "Std. error", "95 % interval", "Unit"],
           fit.report.parameters.map((p) => [p.name, fmt(p.value, 5), p.fixed ? "" : fmt(p.stderr, 3),
-            p.fixed ? "fixed" : (p.ci95_low === null ? "not identifiable" : `${fmt(p.ci95_low, 4)} … ${fmt(p.ci95_high, 4)}`),
+            intervalText(p),
             p.unit ?? ""]), { class: "compact params-table" })))));
   }
 
   function fitLabel(fit) { return `#${fit.id} ${fit.model}`; }
+
+  // A profile-likelihood interval may be open on a side the data do not bound (that end null).
+  function intervalText(p) {
+    if (p.fixed) return "fixed";
+    const low = p.ci95_low, high = p.ci95_high;
+    if (low === null && high === null) return p.interval_method === "profile" ? "not bounded by the data" : "not identifiable";
+    if (low === null) return `≤ ${fmt(high, 4)} (open below)`;
+    if (high === null) return `≥ ${fmt(low, 4)} (open above)`;
+    return `${fmt(low, 4)} … ${fmt(high, 4)}`;
+  }
 
   function fitForm() {
     const model = h("select", { id: "fit-model", name: "model" },
