@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 GEOMETRIES = ("array", "channel")
+INTEGRATORS = ("verlet", "midpoint")
 
 
 @dataclass
@@ -48,6 +49,7 @@ class SPHConfig:
     c: float = 0.2                   # artificial sound speed
     Cr: float = 0.3                  # Courant number, dt_acoustic = Cr dx / c
     dt: float | None = None          # override the time step (must not exceed the limits)
+    integrator: str = "verlet"       # "verlet" (1 fused pass per step) or "midpoint" (2)
     viscous_coefficient: float = 0.04  # dt_viscous = coef h^2 / nu_max (spec: 0.125, see below)
     delta: float = 0.1               # delta-SPH density diffusion coefficient (the filter)
     shift_A: float = 2.0             # particle shifting coefficient (0: off)
@@ -106,6 +108,8 @@ class SPHConfig:
     def validate(self) -> None:
         if self.geometry not in GEOMETRIES:
             raise ValueError(f"geometry must be one of {GEOMETRIES}, got {self.geometry!r}")
+        if self.integrator not in INTEGRATORS:
+            raise ValueError(f"integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
         positive = ["dx", "h_factor", "rho0", "mu", "c", "Cr", "C_in", "wall_depth_factor"]
         if self.geometry == "array":
             positive += ["D", "S"]

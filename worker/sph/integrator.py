@@ -1,21 +1,37 @@
-"""Particle state and the explicit second-order time step (midpoint predictor-corrector).
+"""Particle state and the explicit time step: velocity Verlet (default) or midpoint.
 
-One step of length ``dt`` from state ``n``::
+``integrator = "verlet"`` (kick-drift-kick, one fused fluid pass per step; the accelerations
+of the last pass are part of the state, ``State.ax, ay``)::
+
+    v_{n+1/2}  = v_n + dt/2 a_n                                   (kick)
+    x_{n+1}    = x_n + dt v_{n+1/2}                               (drift, periodic wrap, inflow)
+    rho_{n+1}  = rho_n + dt Drho(x_{n+1}, v_{n+1/2}, rho_n)         (continuity pass)
+    a_{n+1}, DC = rates(x_{n+1}, v_{n+1/2}, P(rho_{n+1}), C_n)    (wall pass + fused pass)
+    v_{n+1}    = v_{n+1/2} + dt/2 a_{n+1};   C_{n+1} = C_n + dt DC   (kick)
+
+Positions and density are drifted with the half-step velocity and the pressure gradient is
+taken at the new density, so the pressure/density (acoustic) coupling is the symplectic
+velocity Verlet one. As in the usual SPH velocity Verlet (Adami et al. 2012), the viscous
+term sees ``v_{n+1/2}``: that keeps the viscous stability range of the explicit Euler step
+(``|lambda dt| < 2``, the same as the midpoint scheme's), where a predicted ``v_{n+1}`` would
+halve it; the lag is first order in ``dt`` for the viscous term only and vanishes in
+steady flow. The continuity pass needs only the moment ``M`` and the velocity sums.
+
+``integrator = "midpoint"`` (two full rate evaluations per step)::
 
     D_n        = rates(x_n, v_n, rho_n, C_n)                   (wall pass + fluid pass)
     (.)_{n+1/2} = (.)_n + dt/2 D_n                              (predictor, positions with v_n)
     D_{n+1/2}  = rates(state_{n+1/2})
     v, rho, C  += dt D_{n+1/2};   x_{n+1} = x_n + dt v_{n+1/2}  (corrector)
 
-then periodic wrapping with the inflow concentration rule (a fluid particle that leaves
-through the outflow face re-enters carrying ``C_in``), then particle shifting (keeps the
-particle distribution uniform: the renormalised pressure gradient has no repulsion of its
-own and moving particles would otherwise cluster), then the global fluid-volume
-constraint (rescales densities so that sum m/rho is the fluid's fixed volume), then the
-deposition and
-re-entrainment rules. Every kernel writes per-particle outputs only, so the result is the
-same for any number of threads; the neighbour list keeps neighbours in index order, so it
-does not matter when the list was rebuilt: a restart from a checkpoint continues bit for bit.
+Either way the step ends with particle shifting (keeps the particle distribution uniform:
+the renormalised pressure gradient has no repulsion of its own and moving particles would
+otherwise cluster), then the global fluid-volume constraint (rescales densities so that
+sum m/rho is the fluid's fixed volume), then the deposition and re-entrainment rules. A
+fluid particle that leaves through the outflow face re-enters carrying ``C_in``. Every
+kernel writes per-particle outputs only, so the result is the same for any number of
+threads; the neighbour list keeps neighbours in index order, so it does not matter when the
+list was rebuilt: a restart from a checkpoint continues bit for bit.
 """
 
 from __future__ import annotations
@@ -31,10 +47,11 @@ from worker.sph.deposition import deposition_candidates, release_candidates
 from worker.sph.geometry import Geometry, signed_distance, surface_normal
 from worker.sph.kernel import KIND_DEPOSIT, KIND_FLUID
 from worker.sph.neighbours import NeighbourList, min_image
-from worker.sph.operators import fluid_rates
+from worker.sph.operators import continuity_rates, fluid_rates
 from worker.sph.walls import fluid_normals, wall_prepare, wall_pressure_sweep
 
 STATE_ARRAYS = ("x", "y", "vx", "vy", "rho", "C", "P", "kind", "mass", "nsx", "nsy")
+RATE_ARRAYS = ("ax", "ay")   # velocity Verlet only: accelerations of the last fluid pass
 
 
 @dataclass
@@ -53,6 +70,8 @@ class State:
     nsx: np.ndarray          # stored solid normals (fallback of (10))
     nsy: np.ndarray
     step: int = 0
+    ax: np.ndarray | None = None   # accelerations of the last pass (velocity Verlet)
+    ay: np.ndarray | None = None
 
     @classmethod
     def initial(cls, cfg: SPHConfig, geom: Geometry) -> State:
@@ -67,7 +86,12 @@ class State:
                    nsx=nsx, nsy=nsy)
 
     def arrays(self) -> dict[str, np.ndarray]:
-        return {k: getattr(self, k) for k in STATE_ARRAYS}
+        """The evolving arrays (with ``ax, ay`` when the integrator keeps them)."""
+        out = {k: getattr(self, k) for k in STATE_ARRAYS}
+        for k in RATE_ARRAYS:
+            if getattr(self, k) is not None:
+                out[k] = getattr(self, k)
+        return out
 
 
 @njit(cache=True, parallel=True)
@@ -138,6 +162,47 @@ def _correct(x, y, vx, vy, rho, C, P, kind, vxh, vyh, ax, ay, drho, dC, dt, Lx, 
         else:
             C[i] += dt * dC[i]
         P[i] = c2 * (rho[i] - rho0)
+
+
+@njit(cache=True, parallel=True)
+def _kick_drift(x, y, vx, vy, C, kind, ax, ay, hdt, dt, Lx, Ly, gx, inject, C_in):
+    """Velocity Verlet: half kick with the stored accelerations, then drift (wrap, inflow)."""
+    n = x.size
+    for i in prange(n):
+        if kind[i] != KIND_FLUID:
+            continue
+        vx[i] += hdt * ax[i]
+        vy[i] += hdt * ay[i]
+        xn = x[i] + dt * vx[i]
+        yn = y[i] + dt * vy[i]
+        crossed = (gx >= 0.0 and xn >= Lx) or (gx < 0.0 and xn < 0.0)
+        x[i] = _wrap(xn, Lx)
+        y[i] = _wrap(yn, Ly)
+        if inject and crossed:
+            C[i] = C_in
+
+
+@njit(cache=True, parallel=True)
+def _drift_density(rho, P, kind, drho, dt, rho0, c2):
+    n = rho.size
+    for i in prange(n):
+        if kind[i] == KIND_FLUID:
+            rho[i] += dt * drho[i]
+            P[i] = c2 * (rho[i] - rho0)
+
+
+@njit(cache=True, parallel=True)
+def _kick(vx, vy, C, rho, P, kind, ax, ay, dC, hdt, dt, rho0, c2):
+    """Velocity Verlet: second half kick; ``C`` by one explicit step; solids' rho from P."""
+    n = vx.size
+    inv_c2 = 1.0 / c2
+    for i in prange(n):
+        if kind[i] != KIND_FLUID:
+            rho[i] = rho0 + P[i] * inv_c2
+            continue
+        vx[i] += hdt * ax[i]
+        vy[i] += hdt * ay[i]
+        C[i] += dt * dC[i]
 
 
 @njit(cache=True, parallel=True)
@@ -230,16 +295,29 @@ class Solver:
         self.Lx, self.Ly = geom.Lx, geom.Ly
         self.c2 = cfg.c * cfg.c
         n = geom.n_total
-        z = lambda: np.zeros(n)
+
+        def z() -> np.ndarray:
+            return np.zeros(n)
+
         self.vol, self.sd = z(), z()
         self.ax, self.ay, self.drho, self.dC, self.dmin = z(), z(), z(), z(), z()
-        self.xh, self.yh, self.vxh, self.vyh, self.rhoh, self.Ch = z(), z(), z(), z(), z(), z()
+        self.verlet = cfg.integrator == "verlet"
+        if not self.verlet:   # midpoint stage arrays
+            self.xh, self.yh, self.vxh, self.vyh, self.rhoh, self.Ch = z(), z(), z(), z(), z(), z()
         self.vwx, self.vwy, self.base, self.den = z(), z(), z(), z()
         self.fluid_share, self.vbx, self.vby, self.Ptmp = z(), z(), z(), z()
         self.flag = np.zeros(n, np.bool_)
         self.grads = np.zeros((n, 8))
         self.nlist = NeighbourList(self.Lx, self.Ly, self.h, cfg.skin_factor * self.h)
         self.nlist.build(state.x, state.y)
+        if self.verlet:
+            if state.ax is None or state.ay is None:
+                # a fresh run (or a checkpoint without them): accelerations of the initial state
+                self.rates(state.x, state.y, state.vx, state.vy, state.rho, state.C)
+                state.ax, state.ay = self.ax.copy(), self.ay.copy()
+            self.ax, self.ay = state.ax, state.ay     # the fluid pass writes into the state
+        else:
+            state.ax = state.ay = None
         self.n_spinup_steps = math.ceil(cfg.spinup_time / self.dt - 1e-9)
         self.n_steps = self.n_spinup_steps + math.ceil(cfg.t_end / self.dt - 1e-9)
         self.deposits_made = 0
@@ -259,8 +337,8 @@ class Solver:
     def injecting(self) -> bool:
         return self.cfg.inject and self.state.step >= self.n_spinup_steps
 
-    def rates(self, x, y, vx, vy, rho, C) -> None:
-        """Wall pass (extrapolation, Neumann sweeps) then the fluid pass, into self.ax..dC."""
+    def _wall_pass(self, x, y, vx, vy, rho) -> None:
+        """Volumes, signed distances, wall velocities and the Neumann sums' constant parts."""
         cfg, s = self.cfg, self.state
         g = self.geom
         ptr, idx = self.nlist.ptr, self.nlist.idx
@@ -270,6 +348,10 @@ class Solver:
                      self.h, g.dx, cfg.wall_extrapolation_cap, cfg.rho0, cfg.g, 0.0,
                      s.nsx, s.nsy, self.vwx, self.vwy, self.base, self.den,
                      self.fluid_share, self.vbx, self.vby)
+
+    def _wall_pressure(self, x, y) -> None:
+        cfg, s = self.cfg, self.state
+        ptr, idx = self.nlist.ptr, self.nlist.idx
         P, Pt = s.P, self.Ptmp
         for _ in range(cfg.wall_iterations):
             wall_pressure_sweep(x, y, P, Pt, self.vol, s.kind, ptr, idx, self.Lx, self.Ly,
@@ -277,12 +359,44 @@ class Solver:
             P, Pt = Pt, P
         if P is not s.P:
             s.P[:] = P
+
+    def _fluid_pass(self, x, y, vx, vy, rho, C, drho) -> None:
+        cfg, s = self.cfg, self.state
         fluid_rates(x, y, vx, vy, rho, C, s.P, self.vol, s.kind, self.vwx, self.vwy,
-                    ptr, idx, self.Lx, self.Ly, self.h, cfg.c, cfg.mu,
+                    self.nlist.ptr, self.nlist.idx, self.Lx, self.Ly, self.h, cfg.c, cfg.mu,
                     cfg.deposit_viscosity_factor, cfg.Dc, cfg.g, 0.0, cfg.delta,
-                    self.ax, self.ay, self.drho, self.dC, self.dmin, self.grads)
+                    self.ax, self.ay, drho, self.dC, self.dmin, self.grads)
+
+    def rates(self, x, y, vx, vy, rho, C) -> None:
+        """Wall pass (extrapolation, Neumann sweeps) then the fluid pass, into self.ax..dC."""
+        self._wall_pass(x, y, vx, vy, rho)
+        self._wall_pressure(x, y)
+        self._fluid_pass(x, y, vx, vy, rho, C, self.drho)
 
     def step(self) -> None:
+        if self.verlet:
+            self._step_verlet()
+        else:
+            self._step_midpoint()
+        self._finish_step()
+
+    def _step_verlet(self) -> None:
+        cfg, s = self.cfg, self.state
+        dt = self.dt
+        _kick_drift(s.x, s.y, s.vx, s.vy, s.C, s.kind, s.ax, s.ay, 0.5 * dt, dt, self.Lx,
+                    self.Ly, cfg.g, self.injecting, cfg.C_in)
+        self.nlist.update(s.x, s.y)
+        self._wall_pass(s.x, s.y, s.vx, s.vy, s.rho)
+        continuity_rates(s.x, s.y, self.vwx, self.vwy, s.rho, self.vol, s.kind,
+                         self.nlist.ptr, self.nlist.idx, self.Lx, self.Ly, self.h, cfg.c,
+                         cfg.delta, self.drho)
+        _drift_density(s.rho, s.P, s.kind, self.drho, dt, cfg.rho0, self.c2)
+        self._wall_pressure(s.x, s.y)
+        self._fluid_pass(s.x, s.y, s.vx, s.vy, s.rho, s.C, self.drho)   # its drho: unused
+        _kick(s.vx, s.vy, s.C, s.rho, s.P, s.kind, s.ax, s.ay, self.dC, 0.5 * dt, dt,
+              cfg.rho0, self.c2)
+
+    def _step_midpoint(self) -> None:
         cfg, s = self.cfg, self.state
         dt = self.dt
         inject = self.injecting
@@ -295,6 +409,12 @@ class Solver:
         _correct(s.x, s.y, s.vx, s.vy, s.rho, s.C, s.P, s.kind, self.vxh, self.vyh,
                  self.ax, self.ay, self.drho, self.dC, dt, self.Lx, self.Ly, cfg.g,
                  inject, cfg.C_in, cfg.rho0, self.c2)
+
+    def _finish_step(self) -> None:
+        """Shifting, the volume constraint, the neighbour check and the deposition rules."""
+        cfg, s = self.cfg, self.state
+        dt = self.dt
+        inject = self.injecting
         if cfg.shift_A > 0.0:
             umax = _max_fluid_speed(s.vx, s.vy, s.kind)
             _shift(s.x, s.y, s.vx, s.vy, s.rho, s.P, s.kind, self.grads, cfg.shift_A, self.h,

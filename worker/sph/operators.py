@@ -287,6 +287,64 @@ def fluid_rates(x, y, vx, vy, rho, C, P, vol, kind, vwx, vwy, ptr, idx,
 
 
 @njit(cache=True, parallel=True)
+def continuity_rates(x, y, vwx, vwy, rho, vol, kind, ptr, idx, Lx, Ly, h, c, delta, drho):
+    """``drho/dt`` of (1) alone: ``-rho <div v> + delta-SPH``, as :func:`fluid_rates` computes it.
+
+    ``vwx, vwy`` are the velocities the operators see (fluid: own; walls: the no-slip
+    extrapolation; deposits: zero), i.e. the arrays :func:`walls.wall_prepare` fills. Needs
+    only the moment ``M`` and the velocity sums, so it costs a fraction of the fused pass;
+    the velocity-Verlet step evaluates it after the drift, before the pressures.
+    """
+    n = x.size
+    h2 = h * h
+    for i in prange(n):
+        if kind[i] != KIND_FLUID:
+            drho[i] = 0.0
+            continue
+        xi = x[i]
+        yi = y[i]
+        vxi = vwx[i]
+        vyi = vwy[i]
+        rhoi = rho[i]
+        m11 = 0.0
+        m12 = 0.0
+        m22 = 0.0
+        gvx1 = 0.0
+        gvx2 = 0.0
+        gvy1 = 0.0
+        gvy2 = 0.0
+        dd = 0.0
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            rx = min_image(xi - x[j], Lx)
+            ry = min_image(yi - y[j], Ly)
+            r2 = rx * rx + ry * ry
+            if r2 >= h2:
+                continue
+            s = vol[j] * wendland_f(math.sqrt(r2), h)
+            if kind[j] == KIND_FLUID:
+                dd += s * (rho[j] - rhoi)
+            m11 += s * (rx * rx)
+            m12 += s * (rx * ry)
+            m22 += s * (ry * ry)
+            du = vwx[j] - vxi
+            dv = vwy[j] - vyi
+            gvx1 += s * du * rx
+            gvx2 += s * du * ry
+            gvy1 += s * dv * rx
+            gvy2 += s * dv * ry
+        det = m11 * m22 - m12 * m12
+        if not det > 0.0:
+            drho[i] = 0.0
+            continue
+        L11 = -m22 / det
+        L12 = m12 / det
+        L22 = -m11 / det
+        div = (L11 * gvx1 + L12 * gvx2) + (L12 * gvy1 + L22 * gvy2)
+        drho[i] = -rhoi * div - 2.0 * delta * h * c * dd
+
+
+@njit(cache=True, parallel=True)
 def shepard_sum(x, y, vol, ptr, idx, Lx, Ly, h, out):
     """``sum_j w_j W_ij`` including the particle itself (kernel normalisation check)."""
     n = x.size
