@@ -1,7 +1,7 @@
 """Checkpoints: the complete state in one compressed ``.npz``, restartable bit for bit.
 
 Keys: the state arrays (``x y vx vy rho C P kind mass nsx nsy``, plus ``ax ay`` with the
-velocity-Verlet integrator), ``step``, the series so
+velocity-Verlet integrator, and ``changed_at``), ``step``, the series so
 far, ``K_init`` (NaN if not set), the index of the next snapshot, deposit counters, and the
 configuration as JSON (``config_json``), checked on restart so that a checkpoint is only
 continued with the physics it was made with. Written to a temporary name and renamed, so a
@@ -17,13 +17,13 @@ from typing import Any
 
 import numpy as np
 
-from worker.sph.integrator import RATE_ARRAYS, STATE_ARRAYS, State
+from worker.sph.integrator import OPTIONAL_ARRAYS, STATE_ARRAYS, State
 
 # Fields that may differ between the checkpointed run and its continuation.
 RUN_CONTROL_FIELDS = {"t_end", "checkpoint_every", "chunk_steps", "threads", "snapshot_times",
                       "series_every"}
 # Values of fields added later, for checkpoints written before they existed.
-LEGACY_DEFAULTS = {"integrator": "midpoint"}
+LEGACY_DEFAULTS = {"integrator": "midpoint", "deposit_min_age": 0.0, "recapture_delay": 0.0}
 
 
 def save_checkpoint(path: Path, state: State, extra: dict[str, Any], config: dict) -> None:
@@ -40,7 +40,7 @@ def save_checkpoint(path: Path, state: State, extra: dict[str, Any], config: dic
 
 def load_checkpoint(path: Path) -> tuple[State, dict[str, Any], dict]:
     with np.load(path, allow_pickle=False) as z:
-        arrays = {k: z[k].copy() for k in STATE_ARRAYS + RATE_ARRAYS if k in z.files}
+        arrays = {k: z[k].copy() for k in STATE_ARRAYS + OPTIONAL_ARRAYS if k in z.files}
         step = int(z["step"])
         config = {**LEGACY_DEFAULTS, **json.loads(str(z["config_json"]))}
         extra = {k[6:]: z[k].copy() for k in z.files if k.startswith("extra_")}

@@ -65,6 +65,8 @@ class SPHConfig:
     reentrainment: bool = False
     V_release: float | None = None   # deposit released when nearby fluid is faster (default 2 V_cr)
     release_exposure: float = 0.25   # minimum fluid share of a deposit's kernel sum to be released
+    deposit_min_age: float | None = None  # s before a deposit may be released (default h/V_release)
+    recapture_delay: float | None = None  # s before a released particle may deposit (default h/V_release)
     # --- run control ----------------------------------------------------------------------
     t_end: float = 1.0e-2            # simulated time after the spin-up (injection time)
     spinup_time: float = 0.0         # flow establishment before injection starts (no C, no deposits)
@@ -141,6 +143,11 @@ class SPHConfig:
             raise ValueError("viscous_coefficient must be > 0")
         if self.dt is not None and self.dt <= 0:
             raise ValueError("dt must be > 0")
+        for name in ("deposit_min_age", "recapture_delay"):
+            if getattr(self, name) is not None and getattr(self, name) < 0:
+                raise ValueError(f"{name} must be >= 0")
+        if self.V_release is not None and self.V_release < self.V_cr:
+            raise ValueError("V_release must be >= V_cr (release above the capture speed)")
 
     # ------------------------------------------------------------------ derived quantities
     @property
@@ -190,6 +197,15 @@ class SPHConfig:
     @property
     def v_release(self) -> float:
         return self.V_release if self.V_release is not None else 2.0 * self.V_cr
+
+    def hysteresis_steps(self, dt: float) -> tuple[int, int]:
+        """``(deposit_min_age, recapture_delay)`` in steps of ``dt`` (defaults h / V_release)."""
+        default = self.h / self.v_release if self.v_release > 0 else 0.0
+        out = []
+        for v in (self.deposit_min_age, self.recapture_delay):
+            t = default if v is None else v
+            out.append(math.ceil(t / dt - 1e-9) if t > 0 else 0)
+        return out[0], out[1]
 
 
 def gebart_square(D: float, S: float) -> float:

@@ -14,6 +14,14 @@ fluid (it sits on the deposit's surface) and whose surrounding fluid moves faste
 ``V_release`` (default ``2 V_cr``) is released back into the flow with that fluid's mean
 velocity (so it does not satisfy condition 3 again at once).
 
+Hysteresis (against deposit/fluid flicker at the release threshold): besides the release
+speed above the capture speed, a deposit must have existed for ``deposit_min_age`` before
+it can be released, and a released particle cannot be captured again for
+``recapture_delay`` (both default to ``h / V_release``, the time the released floc needs to
+be carried one kernel radius at the release speed, i.e. off the deposit it left). Both are
+counted in steps from ``changed_at``, the step of each particle's last change of kind
+(``-1``: never), which is part of the state (and of the checkpoint).
+
 Every candidate is decided from the state before any conversion in the same call (a Jacobi
 update), so the outcome does not depend on particle order or thread count.
 """
@@ -27,36 +35,50 @@ from worker.sph.kernel import KIND_DEPOSIT, KIND_FLUID
 
 
 @njit(cache=True, parallel=True)
-def deposition_candidates(kind, vx, vy, C, dmin, C_cr, V_cr, capture, flag):
-    """Flag fluid particles that satisfy the three conditions; returns nothing, fills ``flag``."""
+def deposition_candidates(kind, vx, vy, C, dmin, C_cr, V_cr, capture, changed_at, step,
+                          recapture_steps, flag):
+    """Flag fluid particles that satisfy the three conditions and are not within
+    ``recapture_steps`` of their release; fills ``flag``."""
     n = kind.size
     v2 = V_cr * V_cr
     for i in prange(n):
         flag[i] = (kind[i] == KIND_FLUID and C[i] > C_cr and dmin[i] < capture
-                   and vx[i] * vx[i] + vy[i] * vy[i] < v2)
+                   and vx[i] * vx[i] + vy[i] * vy[i] < v2
+                   and (changed_at[i] < 0 or step - changed_at[i] >= recapture_steps))
 
 
 @njit(cache=True)
-def release_candidates(kind, fluid_share, vbx, vby, exposure, V_release, flag):
+def release_candidates(kind, fluid_share, vbx, vby, exposure, V_release, changed_at, step,
+                       min_age_steps, flag):
     n = kind.size
     v2 = V_release * V_release
     for i in range(n):
         flag[i] = (kind[i] == KIND_DEPOSIT and fluid_share[i] >= exposure
-                   and vbx[i] * vbx[i] + vby[i] * vby[i] > v2)
+                   and vbx[i] * vbx[i] + vby[i] * vby[i] > v2
+                   and step - changed_at[i] >= min_age_steps)
 
 
 def deposition_rule_mask(kind: np.ndarray, vx: np.ndarray, vy: np.ndarray, C: np.ndarray,
-                         dmin: np.ndarray, C_cr: float, V_cr: float,
-                         capture: float) -> np.ndarray:
+                         dmin: np.ndarray, C_cr: float, V_cr: float, capture: float,
+                         changed_at: np.ndarray | None = None, step: int = 0,
+                         recapture_steps: int = 0) -> np.ndarray:
     """Boolean mask of the particles that deposit now (the three-condition rule)."""
     flag = np.zeros(kind.size, np.bool_)
-    deposition_candidates(kind, vx, vy, C, dmin, C_cr, V_cr, capture, flag)
+    if changed_at is None:
+        changed_at = np.full(kind.size, -1, np.int64)
+    deposition_candidates(kind, vx, vy, C, dmin, C_cr, V_cr, capture, changed_at, step,
+                          recapture_steps, flag)
     return flag
 
 
 def release_rule_mask(kind: np.ndarray, fluid_share: np.ndarray, vbx: np.ndarray,
-                      vby: np.ndarray, exposure: float, V_release: float) -> np.ndarray:
+                      vby: np.ndarray, exposure: float, V_release: float,
+                      changed_at: np.ndarray | None = None, step: int = 0,
+                      min_age_steps: int = 0) -> np.ndarray:
     """Boolean mask of the deposits released now (the re-entrainment rule)."""
     flag = np.zeros(kind.size, np.bool_)
-    release_candidates(kind, fluid_share, vbx, vby, exposure, V_release, flag)
+    if changed_at is None:
+        changed_at = np.full(kind.size, -1, np.int64)
+    release_candidates(kind, fluid_share, vbx, vby, exposure, V_release, changed_at, step,
+                       min_age_steps, flag)
     return flag

@@ -52,6 +52,7 @@ from worker.sph.walls import fluid_normals, wall_prepare, wall_pressure_sweep
 
 STATE_ARRAYS = ("x", "y", "vx", "vy", "rho", "C", "P", "kind", "mass", "nsx", "nsy")
 RATE_ARRAYS = ("ax", "ay")   # velocity Verlet only: accelerations of the last fluid pass
+OPTIONAL_ARRAYS = RATE_ARRAYS + ("changed_at",)   # absent from older checkpoints
 
 
 @dataclass
@@ -72,6 +73,7 @@ class State:
     step: int = 0
     ax: np.ndarray | None = None   # accelerations of the last pass (velocity Verlet)
     ay: np.ndarray | None = None
+    changed_at: np.ndarray | None = None   # step of the last change of kind (-1: never)
 
     @classmethod
     def initial(cls, cfg: SPHConfig, geom: Geometry) -> State:
@@ -83,12 +85,12 @@ class State:
         return cls(x=geom.x.copy(), y=geom.y.copy(), vx=np.zeros(n), vy=np.zeros(n),
                    rho=np.full(n, cfg.rho0), C=np.zeros(n), P=np.zeros(n),
                    kind=geom.kind.copy(), mass=np.full(n, cfg.rho0 * geom.dx * geom.dx),
-                   nsx=nsx, nsy=nsy)
+                   nsx=nsx, nsy=nsy, changed_at=np.full(n, -1, np.int64))
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The evolving arrays (with ``ax, ay`` when the integrator keeps them)."""
         out = {k: getattr(self, k) for k in STATE_ARRAYS}
-        for k in RATE_ARRAYS:
+        for k in OPTIONAL_ARRAYS:
             if getattr(self, k) is not None:
                 out[k] = getattr(self, k)
         return out
@@ -322,6 +324,9 @@ class Solver:
         self.n_steps = self.n_spinup_steps + math.ceil(cfg.t_end / self.dt - 1e-9)
         self.deposits_made = 0
         self.deposits_released = 0
+        if state.changed_at is None:
+            state.changed_at = np.full(n, -1, np.int64)
+        self.min_age_steps, self.recapture_steps = cfg.hysteresis_steps(self.dt)
 
     # ------------------------------------------------------------------------------------
     @property
@@ -432,20 +437,24 @@ class Solver:
         if cfg.reentrainment:
             # from the last wall pass (corrector stage), before this step's new deposits
             release_candidates(s.kind, self.fluid_share, self.vbx, self.vby,
-                               cfg.release_exposure, cfg.v_release, self.flag)
+                               cfg.release_exposure, cfg.v_release, s.changed_at, s.step,
+                               self.min_age_steps, self.flag)
             rel = np.flatnonzero(self.flag)
             if rel.size:
                 s.kind[rel] = KIND_FLUID
+                s.changed_at[rel] = s.step
                 s.vx[rel] = self.vbx[rel]
                 s.vy[rel] = self.vby[rel]
                 self.deposits_released += int(rel.size)
         nearest_solid(s.x, s.y, s.kind, s.C, cfg.C_cr, ptr, idx, self.Lx, self.Ly,
                       cfg.capture_factor * self.h, self.dmin)
         deposition_candidates(s.kind, s.vx, s.vy, s.C, self.dmin, cfg.C_cr, cfg.V_cr,
-                              cfg.capture_factor * self.h, self.flag)
+                              cfg.capture_factor * self.h, s.changed_at, s.step,
+                              self.recapture_steps, self.flag)
         new = np.flatnonzero(self.flag)
         if new.size:
             s.kind[new] = KIND_DEPOSIT
+            s.changed_at[new] = s.step
             s.vx[new] = 0.0
             s.vy[new] = 0.0
             fluid_normals(s.x, s.y, self.vol, s.kind, ptr, idx, self.Lx, self.Ly, self.h,

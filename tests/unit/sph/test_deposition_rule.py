@@ -29,3 +29,17 @@ def test_release_rule():
     vbx = np.array([5e-4, 5e-4, 1e-4, 5e-4, 5e-4])
     m = release_rule_mask(kind, share, vbx, np.zeros(5), exposure=0.25, V_release=4e-4)
     assert m.tolist() == [True, False, False, False, False]
+
+
+def test_hysteresis_in_the_rules():
+    # deposits 0, 1 would be released by speed; 1 is younger than the minimum age
+    kind = np.array([KIND_DEPOSIT, KIND_DEPOSIT], np.int8)
+    m = release_rule_mask(kind, np.full(2, 0.5), np.full(2, 5e-4), np.zeros(2), 0.25, 4e-4,
+                          changed_at=np.array([0, 95]), step=100, min_age_steps=10)
+    assert m.tolist() == [True, False]
+    # fluid 0 never released, 1 released long ago, 2 released 3 steps ago: all meet the rule
+    kind = np.zeros(3, np.int8)
+    m = deposition_rule_mask(kind, np.full(3, 1e-5), np.zeros(3), np.ones(3), np.zeros(3),
+                             0.5, 2e-4, 1.0, changed_at=np.array([-1, 10, 97]), step=100,
+                             recapture_steps=10)
+    assert m.tolist() == [True, True, False]

@@ -1,6 +1,7 @@
 """Flow validation at coarse resolution (fine resolutions: validation/sph_validation.py)."""
 
 import numpy as np
+import pytest
 
 from worker.sph import SPHConfig, run
 from worker.sph.kernel import KIND_FLUID
@@ -8,12 +9,14 @@ from worker.sph.kernel import KIND_FLUID
 K_REF = 1.143e-10   # spec: Taylor-Hood FE Stokes solution at the paper's geometry
 
 
-def test_plane_poiseuille_within_2_percent():
+@pytest.mark.parametrize("integrator", ["verlet", "midpoint"])
+def test_plane_poiseuille_within_2_percent(integrator):
     """Body-force-driven channel, 20 particles across, steady after one H^2/nu (residual of
-    the slowest transient mode exp(-pi^2) ~ 5e-5)."""
+    the slowest transient mode exp(-pi^2) ~ 5e-5), with either time integrator."""
     H = 1.0e-4
     cfg = SPHConfig(geometry="channel", channel_width=H, channel_length=5e-5, dx=H / 20,
-                    deposition=False, inject=False, t_end=H * H / 1e-6, series_every=200)
+                    deposition=False, inject=False, t_end=H * H / 1e-6, series_every=200,
+                    integrator=integrator)
     res = run(cfg)
     st = res.state
     f = st.kind == KIND_FLUID

@@ -5,7 +5,7 @@ from scipy import integrate
 
 from worker.sph.kernel import kernel_values
 from worker.sph.neighbours import NeighbourList
-from worker.sph.operators import fluid_rates, shepard_sum
+from worker.sph.operators import continuity_rates, fluid_rates, shepard_sum
 
 from .conftest import jittered_lattice
 
@@ -56,6 +56,33 @@ def test_divergence_of_linear_velocity_is_exact(jittered):
     np.testing.assert_allclose(drho[inner], -(0.2 + 0.3), atol=1e-12)
     np.testing.assert_allclose(grads[inner, 0:4], np.tile([0.2, -0.1, 0.1, 0.3], (inner.sum(), 1)),
                                atol=1e-12)
+
+
+def test_continuity_pass_matches_the_fused_pass(jittered):
+    """The velocity-Verlet continuity pass gives the fused pass's drho/dt (walls, deposits,
+    density filter and all), and the divergence of a linear field exactly."""
+    x, y, L, h, nl = jittered
+    rng = np.random.default_rng(3)
+    n = x.size
+    kind = rng.choice(np.array([0, 0, 0, 0, 1, 2], np.int8), n)
+    vol = 1.0 + 0.1 * rng.uniform(-1, 1, n)
+    rho = 1.0 + 0.01 * rng.uniform(-1, 1, n)
+    vx, vy = rng.normal(size=n), rng.normal(size=n)
+    vwx = np.where(kind == 0, vx, np.where(kind == 1, rng.normal(size=n), 0.0))
+    vwy = np.where(kind == 0, vy, np.where(kind == 1, rng.normal(size=n), 0.0))
+    out = [np.empty(n) for _ in range(5)]
+    fluid_rates(x, y, vx, vy, rho, np.zeros(n), np.zeros(n), vol, kind, vwx, vwy, nl.ptr, nl.idx,
+                L, L, h, 1.0, 1.0, 10.0, 0.0, 0.0, 0.0, 0.1, *out, np.empty((n, 8)))
+    drho = np.empty(n)
+    continuity_rates(x, y, vwx, vwy, rho, vol, kind, nl.ptr, nl.idx, L, L, h, 1.0, 0.1, drho)
+    assert np.abs(out[2]).max() > 0.1
+    np.testing.assert_allclose(drho, out[2], rtol=1e-13, atol=1e-13)
+    X, Y = x - L / 2, y - L / 2
+    lin_x, lin_y = 0.2 * X - 0.1 * Y, 0.1 * X + 0.3 * Y
+    continuity_rates(x, y, lin_x, lin_y, np.ones(n), np.ones(n), np.zeros(n, np.int8), nl.ptr,
+                     nl.idx, L, L, h, 1.0, 0.1, drho)
+    inner = _interior(x, y, L, h)
+    np.testing.assert_allclose(drho[inner], -0.5, atol=1e-12)
 
 
 def test_operators_not_exact_for_higher_order_fields(jittered):
