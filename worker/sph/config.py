@@ -77,6 +77,7 @@ class SPHConfig:
     chunk_steps: int = 50            # steps between progress callbacks / cancellation checks
     threads: int = 1
     skin_factor: float = 0.1         # neighbour-list skin = skin_factor * h
+    sort_every: int = 500            # steps between re-orderings of the particles by cell (0: never)
     wall_extrapolation_cap: float = 3.0
     wall_iterations: int = 3         # Jacobi sweeps of the wall pressure condition per stage
 
@@ -135,6 +136,8 @@ class SPHConfig:
         for name in ("series_every", "chunk_steps", "threads", "deposition_every"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1")
+        if self.sort_every < 0:
+            raise ValueError("sort_every must be >= 0")
         if self.checkpoint_every < 0 or self.wall_iterations < 1:
             raise ValueError("checkpoint_every must be >= 0, wall_iterations >= 1")
         if not 0 <= self.skin_factor <= 1:

@@ -430,6 +430,21 @@ class Solver:
         s.step += 1
         if cfg.deposition and inject and s.step % cfg.deposition_every == 0:
             self._deposit()
+        if cfg.sort_every and s.step % cfg.sort_every == 0:
+            self._sort_by_position()
+
+    def _sort_by_position(self) -> None:
+        """Re-order all particle arrays row-major by position (as the initial lattice), so that
+        neighbours stay close in memory as the flow mixes the particles (a scrambled order at
+        138k particles runs 2.2-3x slower). At fixed steps: runs and restarts stay
+        deterministic."""
+        s = self.state
+        p = self.nlist.sort_order(s.x, s.y, self.geom.dx)
+        if np.array_equal(p, np.arange(p.size)):
+            return
+        for name, arr in s.arrays().items():
+            arr[:] = arr[p]
+        self.nlist.build(s.x, s.y)
 
     def _deposit(self) -> None:
         cfg, s = self.cfg, self.state

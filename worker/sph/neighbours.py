@@ -148,6 +148,13 @@ class NeighbourList:
         self.xr, self.yr = x.copy(), y.copy()
         self.builds += 1
 
+    def sort_order(self, x: np.ndarray, y: np.ndarray, spacing: float) -> np.ndarray:
+        """Permutation that sorts particles row-major on a grid of about ``spacing`` (the
+        particle spacing: the order of the initial lattice), stable within a grid cell."""
+        nx = max(1, round(self.Lx / spacing))
+        ny = max(1, round(self.Ly / spacing))
+        return _bin(x, y, self.Lx, self.Ly, nx, ny)[2]
+
     def update(self, x: np.ndarray, y: np.ndarray) -> bool:
         """Rebuild if any particle moved more than skin/2 since the last build; True if rebuilt."""
         if self.xr.size != x.size or self.skin == 0.0 or \

@@ -297,6 +297,8 @@ def continuity_rates(x, y, vwx, vwy, rho, vol, kind, ptr, idx, Lx, Ly, h, c, del
     """
     n = x.size
     h2 = h * h
+    inv_h = 1.0 / h
+    cf = -140.0 / (math.pi * h2 * h2)
     for i in prange(n):
         if kind[i] != KIND_FLUID:
             drho[i] = 0.0
@@ -321,7 +323,8 @@ def continuity_rates(x, y, vwx, vwy, rho, vol, kind, ptr, idx, Lx, Ly, h, c, del
             r2 = rx * rx + ry * ry
             if r2 >= h2:
                 continue
-            s = vol[j] * wendland_f(math.sqrt(r2), h)
+            q = 1.0 - math.sqrt(r2) * inv_h     # wendland_f with the constants hoisted
+            s = vol[j] * (cf * (q * q * q))
             if kind[j] == KIND_FLUID:
                 dd += s * (rho[j] - rhoi)
             m11 += s * (rx * rx)

@@ -38,3 +38,25 @@ def test_rebuild_only_after_half_skin_displacement():
     assert nl.builds == 1
     assert nl.update(x + 0.25, y)
     assert nl.builds == 2
+
+
+def test_sorting_by_position_restores_the_lattice_order():
+    """The periodic re-ordering (Solver._sort_by_position) permutes every state array alike
+    and puts a shuffled lattice back in the geometry's row-major order."""
+    from worker.sph import SPHConfig
+    from worker.sph.geometry import build_geometry
+    from worker.sph.integrator import Solver, State
+
+    cfg = SPHConfig(nx=1, ny=1, dx=2.5e-4 / 20, deposition=False, inject=False)
+    g = build_geometry(cfg)
+    ref = State.initial(cfg, g)
+    ref.C[:] = np.arange(g.n_total)              # a label to follow the particles
+    st = State.initial(cfg, g)
+    p = np.random.default_rng(5).permutation(g.n_total)
+    for name, arr in ref.arrays().items():
+        setattr(st, name, arr[p].copy())
+    s = Solver(cfg, g, st)
+    s._sort_by_position()
+    assert np.array_equal(st.C, np.arange(g.n_total))
+    for name in ("x", "y", "kind", "nsx", "nsy"):
+        assert np.array_equal(getattr(st, name), getattr(ref, name)), name

@@ -20,6 +20,7 @@ def _run(steps: int, **over) -> tuple[Solver, np.ndarray]:
     once); returns the solver and each particle's number of releases over ``steps`` steps."""
     cfg = SPHConfig.from_file(TINY)
     cfg.reentrainment = True
+    cfg.sort_every = 0             # particles are followed by index here
     for k, v in over.items():
         setattr(cfg, k, v)
     g = build_geometry(cfg)
