@@ -1,9 +1,10 @@
 """SPH solver benchmark: throughput (1 and 2 threads), scaling, memory, compile time.
 
-    PYTHONPATH=. python bench/bench_sph.py [--quick]
+    PYTHONPATH=. python bench/bench_sph.py [--quick] [--integrator midpoint]
 
-Throughput is for the whole scheme (wall pass, 3 Neumann sweeps, fluid pass, two stages,
-particle shifting, neighbour-list checks, the deposition rule every step) at the paper's
+Throughput is for the whole scheme (velocity Verlet by default: wall pass, continuity pass,
+3 Neumann sweeps, fused fluid pass; or the midpoint scheme's two stages; particle shifting,
+neighbour-list checks, the deposition rule every step) at the paper's
 resolution (dx = S/60, h = 2.5 dx), 4x1, 4x4 and 8x8 grain cells (8.7k, 34.6k, 138k
 particles), with injection and deposition on. Each case runs in its own process so that
 peak RSS is that case's; compile times use a fresh numba cache directory (first) and the
@@ -25,10 +26,12 @@ import numba
 from worker.sph.config import SPHConfig
 from worker.sph.geometry import build_geometry
 from worker.sph.integrator import Solver, State
-mode, threads, nx, ny, steps = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4]), int(sys.argv[5])
+mode, integ = sys.argv[1], sys.argv[6]
+threads, nx, ny, steps = (int(a) for a in sys.argv[2:6])
 numba.set_num_threads(threads)
 def solver(nx, ny):
-    cfg = SPHConfig(nx=nx, ny=ny, deposition=True, inject=True, spinup_time=0.0, t_end=1.0)
+    cfg = SPHConfig(nx=nx, ny=ny, deposition=True, inject=True, spinup_time=0.0, t_end=1.0,
+                    integrator=integ)
     g = build_geometry(cfg)
     return Solver(cfg, g, State.initial(cfg, g)), g
 if mode == "compile":
@@ -63,24 +66,26 @@ def child(args: list[str], env: dict | None = None, timeout: float = 600) -> dic
 
 def main() -> None:
     quick = "--quick" in sys.argv
+    integ = sys.argv[sys.argv.index("--integrator") + 1] if "--integrator" in sys.argv else "verlet"
     env = dict(os.environ)
     with tempfile.TemporaryDirectory() as cache:
         env["NUMBA_CACHE_DIR"] = cache
-        first = child(["compile", "1", "1", "1", "1"], env)["compile_s"]
-        cached = child(["compile", "1", "1", "1", "1"], env)["compile_s"]
-        print(f"compile + first step (import included): first {first:.1f} s, cached {cached:.1f} s")
-        cases = [(4, 1, 100), (4, 4, 30), (8, 8, 6)]
+        first = child(["compile", "1", "1", "1", "1", integ], env)["compile_s"]
+        cached = child(["compile", "1", "1", "1", "1", integ], env)["compile_s"]
+        print(f"integrator {integ}; compile + first step (import included): first {first:.1f} s, "
+              f"cached {cached:.1f} s (load average {os.getloadavg()[0]:.2f})")
+        cases = [(4, 1, 200), (4, 4, 50), (8, 8, 12)]
         if quick:
             cases = [(4, 1, 30), (4, 4, 8)]
         print("| particles | threads | steps | particle-steps/s | s/step | peak RSS/particle "
-              "| case RSS/particle |")
-        print("| --- | --- | --- | --- | --- | --- | --- |")
+              "| case RSS/particle | load avg (1 min) |")
+        print("| --- | --- | --- | --- | --- | --- | --- | --- |")
         for nx, ny, steps in cases:
             for threads in (1, 2):
-                r = child(["run", str(threads), str(nx), str(ny), str(steps)], env)
+                r = child(["run", str(threads), str(nx), str(ny), str(steps), integ], env)
                 print(f"| {r['n']} | {threads} | {steps} | {r['particle_steps_per_s']:.3g} | "
                       f"{r['s_per_step']:.3g} | {r['peak_rss_per_particle']:.0f} B | "
-                      f"{r['case_rss_per_particle']:.0f} B |", flush=True)
+                      f"{r['case_rss_per_particle']:.0f} B | {os.getloadavg()[0]:.2f} |", flush=True)
 
 
 if __name__ == "__main__":

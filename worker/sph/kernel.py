@@ -13,6 +13,12 @@ import math
 import numpy as np
 from numba import njit
 
+# LLVM fast-math flags of the neighbour-loop kernels: fused multiply-add and reciprocal
+# multiplication instead of division (~30 % faster). No "nnan"/"ninf" (the loops rely on inf
+# and on NaN comparisons) and no "reassoc" (sums keep their order). Results differ from
+# strict IEEE evaluation in the last bits, identically for every thread count and restart.
+FAST = {"contract", "arcp"}
+
 KIND_FLUID = 0
 KIND_WALL = 1
 KIND_DEPOSIT = 2

@@ -35,7 +35,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from worker.sph.kernel import KIND_DEPOSIT, KIND_FLUID, KIND_WALL, wendland_f, wendland_w
+from worker.sph.kernel import FAST, KIND_DEPOSIT, KIND_FLUID, KIND_WALL, wendland_f, wendland_w
 from worker.sph.neighbours import min_image
 
 
@@ -54,7 +54,7 @@ def _solve3(a11, a12, a13, a21, a22, a23, a31, a32, a33, b1, b2, b3):
     return x1, x2, x3, True
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=FAST)
 def fluid_rates(x, y, vx, vy, rho, C, P, vol, kind, vwx, vwy, ptr, idx,
                 Lx, Ly, h, c, mu, k_dep, Dc, gx, gy, delta,
                 ax, ay, drho, dC, dmin, grads):
@@ -286,7 +286,7 @@ def fluid_rates(x, y, vx, vy, rho, C, P, vol, kind, vwx, vwy, ptr, idx,
         dC[i] = Dc * lapc
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=FAST)
 def continuity_rates(x, y, vwx, vwy, rho, vol, kind, ptr, idx, Lx, Ly, h, c, delta, drho):
     """``drho/dt`` of (1) alone: ``-rho <div v> + delta-SPH``, as :func:`fluid_rates` computes it.
 

@@ -37,11 +37,11 @@ import math
 
 from numba import njit, prange
 
-from worker.sph.kernel import KIND_FLUID, KIND_WALL, wendland_f, wendland_w
+from worker.sph.kernel import FAST, KIND_FLUID, KIND_WALL, wendland_f, wendland_w
 from worker.sph.neighbours import min_image
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=FAST)
 def wall_prepare(x, y, vx, vy, vol, kind, sd, ptr, idx, Lx, Ly, h, dx, cap, rho0,
                  gx, gy, nstore_x, nstore_y, vwx, vwy, base, den, fluid_share, vbx, vby):
     """Extrapolated wall velocities and the fluid part of each solid particle's pressure sum.
@@ -124,7 +124,7 @@ def wall_prepare(x, y, vx, vy, vol, kind, sd, ptr, idx, Lx, Ly, h, dx, cap, rho0
         base[i] = rho0 * gn * acc
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=FAST)
 def wall_pressure_sweep(x, y, P, Pout, vol, kind, ptr, idx, Lx, Ly, h, base, den):
     """One Jacobi sweep of the Neumann condition: ``Pout`` for solids, ``P`` copied for fluid."""
     n = x.size
