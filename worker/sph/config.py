@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 GEOMETRIES = ("array", "channel")
+INTEGRATORS = ("verlet", "midpoint")
 
 
 @dataclass
@@ -48,6 +49,7 @@ class SPHConfig:
     c: float = 0.2                   # artificial sound speed
     Cr: float = 0.3                  # Courant number, dt_acoustic = Cr dx / c
     dt: float | None = None          # override the time step (must not exceed the limits)
+    integrator: str = "verlet"       # "verlet" (1 fused pass per step) or "midpoint" (2)
     viscous_coefficient: float = 0.04  # dt_viscous = coef h^2 / nu_max (spec: 0.125, see below)
     delta: float = 0.1               # delta-SPH density diffusion coefficient (the filter)
     shift_A: float = 2.0             # particle shifting coefficient (0: off)
@@ -63,6 +65,8 @@ class SPHConfig:
     reentrainment: bool = False
     V_release: float | None = None   # deposit released when nearby fluid is faster (default 2 V_cr)
     release_exposure: float = 0.25   # minimum fluid share of a deposit's kernel sum to be released
+    deposit_min_age: float | None = None  # s before a deposit may be released (default h/V_release)
+    recapture_delay: float | None = None  # s before a released particle may deposit (default h/V_release)
     # --- run control ----------------------------------------------------------------------
     t_end: float = 1.0e-2            # simulated time after the spin-up (injection time)
     spinup_time: float = 0.0         # flow establishment before injection starts (no C, no deposits)
@@ -73,6 +77,7 @@ class SPHConfig:
     chunk_steps: int = 50            # steps between progress callbacks / cancellation checks
     threads: int = 1
     skin_factor: float = 0.1         # neighbour-list skin = skin_factor * h
+    sort_every: int = 500            # steps between re-orderings of the particles by cell (0: never)
     wall_extrapolation_cap: float = 3.0
     wall_iterations: int = 3         # Jacobi sweeps of the wall pressure condition per stage
 
@@ -106,6 +111,8 @@ class SPHConfig:
     def validate(self) -> None:
         if self.geometry not in GEOMETRIES:
             raise ValueError(f"geometry must be one of {GEOMETRIES}, got {self.geometry!r}")
+        if self.integrator not in INTEGRATORS:
+            raise ValueError(f"integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
         positive = ["dx", "h_factor", "rho0", "mu", "c", "Cr", "C_in", "wall_depth_factor"]
         if self.geometry == "array":
             positive += ["D", "S"]
@@ -129,6 +136,8 @@ class SPHConfig:
         for name in ("series_every", "chunk_steps", "threads", "deposition_every"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1")
+        if self.sort_every < 0:
+            raise ValueError("sort_every must be >= 0")
         if self.checkpoint_every < 0 or self.wall_iterations < 1:
             raise ValueError("checkpoint_every must be >= 0, wall_iterations >= 1")
         if not 0 <= self.skin_factor <= 1:
@@ -137,6 +146,11 @@ class SPHConfig:
             raise ValueError("viscous_coefficient must be > 0")
         if self.dt is not None and self.dt <= 0:
             raise ValueError("dt must be > 0")
+        for name in ("deposit_min_age", "recapture_delay"):
+            if getattr(self, name) is not None and getattr(self, name) < 0:
+                raise ValueError(f"{name} must be >= 0")
+        if self.V_release is not None and self.V_release < self.V_cr:
+            raise ValueError("V_release must be >= V_cr (release above the capture speed)")
 
     # ------------------------------------------------------------------ derived quantities
     @property
@@ -186,6 +200,15 @@ class SPHConfig:
     @property
     def v_release(self) -> float:
         return self.V_release if self.V_release is not None else 2.0 * self.V_cr
+
+    def hysteresis_steps(self, dt: float) -> tuple[int, int]:
+        """``(deposit_min_age, recapture_delay)`` in steps of ``dt`` (defaults h / V_release)."""
+        default = self.h / self.v_release if self.v_release > 0 else 0.0
+        out = []
+        for v in (self.deposit_min_age, self.recapture_delay):
+            t = default if v is None else v
+            out.append(math.ceil(t / dt - 1e-9) if t > 0 else 0)
+        return out[0], out[1]
 
 
 def gebart_square(D: float, S: float) -> float:
