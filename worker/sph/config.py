@@ -49,7 +49,7 @@ class SPHConfig:
     c: float = 0.2                   # artificial sound speed
     Cr: float = 0.3                  # Courant number, dt_acoustic = Cr dx / c
     dt: float | None = None          # override the time step (must not exceed the limits)
-    integrator: str = "verlet"       # "verlet" (1 fused pass per step) or "midpoint" (2)
+    integrator: str = "midpoint"     # "midpoint" (2nd order, 2 passes) or "verlet" (1 pass)
     viscous_coefficient: float = 0.04  # dt_viscous = coef h^2 / nu_max (spec: 0.125, see below)
     delta: float = 0.1               # delta-SPH density diffusion coefficient (the filter)
     shift_A: float = 2.0             # particle shifting coefficient (0: off)
