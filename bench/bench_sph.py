@@ -1,6 +1,6 @@
 """SPH solver benchmark: throughput (1 and 2 threads), scaling, memory, compile time.
 
-    PYTHONPATH=. python bench/bench_sph.py [--quick] [--integrator midpoint]
+    PYTHONPATH=. python bench/bench_sph.py [--quick] [--integrator verlet]
 
 Throughput is for the whole scheme (velocity Verlet by default: wall pass, continuity pass,
 3 Neumann sweeps, fused fluid pass; or the midpoint scheme's two stages; particle shifting,
@@ -66,7 +66,10 @@ def child(args: list[str], env: dict | None = None, timeout: float = 600) -> dic
 
 def main() -> None:
     quick = "--quick" in sys.argv
-    integ = sys.argv[sys.argv.index("--integrator") + 1] if "--integrator" in sys.argv else "verlet"
+    from worker.sph.config import SPHConfig
+
+    integ = (sys.argv[sys.argv.index("--integrator") + 1] if "--integrator" in sys.argv
+             else SPHConfig().integrator)
     env = dict(os.environ)
     with tempfile.TemporaryDirectory() as cache:
         env["NUMBA_CACHE_DIR"] = cache
