@@ -16,7 +16,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, create_model, field_validator, model_validator
 
-from worker.sph.config import GEOMETRIES, SPHConfig
+from worker.sph.config import GEOMETRIES, INTEGRATORS, SPHConfig
 
 #: Set by the service, never by a request.
 SERVICE_FIELDS = frozenset({"checkpoint_every", "chunk_steps", "threads"})
@@ -70,6 +70,14 @@ SPECS: dict[str, ParameterSpec] = {
     "V_release": ParameterSpec("m/s", "release speed (default 2 V_cr)", ge=0, le=10),
     "release_exposure": ParameterSpec("", "minimum fluid share of a deposit's kernel sum to be "
                                       "released", ge=0, le=1),
+    "deposit_min_age": ParameterSpec("s", "a deposit may be released only after this long "
+                                     "(default h / V_release)", ge=0),
+    "recapture_delay": ParameterSpec("s", "a released particle may deposit again only after "
+                                     "this long (default h / V_release)", ge=0),
+    "integrator": ParameterSpec("", "midpoint: second-order predictor-corrector; verlet: one "
+                                "pass per step, first order in viscous transients"),
+    "sort_every": ParameterSpec("steps", "steps between re-orderings of the particles by cell "
+                                "(speed only; 0: never)", ge=0, le=1_000_000),
     "t_end": ParameterSpec("s", "simulated injection time", gt=0),
     "spinup_time": ParameterSpec("s", "flow establishment before injection", ge=0),
     "inject": ParameterSpec("", "inflow concentration rule on"),
@@ -95,6 +103,8 @@ def _field_definitions() -> dict[str, Any]:
         annotation = hints[f.name]
         if f.name == "geometry":
             annotation = Literal[GEOMETRIES]  # type: ignore[valid-type]
+        elif f.name == "integrator":
+            annotation = Literal[INTEGRATORS]  # type: ignore[valid-type]
         elif f.name == "snapshot_times":
             annotation = list[float] | None
         default = None if f.name == "snapshot_times" else getattr(defaults, f.name)
@@ -150,6 +160,9 @@ SPHParameters = create_model(  # type: ignore[call-overload]
     **_field_definitions())
 
 
+CHOICES = {"geometry": list(GEOMETRIES), "integrator": list(INTEGRATORS)}
+
+
 def parameter_table() -> list[dict[str, Any]]:
     """Every parameter with its default, unit, range and description (for forms and docs)."""
     rows = []
@@ -159,7 +172,7 @@ def parameter_table() -> list[dict[str, Any]]:
                      "description": spec.description, "minimum": spec.ge if spec.ge is not None
                      else spec.gt, "exclusive_minimum": spec.gt is not None,
                      "maximum": spec.le, "type": _type_name(info.annotation),
-                     "choices": list(GEOMETRIES) if name == "geometry" else None})
+                     "choices": CHOICES.get(name)})
     return rows
 
 
