@@ -12,55 +12,20 @@ the database's own timestamps) with an idle worker. Targets: 1.5 s, 0.3 s, 0.5 s
 from __future__ import annotations
 
 import json
-import os
 import statistics
-import sys
-import tempfile
 import time
-import uuid
 from datetime import datetime
-from pathlib import Path
 
 import httpx
 import orjson
+from live_service import live_service
 
-REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO))
-
-from tests.services import (  # noqa: E402
-    ApiServer,
-    WorkerProcess,
-    create_postgres_database,
-    delete_redis_keys,
-    drop_postgres_database,
-    run_cli,
-)
-from tests.synthetic import metadata_for, slim_tube_log  # noqa: E402
+from tests.synthetic import metadata_for, slim_tube_log
 
 
 def main() -> None:
-    tag = uuid.uuid4().hex[:8]
-    data_dir = Path(tempfile.mkdtemp(prefix="slimtube-bench-"))
-    env = dict(os.environ, DATA_DIR=str(data_dir), CELERY_QUEUE=f"bench-{tag}")
-    admin_url = os.environ.get("DATABASE_URL")
-    if admin_url:
-        env["DATABASE_URL"] = create_postgres_database(admin_url, f"slimtube_bench_{tag}")
-    run_cli(env, "users", "create", "--email", "bench@lab.example", "--role", "staff",
-            "--password-stdin", stdin="benchmarking-passphrase\n")
-    token = run_cli(env, "tokens", "create", "--email", "bench@lab.example",
-                    "--name", "bench").strip()
-    api = ApiServer(env, data_dir / "api.log")
-    worker = WorkerProcess(data_dir / "worker.log", "bench@%h", env=env)
-    try:
-        worker.wait_ready()
-        run(f"{api.base_url}/api/v1", env, token)
-    finally:
-        api.stop()
-        worker.stop()
-        if admin_url:
-            drop_postgres_database(admin_url, env["DATABASE_URL"])
-        if env.get("BROKER_URL", "").startswith("redis"):
-            delete_redis_keys(env["BROKER_URL"], f"*bench-{tag}*")
+    with live_service("bench") as service:
+        run(service.base, service.env, service.token)
 
 
 def run(base: str, env: dict, token: str) -> None:
