@@ -7,17 +7,27 @@ import * as loginPage from "./pages/login.js";
 import * as experimentsPage from "./pages/experiments.js";
 import * as uploadPage from "./pages/upload.js";
 import * as experimentPage from "./pages/experiment.js";
+import * as runNewPage from "./pages/run-new.js";
+import * as runsPage from "./pages/runs.js";
+import * as runPage from "./pages/run.js";
+import * as predictionPage from "./pages/prediction.js";
 
-// Pages 4-6 (pore-scale run form, runs list and run page, prediction) slot in here and in NAV.
 const ROUTES = [
   { path: /^\/login$/, page: loginPage, public: true },
   { path: /^\/experiments$/, page: experimentsPage, nav: "experiments" },
   { path: /^\/experiments\/(\d+)$/, page: experimentPage, nav: "experiments" },
   { path: /^\/upload$/, page: uploadPage, nav: "upload", role: "staff" },
+  { path: /^\/runs\/new$/, page: runNewPage, nav: "new-run", role: "staff" },
+  { path: /^\/runs$/, page: runsPage, nav: "runs" },
+  { path: /^\/runs\/(\d+)$/, page: runPage, nav: "runs" },
+  { path: /^\/prediction$/, page: predictionPage, nav: "prediction" },
 ];
 const NAV = [
   { key: "experiments", href: "#/experiments", label: "Experiments" },
   { key: "upload", href: "#/upload", label: "Upload a log", role: "staff" },
+  { key: "runs", href: "#/runs", label: "Pore-scale runs" },
+  { key: "new-run", href: "#/runs/new", label: "New run", role: "staff" },
+  { key: "prediction", href: "#/prediction", label: "Prediction" },
 ];
 const RANK = { viewer: 0, staff: 1, admin: 2 };
 

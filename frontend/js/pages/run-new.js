@@ -1,0 +1,303 @@
+// Page 4: a new pore-scale run (or a re-run of one with changes). The form is built from the
+// API's parameter table (defaults: the paper's Table 3, with units); every change asks the API
+// for the cost estimate (debounced, stale answers dropped) and shows its errors at their fields.
+import { api, ApiError } from "../api.js";
+import { field, fmt, h, setFieldError, statusLine } from "../dom.js";
+import { duration, parameterProblems } from "../runs.js";
+
+const GROUPS = [
+  ["Geometry", ["geometry", "D", "S", "nx", "ny", "channel_width", "channel_length", "dx"]],
+  ["Fluid", ["mu", "rho0", "c", "g"]],
+  ["Asphaltene", ["C_in", "C_cr_ratio", "V_cr", "Dc"]],
+  ["Deposition", ["deposition", "capture_factor", "deposit_viscosity_factor", "deposition_every"]],
+  ["Re-entrainment", ["reentrainment", "V_release", "release_exposure"]],
+  ["Time", ["t_end", "spinup_time", "snapshot_times"]],
+];
+const ARRAY_ONLY = new Set(["D", "S", "nx", "ny"]);
+const CHANNEL_ONLY = new Set(["channel_width", "channel_length"]);
+const GROUP_LABELS = { U: "U, Darcy velocity (m/s)", Re: "Re", Pe: "Pe", Ma: "Ma", V_cr_over_U: "V_cr / U",
+  cell_Reynolds: "cell Reynolds c dx / ν" };
+const DEBOUNCE_MS = 300;
+const DEFAULT_SNAPSHOTS = 11;
+
+/** The text an input shows for a parameter value. */
+function shown(value, type) {
+  if (value === null || value === undefined) return "";
+  if (type === "list[float]") return value.map((v) => String(v)).join(", ");
+  return String(value);
+}
+
+function isDefaultSpread(times, tEnd) {
+  if (!Array.isArray(times) || times.length !== DEFAULT_SNAPSHOTS) return false;
+  return times.every((t, k) => Math.abs(t - tEnd * k / (DEFAULT_SNAPSHOTS - 1)) <= 1e-12 * Math.max(tEnd, 1e-300));
+}
+
+const same = (a, b) => JSON.stringify(a) === JSON.stringify(b);
+
+export async function render(view, ctx) {
+  const signal = ctx.signal;
+  const parentId = ctx.query.get("parent") ? Number(ctx.query.get("parent")) : null;
+  const [table, parent] = await Promise.all([
+    api("/simulations/parameters", { signal }),
+    parentId ? api(`/simulations/${parentId}`, { signal }) : null,
+  ]);
+  const specs = new Map(table.map((p) => [p.name, p]));
+  const names = table.map((p) => p.name);
+  // What the form starts from: the defaults, or the parent's parameters.
+  const base = {};
+  for (const p of table) base[p.name] = parent ? parent.parameters[p.name] ?? p.default : p.default;
+  const parentDefaultSnapshots = parent ? isDefaultSpread(parent.parameters.snapshot_times, parent.parameters.t_end) : true;
+  if (parent && parentDefaultSnapshots) base.snapshot_times = null;
+
+  const inputs = new Map();
+  function makeInput(p) {
+    const id = `p-${p.name}`;
+    let input;
+    if (p.type === "bool") {
+      input = h("input", { id, name: p.name, type: "checkbox", checked: !!base[p.name] });
+    } else if (p.choices) {
+      input = h("select", { id, name: p.name }, p.choices.map((c) => h("option", { value: c, selected: c === base[p.name] }, c)));
+    } else {
+      input = h("input", { id, name: p.name, type: "text", autocomplete: "off", spellcheck: false,
+        inputmode: p.type === "int" ? "numeric" : "decimal",
+        placeholder: p.type === "list[float]" ? "default: 11 evenly over [0, t_end]" : p.type === "float | null" ? "automatic" : null });
+      input.value = shown(base[p.name], p.type);
+    }
+    inputs.set(p.name, input);
+    const unit = p.unit ? ` (${p.unit})` : "";
+    const range = rangeText(p);
+    const from = parent ? `parent: ${shown(parent.parameters[p.name], p.type) || "automatic"}` : `Table 3: ${shown(p.default, p.type) || "automatic"}`;
+    const hint = [p.description, range, from].filter(Boolean).join(" · ");
+    if (p.type === "bool") {
+      const hintEl = h("small", { id: `${id}-hint`, class: "hint" }, hint);
+      input.setAttribute("aria-describedby", `${id}-hint ${id}-error`);
+      return h("div", { class: "field check-field", dataset: { name: p.name } },
+        h("label", { class: "check", for: id }, input, p.name), hintEl, h("p", { id: `${id}-error`, class: "field-error", role: "alert" }));
+    }
+    const wrap = field(`${p.name}${unit}`, input, hint);
+    wrap.dataset.name = p.name;
+    return wrap;
+  }
+
+  const grouped = new Set(GROUPS.flatMap(([, list]) => list));
+  const fieldsets = GROUPS.map(([legend, list]) => h("fieldset", {}, h("legend", {}, legend),
+    list.filter((n) => specs.has(n)).map((n) => makeInput(specs.get(n)))));
+  const advanced = table.filter((p) => !grouped.has(p.name));
+  const estimateBox = h("section", { id: "estimate", class: "estimate", "aria-labelledby": "estimate-h", "aria-live": "polite", dataset: { state: "pending" } });
+  const estimateNote = h("p", { id: "estimate-note", class: "hint" });
+  estimateBox.append(h("h3", { id: "estimate-h" }, "Cost estimate"), estimateNote);
+  const generalProblem = h("div", { id: "params-problem", class: "file-problem", role: "alert" });
+  const status = statusLine({ id: "run-form-status" });
+  const submit = h("button", { type: "submit", id: "submit-run", disabled: true }, parent ? "Start the re-run" : "Start the run");
+  const reset = h("button", { type: "button", class: "secondary", id: "reset-form" }, parent ? "Back to the parent's values" : "Back to Table 3");
+  const form = h("form", { id: "run-form", novalidate: true }, fieldsets,
+    h("details", { id: "advanced" }, h("summary", {}, `Numerics and output (${advanced.length} more)`),
+      h("div", { class: "grid" }, advanced.map(makeInput))),
+    generalProblem,
+    h("div", { class: "actions" }, submit, reset), status);
+
+  // Array or channel: show the fields of the chosen geometry only.
+  function showGeometry() {
+    const geometry = inputs.get("geometry")?.value;
+    for (const [name, input] of inputs) {
+      const wrap = input.closest(".field");
+      if (ARRAY_ONLY.has(name)) wrap.hidden = geometry !== "array";
+      if (CHANNEL_ONLY.has(name)) wrap.hidden = geometry !== "channel";
+    }
+  }
+
+  /** {values, problems}: every parameter as the form holds it, and the inputs that do not parse. */
+  function read() {
+    const values = {}, problems = [];
+    for (const [name, input] of inputs) {
+      const p = specs.get(name);
+      if (p.type === "bool") { values[name] = input.checked; continue; }
+      if (p.choices) { values[name] = input.value; continue; }
+      const raw = input.value.trim();
+      if (p.type === "list[float]") {
+        if (!raw) { values[name] = null; continue; }
+        const list = raw.split(/[\s,;]+/).filter(Boolean).map(Number);
+        if (list.some((v) => !Number.isFinite(v))) problems.push({ name, message: "a list of numbers separated by commas" });
+        values[name] = list;
+        continue;
+      }
+      if (!raw) {
+        if (p.type === "float | null") values[name] = null;
+        else problems.push({ name, message: "a value is needed" });
+        continue;
+      }
+      const v = Number(raw);
+      if (!Number.isFinite(v)) problems.push({ name, message: `"${raw}" is not a number` });
+      else if (p.type === "int" && !Number.isInteger(v)) problems.push({ name, message: "a whole number is needed" });
+      values[name] = v;
+    }
+    return { values, problems };
+  }
+
+  /** What is sent: a new run's values that differ from Table 3, or a re-run's changes. */
+  function request(values) {
+    const out = {};
+    for (const name of names) {
+      if (!(name in values)) continue;
+      if (!same(values[name], base[name])) out[name] = values[name];
+    }
+    if (parent && !parentDefaultSnapshots && values.snapshot_times === null) out.snapshot_times = null;
+    return out;
+  }
+  /** Full parameters for the estimate: the re-run's merge is the API's (parent + changes). */
+  function estimateParameters(values) {
+    const changes = request(values);
+    if (!parent) return changes;
+    const merged = { ...parent.parameters, ...changes };
+    if ("t_end" in changes && !("snapshot_times" in changes)) merged.snapshot_times = null;
+    return merged;
+  }
+
+  function clearErrors() {
+    for (const input of inputs.values()) setFieldError(input, "");
+    generalProblem.replaceChildren();
+  }
+  function showProblems(problems) {
+    const byField = new Map();
+    for (const p of problems) {
+      if (p.name && inputs.has(p.name)) byField.set(p.name, [...(byField.get(p.name) ?? []), p.message]);
+      else generalProblem.append(h("p", { class: "error" }, p.message));
+    }
+    for (const [name, messages] of byField) {
+      const input = inputs.get(name);
+      setFieldError(input, [...new Set(messages)].join("\n"));
+      const wrap = input.closest(".field");
+      if (wrap?.hidden) generalProblem.append(h("p", { class: "error" }, `${name}: ${messages.join("; ")}`));
+      // An error in the collapsed section opens it, so the message is seen.
+      const details = input.closest("details");
+      if (details) details.open = true;
+    }
+  }
+
+  let seq = 0, timer = null, okFor = null;
+  function changed() {
+    showGeometry();
+    submit.disabled = true;
+    okFor = null;
+    estimateBox.dataset.state = "pending";
+    estimateNote.textContent = "Updating…";
+    clearTimeout(timer);
+    timer = setTimeout(estimate, DEBOUNCE_MS);
+  }
+
+  async function estimate() {
+    const mine = ++seq;
+    const { values, problems } = read();
+    clearErrors();
+    if (problems.length) {
+      showProblems(problems);
+      estimateBox.dataset.state = "error";
+      estimateNote.textContent = "Out of date: fix the marked values.";
+      status.set("Fix the marked values.", "error");
+      return;
+    }
+    const parameters = estimateParameters(values);
+    const signature = JSON.stringify(request(values));
+    status.set("Estimating the cost…");
+    try {
+      const answer = await api("/simulations/estimate", { method: "POST", json: { parameters }, signal });
+      if (mine !== seq) return;  // a newer change is on its way
+      drawEstimate(answer.estimate);
+      okFor = signature;
+      estimateBox.dataset.state = "ok";
+      estimateNote.textContent = "";
+      submit.disabled = false;
+      const changes = Object.keys(request(values));
+      status.set(parent ? (changes.length ? `Changes from run #${parent.id}: ${changes.join(", ")}.` : `No changes: the re-run repeats run #${parent.id}.`)
+        : (changes.length ? `Changed from Table 3: ${changes.join(", ")}.` : "Table 3 as it is."), "ok");
+    } catch (err) {
+      if (err.name === "AbortError" || mine !== seq) return;
+      estimateBox.dataset.state = "error";
+      estimateNote.textContent = "Out of date: these parameters are refused.";
+      if (err instanceof ApiError && err.status === 422) {
+        showProblems(parameterProblems(err, names));
+        status.set("The API refuses these parameters; see the marked fields.", "error");
+      } else {
+        status.set(`Could not estimate the cost: ${err.message}`, "error");
+      }
+    }
+  }
+
+  function drawEstimate(e) {
+    const g = e.dimensionless_groups ?? {};
+    estimateBox.replaceChildren(...[
+      h("h3", { id: "estimate-h" }, "Cost estimate"), estimateNote,
+      h("dl", { class: "summary inline" },
+        dt("Particles", h("span", { id: "est-particles" }, String(e.n_particles))),
+        dt("Fluid particles", String(e.n_fluid)),
+        dt("Steps", h("span", { id: "est-steps" }, String(e.n_steps))),
+        dt("dt (s)", fmt(e.dt_s, 4)),
+        dt("Particle-steps", fmt(e.particle_steps, 3)),
+        dt("Expected time", h("span", { id: "est-time" }, duration(e.expected_minutes * 60) || "< 1 s")),
+        dt("Throughput (particle-steps/s)", `${fmt(e.throughput_particle_steps_per_s, 3)} (${e.throughput_source})`)),
+      h("dl", { class: "summary inline", id: "est-groups", "aria-label": "Dimensionless groups" },
+        Object.entries(g).map(([k, v]) => dt(GROUP_LABELS[k] ?? k, v === null ? "∞" : fmt(v, 3)))),
+      e.warnings.length ? h("div", { class: "warnings", id: "est-warnings" }, h("ul", {}, e.warnings.map((w) => h("li", {}, w)))) : null,
+    ].filter(Boolean));
+  }
+
+  form.addEventListener("input", changed);
+  form.addEventListener("change", changed);
+  reset.addEventListener("click", () => {
+    for (const [name, input] of inputs) {
+      const p = specs.get(name);
+      if (p.type === "bool") input.checked = !!base[name];
+      else input.value = shown(base[name], p.type);
+    }
+    changed();
+  });
+
+  form.addEventListener("submit", async (ev) => {
+    ev.preventDefault();
+    if (submit.disabled) return;
+    const { values } = read();
+    if (okFor !== JSON.stringify(request(values))) return;
+    submit.disabled = true;
+    status.set(parent ? "Starting the re-run…" : "Starting the run…");
+    try {
+      let accepted;
+      if (parent) {
+        accepted = await api(`/simulations/${parent.id}/rerun`, { method: "POST", json: { changes: request(values) }, signal });
+      } else {
+        accepted = await api("/simulations", { method: "POST", json: { parameters: request(values), new_run: false }, signal });
+      }
+      const q = accepted.existing ? new URLSearchParams({ existing: "1" }) : undefined;
+      ctx.navigate(`/runs/${accepted.simulation.id}`, q);
+    } catch (err) {
+      if (err.name === "AbortError") return;
+      clearErrors();
+      if (err instanceof ApiError && err.status === 422) {
+        showProblems(parameterProblems(err, names));
+        status.set("The API refuses these parameters; see the marked fields.", "error");
+      } else {
+        status.set(`Could not start the run: ${err.message}`, "error");
+        submit.disabled = false;
+      }
+    }
+  });
+
+  view.append(
+    h("div", { class: "title-row" },
+      h("h2", {}, parent ? `Re-run #${parent.id} with changes` : "New pore-scale run"),
+      parent ? h("a", { href: `#/runs/${parent.id}` }, `← run #${parent.id}`) : h("a", { href: "#/runs" }, "← all runs")),
+    h("p", { class: "lead" }, parent
+      ? "The form holds the parent's parameters; only what you change is sent, and the new run links back to its parent."
+      : "Defaults are the paper's Table 3 (SI units). The estimate follows every change; only values that differ from Table 3 are sent."),
+    h("div", { class: "run-form-layout" }, form, estimateBox));
+  showGeometry();
+  await estimate();
+}
+
+function rangeText(p) {
+  if (p.type === "bool" || p.choices || p.type === "list[float]") return "";
+  const lo = p.minimum === null ? null : `${p.exclusive_minimum ? ">" : "≥"} ${p.minimum}`;
+  const hi = p.maximum === null ? null : `≤ ${p.maximum}`;
+  return [lo, hi].filter(Boolean).join(", ");
+}
+
+const dt = (term, value) => h("div", {}, h("dt", {}, term), h("dd", {}, value));

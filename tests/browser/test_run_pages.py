@@ -1,0 +1,429 @@
+"""Pages 4-6 in real headless Chromium against the real backend and worker: the run form
+(Table 3 defaults, estimate, inline errors), the runs list and run page (live progress,
+K(t)/K_init, snapshots, cancel, re-run), and the prediction page."""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Iterator
+
+import pytest
+from sqlalchemy import update
+
+from backend.db.models import Simulation
+from tests.browser.conftest import NARROW, WIDE
+from tests.synthetic import metadata_for, slim_tube_log
+
+SMALL = {"geometry": "array", "nx": 1, "ny": 1, "dx": 1e-5, "spinup_time": 2e-4, "t_end": 1e-2}
+FINAL = {"succeeded", "failed", "cancelled"}
+
+
+def _close(a: list, b: list, rel: float = 1e-6) -> bool:
+    return len(a) == len(b) and all(
+        (x is None and y is None)
+        or (x is not None and y is not None and abs(x - y) <= rel * max(abs(y), 1e-300))
+        for x, y in zip(a, b))
+
+
+def _submit(api, who: str = "staff", **changes) -> dict:
+    response = api(who).post("/simulations", json={"parameters": {**SMALL, **changes},
+                                                   "new_run": True})
+    assert response.status_code == 202, response.text
+    return response.json()["simulation"]
+
+
+def _wait_final(api, sim_id: int, timeout_s: float = 240) -> dict:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        sim = api("viewer").get(f"/simulations/{sim_id}").json()
+        if sim["status"] in FINAL:
+            return sim
+        time.sleep(0.5)
+    raise TimeoutError(f"simulation {sim_id} still {sim['status']} after {timeout_s} s")
+
+
+@pytest.fixture
+def settle(api) -> Iterator[None]:
+    """After the test, stop what it left running, so the worker is idle when tables are wiped."""
+    yield
+    admin = api("admin")
+    for sim in admin.get("/simulations", params={"limit": 200}).json()["items"]:
+        if sim["status"] not in FINAL:
+            admin.post(f"/simulations/{sim['id']}/cancel")
+    for sim in admin.get("/simulations", params={"limit": 200}).json()["items"]:
+        _wait_final(api, sim["id"], timeout_s=120)
+
+
+def _estimate(api, parameters: dict) -> dict:
+    response = api("viewer").post("/simulations/estimate", json={"parameters": parameters})
+    assert response.status_code == 200, response.text
+    return response.json()["estimate"]
+
+
+def _wait_estimate(page, particles: int) -> None:
+    page.wait_for_function(
+        """(n) => document.getElementById('estimate').dataset.state === 'ok'
+             && document.getElementById('est-particles')?.textContent === String(n)""",
+        arg=particles, timeout=20_000)
+
+
+def _fill_small(page) -> None:
+    for name in ("nx", "ny", "dx", "spinup_time", "t_end"):
+        page.locator(f"#p-{name}").fill(str(SMALL[name]))
+
+
+def test_form_shows_table_3_with_units_and_the_estimate_follows(open_page, api) -> None:
+    table = {p["name"]: p for p in api("viewer").get("/simulations/parameters").json()}
+    bp = open_page("staff", WIDE)
+    page = bp.page
+    bp.console.allow_http(422, "/api/v1/simulations/estimate")
+    bp.goto("/runs/new")
+    for name in ("D", "S", "nx", "ny", "dx", "mu", "rho0", "c", "g", "C_in", "C_cr_ratio", "V_cr",
+                 "t_end", "spinup_time", "h_factor"):
+        p = table[name]
+        label = f"{name} ({p['unit']})" if p["unit"] else name
+        value = page.get_by_label(label, exact=True).input_value()
+        assert float(value) == p["default"], (name, value)
+    assert page.get_by_label("geometry", exact=True).input_value() == table["geometry"]["default"]
+    assert page.get_by_label("deposition", exact=True).is_checked() is table["deposition"]["default"]
+    assert page.get_by_label("reentrainment", exact=True).is_checked() is table["reentrainment"]["default"]
+    assert not page.locator("#advanced").evaluate("d => d.open")  # advanced ones collapsed
+    _wait_estimate(page, _estimate(api, {})["n_particles"])
+    assert page.locator("#submit-run").is_enabled()
+    bp.screenshot("run-new")
+
+    page.get_by_label("dx (m)", exact=True).fill("1e-5")
+    coarse = _estimate(api, {"dx": 1e-5})
+    _wait_estimate(page, coarse["n_particles"])
+    assert page.locator("#est-steps").inner_text() == str(coarse["n_steps"])
+    assert "dx" in page.locator("#run-form-status").inner_text()
+
+    mu = page.get_by_label("mu (Pa s)", exact=True)
+    mu.fill("-1")
+    error = page.locator("#p-mu-error")
+    error.wait_for()
+    page.wait_for_function("document.getElementById('estimate').dataset.state === 'error'")
+    assert "greater than 0" in error.inner_text()
+    assert mu.get_attribute("aria-invalid") == "true"
+    assert page.locator("#submit-run").is_disabled()
+    mu.fill("0.001")
+    _wait_estimate(page, coarse["n_particles"])
+    assert error.inner_text() == "" and mu.get_attribute("aria-invalid") is None
+
+    page.get_by_label("D (m)", exact=True).fill("0.0003")  # D >= S: a cross-field error
+    page.wait_for_function("document.getElementById('p-S-error').textContent.includes('D < S')")
+    assert "need D < S" in page.locator("#p-D-error").inner_text()
+    assert page.locator("#submit-run").is_disabled()
+    bp.screenshot("run-new-cross-field")
+    page.get_by_label("nx", exact=True).fill("two")  # not a number: said at once, without the API
+    page.wait_for_function("document.getElementById('p-nx-error').textContent.includes('not a number')")
+    bp.screenshot("run-new-invalid")
+    page.get_by_role("button", name="Back to Table 3").click()
+    _wait_estimate(page, _estimate(api, {})["n_particles"])
+    assert page.locator("#p-D-error").inner_text() == "" and page.locator("#submit-run").is_enabled()
+
+
+def test_limit_errors_go_to_their_field(open_page, api) -> None:
+    bp = open_page("staff", WIDE)
+    page = bp.page
+    bp.console.allow_http(422, "/api/v1/simulations/estimate")
+    bp.goto("/runs/new")
+    page.get_by_label("t_end (s)", exact=True).fill("1000")
+    page.wait_for_function("document.getElementById('p-t_end-error').textContent.length > 0")
+    assert "longer than this installation accepts" in page.locator("#p-t_end-error").inner_text()
+    assert page.locator("#submit-run").is_disabled()
+
+
+@pytest.mark.timeout(600)
+def test_submit_a_small_run_watch_it_finish_and_move_the_slider(open_page, api, live_worker,
+                                                                settle) -> None:
+    bp = open_page("staff", WIDE)
+    page = bp.page
+    bp.console.allow_http(409, "/cell-fit")  # the fit of a tiny run may fail: shown, not hidden
+    bp.goto("/runs/new")
+    _fill_small(page)
+    _wait_estimate(page, _estimate(api, SMALL)["n_particles"])
+    page.get_by_role("button", name="Start the run").click()
+    page.wait_for_url("**/#/runs/*")
+    bp.wait_state("ready")
+    sim_id = int(page.url.rsplit("/", 1)[1])
+    assert page.locator("h2").first.inner_text() == f"Run #{sim_id}"
+    created = api("viewer").get(f"/simulations/{sim_id}").json()
+    assert created["parameters"]["dx"] == SMALL["dx"] and created["parameters"]["nx"] == 1
+
+    # Progress without reloading: the page's own polling carries it to the end.
+    page.evaluate("window.__marker = 1")
+    page.wait_for_function("document.getElementById('run-live').dataset.final === '1'",
+                           timeout=300_000)
+    assert page.evaluate("window.__marker") == 1  # the same document throughout
+    live = page.locator("#run-live")
+    done = api("viewer").get(f"/simulations/{sim_id}").json()
+    assert done["status"] == "succeeded", done["error"]
+    assert live.get_attribute("data-status") == "succeeded"
+    assert page.locator("#run-badge").inner_text() == "succeeded"
+    assert page.locator("#progress-text").inner_text() == "100 %"
+    assert page.locator("#run-progress").evaluate("p => p.value") == 1
+    assert "particle-steps/s" in page.locator("#progress-detail").inner_text()
+    seen = [float(v) for v in live.get_attribute("data-seen").split(",")]
+    assert seen == sorted(seen) and seen[-1] == 1.0
+    assert page.locator("#cancel-run").is_hidden()
+
+    series = api("viewer").get(f"/simulations/{sim_id}/series").json()
+    run_trace = bp.plot_data("k-plot")[0]
+    assert run_trace["name"] == "K/K_init (run)"
+    assert _close(run_trace["x"], [t * 1e3 for t in series["data"]["t"]])
+    assert _close(run_trace["y"], series["data"]["K_ratio"])
+    fit = api("viewer").get(f"/simulations/{sim_id}/cell-fit")
+    if fit.status_code == 200:
+        curve = {t["name"]: t for t in bp.plot_data("k-plot")}["single-cell fit (15)"]
+        assert _close(curve["y"], fit.json()["report"]["curve"]["y"])
+    else:
+        assert fit.status_code == 409
+        assert fit.json()["detail"] in page.locator("#cell-fit-reason").inner_text()
+
+    snapshots = api("viewer").get(f"/simulations/{sim_id}/snapshots").json()
+    assert len(snapshots) == 11
+    plot = page.locator("#snapshot-plot")
+
+    def shown_snapshot(k: int) -> None:
+        page.wait_for_function(
+            """(k) => { const d = document.getElementById('snapshot-plot');
+                        return d.dataset.index === String(k) && !('loading' in d.dataset); }""",
+            arg=k, timeout=20_000)
+        snap = api("viewer").get(f"/simulations/{sim_id}/snapshots/{k}").json()
+        assert float(plot.get_attribute("data-t")) == pytest.approx(snap["t"], rel=1e-6)
+        assert int(plot.get_attribute("data-n-total")) == snap["n_total"]
+        traces = {t["name"]: t for t in bp.plot_data("snapshot-plot")}
+        drawn = sum(len(traces[n]["x"]) for n in ("fluid (C/C_in)", "grains / walls", "deposits"))
+        assert drawn == snap["n_returned"]
+        kinds = snap["fields"]["kind"]
+        assert len(traces["deposits"]["x"]) == sum(1 for v in kinds if v == 2)
+        assert len(traces["grains / walls"]["x"]) == sum(1 for v in kinds if v == 1)
+        assert f"{snap['t'] * 1e3:.4g} ms" in page.locator("#snapshot-label").inner_text()
+
+    shown_snapshot(snapshots[-1]["index"])  # a finished run opens on its last snapshot
+    bp.screenshot("run")
+    slider = page.get_by_label("Snapshot (injection time)")
+    slider.focus()
+    page.keyboard.press("Home")
+    for _ in range(3):
+        page.keyboard.press("ArrowRight")
+    shown_snapshot(snapshots[3]["index"])
+    assert f"(4 of {len(snapshots)})" in page.locator("#snapshot-label").inner_text()
+    page.get_by_label("velocity arrows").check()
+    page.wait_for_function("""() => Array.from(document.getElementById('snapshot-plot').data)
+        .some((t) => t.name.startsWith('velocity') && t.x.length > 0)""", timeout=20_000)
+    bp.screenshot("run-velocity")
+
+    # The runs list shows it, finished.
+    bp.goto("/runs")
+    row = page.locator(f"#runs tbody tr[data-id='{sim_id}']")
+    assert "succeeded" in row.inner_text() and "100 %" in row.inner_text()
+    bp.screenshot("runs-list")
+
+    # The same parameters again: the existing run, said so, with "start a new run anyway".
+    bp.goto("/runs/new")
+    _fill_small(page)
+    _wait_estimate(page, _estimate(api, SMALL)["n_particles"])
+    page.get_by_role("button", name="Start the run").click()
+    page.wait_for_url(f"**/#/runs/{sim_id}?existing=1")
+    bp.wait_state("ready")
+    assert "identical parameters already exists" in page.locator("#run-notice").inner_text()
+    bp.screenshot("run-existing")
+    page.get_by_role("button", name="Start a new run anyway").click()
+    page.wait_for_function(f"!location.hash.startsWith('#/runs/{sim_id}')")
+    bp.wait_state("ready")
+    new_id = int(page.url.rsplit("/", 1)[1])
+    assert new_id != sim_id
+    assert api("viewer").get(f"/simulations/{new_id}").json()["parameters"] == done["parameters"]
+
+    narrow = open_page("staff", NARROW)
+    narrow.console.allow_http(409, "/cell-fit")
+    for path, name in ((f"/runs/{sim_id}", "run"), ("/runs", "runs-list"), ("/runs/new", "run-new")):
+        narrow.goto(path)
+        if name == "run":
+            narrow.page.wait_for_function(
+                "document.getElementById('snapshot-plot').dataset.index !== undefined")
+        overflow = narrow.page.evaluate("document.documentElement.scrollWidth - window.innerWidth")
+        assert overflow <= 1, f"{path} is {overflow}px wider than the window"
+        unlabelled = narrow.page.evaluate("""() => [...document.querySelectorAll('input, select, textarea')]
+            .filter((el) => !(el.labels && el.labels.length) && !el.getAttribute('aria-label'))
+            .map((el) => el.outerHTML)""")
+        assert unlabelled == []
+        narrow.screenshot(name)
+
+
+@pytest.mark.timeout(300)
+def test_cancel_a_longer_run(open_page, api, live_worker, settle) -> None:
+    sim = _submit(api, t_end=2.0)
+    bp = open_page("staff", WIDE)
+    page = bp.page
+    bp.goto(f"/runs/{sim['id']}")
+    page.wait_for_function("document.getElementById('run-live').dataset.status === 'running'",
+                           timeout=120_000)
+    page.wait_for_function("document.getElementById('run-progress').value > 0", timeout=120_000)
+    assert "ETA" in page.locator("#progress-detail").inner_text()
+    bp.screenshot("run-running")
+    page.get_by_role("button", name="Cancel run").click()
+    page.wait_for_function("document.getElementById('run-live').dataset.final === '1'",
+                           timeout=120_000)
+    assert page.locator("#run-badge").inner_text() == "cancelled"
+    assert api("viewer").get(f"/simulations/{sim['id']}").json()["status"] == "cancelled"
+    assert page.locator("#cancel-run").is_hidden()
+    assert "No fit: the run cancelled" in page.locator("#cell-fit-reason").inner_text()
+    bp.screenshot("run-cancelled")
+
+
+@pytest.mark.timeout(300)
+def test_rerun_with_a_change_lands_on_the_child(open_page, api, settle) -> None:
+    parent = _submit(api)
+    bp = open_page("staff", WIDE)
+    page = bp.page
+    bp.goto(f"/runs/{parent['id']}")
+    page.get_by_role("link", name="Re-run with changes").click()
+    page.wait_for_url(f"**/#/runs/new?parent={parent['id']}")
+    bp.wait_state("ready")
+    assert page.locator("h2").first.inner_text() == f"Re-run #{parent['id']} with changes"
+    assert float(page.get_by_label("dx (m)", exact=True).input_value()) == SMALL["dx"]
+    assert page.get_by_label("nx", exact=True).input_value() == "1"
+    page.get_by_label("V_cr (m/s)", exact=True).fill("0.0001")
+    expected = _estimate(api, {**parent["parameters"], "V_cr": 1e-4})
+    _wait_estimate(page, expected["n_particles"])
+    assert page.locator("#run-form-status").inner_text() == f"Changes from run #{parent['id']}: V_cr."
+    bp.screenshot("run-rerun-form")
+    page.get_by_role("button", name="Start the re-run").click()
+    page.wait_for_function("(p) => /^#\\/runs\\/\\d+$/.test(location.hash)"
+                           " && location.hash !== `#/runs/${p}`", arg=parent["id"])
+    bp.wait_state("ready")
+    child_id = int(page.url.rsplit("/", 1)[1])
+    child = api("viewer").get(f"/simulations/{child_id}").json()
+    assert child["parent_id"] == parent["id"]
+    assert child["parameters"] == {**parent["parameters"], "V_cr": 1e-4}
+    link = page.locator("#parent-link")
+    assert link.get_attribute("href") == f"#/runs/{parent['id']}"
+    link.click()
+    bp.wait_state("ready")
+    assert page.locator("h2").first.inner_text() == f"Run #{parent['id']}"
+
+
+def test_viewer_sees_no_write_controls_and_other_staff_no_cancel(open_page, api) -> None:
+    sim = _submit(api)  # queued: no worker here
+    viewer = open_page("viewer", WIDE)
+    page = viewer.page
+    assert page.locator("#nav a", has_text="New run").count() == 0
+    viewer.goto("/runs")
+    assert page.locator("#new-run-link").count() == 0
+    assert page.locator(f"#runs tbody tr[data-id='{sim['id']}']").count() == 1
+    viewer.goto(f"/runs/{sim['id']}")
+    assert page.locator("#cancel-run").count() == 0 and page.locator("#rerun-link").count() == 0
+    assert page.locator("#run-live").get_attribute("data-status") == "queued"
+    viewer.screenshot("run-viewer")
+    viewer.console.allow_http(403, f"/api/v1/simulations/{sim['id']}/cancel")
+    status = page.evaluate("""(id) => fetch(`/api/v1/simulations/${id}/cancel`, {method: "POST"})
+        .then((r) => r.status)""", sim["id"])
+    assert status == 403
+    viewer.goto("/runs/new", state="error")
+    assert "needs the staff role" in page.locator(".page").inner_text()
+
+    other = open_page("staff2", WIDE)
+    other.goto(f"/runs/{sim['id']}")
+    assert other.page.locator("#cancel-run").is_hidden()
+    assert other.page.locator("#rerun-link").is_visible()
+    api("staff").post(f"/simulations/{sim['id']}/cancel")
+
+
+def test_a_missing_run_says_so(open_page) -> None:
+    bp = open_page("viewer", WIDE)
+    bp.console.allow_http(404, "/api/v1/simulations/987654")
+    bp.goto("/runs/987654", state="error")
+    assert "simulation 987654 not found" in bp.page.locator(".page [role=alert]").inner_text()
+
+
+def _known_cell_fit() -> dict:
+    import numpy as np
+
+    from worker.models import single_cell
+    from worker.sph.postprocess import fit_single_cell
+
+    t = np.linspace(0, 4 * 2e-3, 400)
+    report = fit_single_cell(t, single_cell(t, 0.3, 2e-3), free=[])
+    assert report["success"]
+    return report
+
+
+def test_prediction_plots_the_api_curves(open_page, api, db_session, live_worker,
+                                         settle) -> None:
+    raw, truth = slim_tube_log(n_points=300, noise=0.003, seed=7)
+    experiment = api("staff").post(
+        "/experiments", files={"file": ("p.csv", raw, "text/csv")},
+        data={"metadata": json.dumps(metadata_for(truth, "Prediction flood"))}).json()
+    fitted = _wait_final(api, _submit(api)["id"])
+    assert fitted["status"] == "succeeded", fitted["error"]
+    failed = _submit(api, V_cr=1e-4)
+    # A known cell fit (the tiny run's own may fail or mean little), and a failed one.
+    report = _known_cell_fit()
+    db_session.execute(update(Simulation).where(Simulation.id == fitted["id"])
+                       .values(cell_fit=report))
+    db_session.execute(update(Simulation).where(Simulation.id == failed["id"]).values(
+        cell_fit={"success": False, "message": "too few samples after the onset"}))
+    db_session.commit()
+
+    bp = open_page("viewer", WIDE)
+    page = bp.page
+    bp.goto("/prediction")
+    assert "Choose an experiment" in page.locator("#prediction-status").inner_text()
+    page.get_by_label("Experiment").select_option(str(experiment["id"]))
+    page.wait_for_url(f"**experiment={experiment['id']}")
+    bp.wait_state("ready")
+    page.get_by_label("Run").select_option(str(fitted["id"]))
+    page.wait_for_url(f"**run={fitted['id']}")
+    bp.wait_state("ready")
+    page.wait_for_selector("#prediction-plot .main-svg")
+
+    def check(T: str) -> None:
+        p = api("viewer").get(f"/simulations/{fitted['id']}/prediction",
+                              params={"experiment": experiment["id"], "T": T}).json()
+        traces = {t["name"]: t for t in bp.plot_data("prediction-plot")}
+        measured = traces["K/K0 measured"]
+        predicted = traces[f"slim-tube curve (21) from run #{fitted['id']}"]
+        assert _close(measured["x"], [x / 3600 for x in p["measured"]["time_s"]])
+        assert _close(measured["y"], p["measured"]["k_over_k0"])
+        assert _close(predicted["x"], [x / 3600 for x in p["predicted"]["time_s"]])
+        assert _close(predicted["y"], p["predicted"]["k_over_k0"])
+        shown = float(page.locator("#prediction-rmse").inner_text())
+        assert shown == pytest.approx(p["rmse"], rel=1e-2)
+
+    check("fixed")
+    bp.screenshot("prediction")
+    page.get_by_label("fitted").check()
+    page.wait_for_url("**T=fit")
+    bp.wait_state("ready")
+    page.wait_for_selector("#prediction-plot .main-svg")
+    check("fit")
+    assert "fitted" in page.locator("#prediction-summary").inner_text()
+
+    # A run whose fit failed: the reason, not an empty plot.
+    bp.console.allow_http(409, f"/api/v1/simulations/{failed['id']}/prediction")
+    bp.goto(f"/prediction?experiment={experiment['id']}&run={failed['id']}")
+    assert "too few samples after the onset" in page.locator("#prediction-status").inner_text()
+    assert page.locator("#prediction-status").get_attribute("data-kind") == "error"
+    assert page.locator("#prediction-plot").is_hidden()
+    bp.screenshot("prediction-no-fit")
+
+    # The run page of the run with the known fit overlays the API's fitted curve.
+    bp.goto(f"/runs/{fitted['id']}")
+    fit = api("viewer").get(f"/simulations/{fitted['id']}/cell-fit").json()
+    curve = {t["name"]: t for t in bp.plot_data("k-plot")}["single-cell fit (15)"]
+    assert _close(curve["x"], [x * 1e3 for x in fit["report"]["curve"]["x"]])
+    assert _close(curve["y"], fit["report"]["curve"]["y"])
+    rows = page.locator("#cell-fit-table tbody tr").all_inner_texts()
+    assert rows[0].startswith("K_fin/K_init") and f"{fit['k_fin_over_k_init']['value']:.4g}" in rows[0]
+    bp.screenshot("run-with-fit")
+
+    narrow = open_page("viewer", NARROW)
+    narrow.goto(f"/prediction?experiment={experiment['id']}&run={fitted['id']}")
+    narrow.page.wait_for_selector("#prediction-plot .main-svg")
+    overflow = narrow.page.evaluate("document.documentElement.scrollWidth - window.innerWidth")
+    assert overflow <= 1
+    narrow.screenshot("prediction")
