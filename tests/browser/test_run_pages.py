@@ -5,6 +5,7 @@ K(t)/K_init, snapshots, cancel, re-run), and the prediction page."""
 from __future__ import annotations
 
 import json
+import re
 import time
 from collections.abc import Iterator
 
@@ -145,7 +146,7 @@ def test_submit_a_small_run_watch_it_finish_and_move_the_slider(open_page, api, 
     _fill_small(page)
     _wait_estimate(page, _estimate(api, SMALL)["n_particles"])
     page.get_by_role("button", name="Start the run").click()
-    page.wait_for_url("**/#/runs/*")
+    page.wait_for_url(re.compile(r"#/runs/\d+$"))
     bp.wait_state("ready")
     sim_id = int(page.url.rsplit("/", 1)[1])
     assert page.locator("h2").first.inner_text() == f"Run #{sim_id}"
@@ -282,7 +283,7 @@ def test_rerun_with_a_change_lands_on_the_child(open_page, api, settle) -> None:
     page = bp.page
     bp.goto(f"/runs/{parent['id']}")
     page.get_by_role("link", name="Re-run with changes").click()
-    page.wait_for_url(f"**/#/runs/new?parent={parent['id']}")
+    page.wait_for_function("(p) => location.hash === `#/runs/new?parent=${p}`", arg=parent["id"])
     bp.wait_state("ready")
     assert page.locator("h2").first.inner_text() == f"Re-run #{parent['id']} with changes"
     assert float(page.get_by_label("dx (m)", exact=True).input_value()) == SMALL["dx"]
@@ -307,8 +308,8 @@ def test_rerun_with_a_change_lands_on_the_child(open_page, api, settle) -> None:
     assert page.locator("h2").first.inner_text() == f"Run #{parent['id']}"
 
 
-def test_viewer_sees_no_write_controls_and_other_staff_no_cancel(open_page, api) -> None:
-    sim = _submit(api)  # queued: no worker here
+def test_viewer_sees_no_write_controls_and_other_staff_no_cancel(open_page, api, settle) -> None:
+    sim = _submit(api, t_end=2.0)  # long enough to stay unfinished while the test looks
     viewer = open_page("viewer", WIDE)
     page = viewer.page
     assert page.locator("#nav a", has_text="New run").count() == 0
@@ -317,7 +318,7 @@ def test_viewer_sees_no_write_controls_and_other_staff_no_cancel(open_page, api)
     assert page.locator(f"#runs tbody tr[data-id='{sim['id']}']").count() == 1
     viewer.goto(f"/runs/{sim['id']}")
     assert page.locator("#cancel-run").count() == 0 and page.locator("#rerun-link").count() == 0
-    assert page.locator("#run-live").get_attribute("data-status") == "queued"
+    assert page.locator("#run-live").get_attribute("data-status") in ("queued", "running")
     viewer.screenshot("run-viewer")
     viewer.console.allow_http(403, f"/api/v1/simulations/{sim['id']}/cancel")
     status = page.evaluate("""(id) => fetch(`/api/v1/simulations/${id}/cancel`, {method: "POST"})
@@ -330,7 +331,6 @@ def test_viewer_sees_no_write_controls_and_other_staff_no_cancel(open_page, api)
     other.goto(f"/runs/{sim['id']}")
     assert other.page.locator("#cancel-run").is_hidden()
     assert other.page.locator("#rerun-link").is_visible()
-    api("staff").post(f"/simulations/{sim['id']}/cancel")
 
 
 def test_a_missing_run_says_so(open_page) -> None:

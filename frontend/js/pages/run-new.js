@@ -176,6 +176,9 @@ export async function render(view, ctx) {
 
   let seq = 0, timer = null, okFor = null;
   function changed() {
+    // A "change" event after "input" (leaving the field) changes nothing: keep the estimate.
+    const now = read();
+    if (okFor !== null && !now.problems.length && okFor === JSON.stringify(request(now.values))) return;
     showGeometry();
     submit.disabled = true;
     okFor = null;

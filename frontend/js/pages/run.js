@@ -14,6 +14,7 @@ const ARROW_COLUMNS = 28;
 const C_SCALE = [[0, "#fff7d6"], [0.25, "#fed976"], [0.5, "#fd8d3c"], [0.75, "#e31a1c"], [1, "#800026"]];
 const WALL = "#9aa3ad";
 const DEPOSIT = "#161616";
+const TOP_LEGEND = { orientation: "h", x: 0, y: 1, yanchor: "bottom" };
 const GROUP_LABELS = { U: "U (m/s)", Re: "Re", Pe: "Pe", Ma: "Ma", V_cr_over_U: "V_cr / U", cell_Reynolds: "cell Re" };
 
 export async function render(view, ctx) {
@@ -93,7 +94,7 @@ export async function render(view, ctx) {
     if (sim.eta_s !== null && sim.status === "running") parts.push(h("span", { id: "run-eta" }, `ETA ${duration(sim.eta_s)}`));
     if (sim.status === "queued") parts.push(`waiting for a worker (estimate ${duration((sim.estimate.expected_minutes ?? 0) * 60)})`);
     if (sim.cancel_requested && !FINAL.has(sim.status)) parts.push("cancel requested");
-    if (sim.progress_message) parts.push(sim.progress_message);
+    if (sim.progress_message && !/^step \d/.test(sim.progress_message)) parts.push(sim.progress_message);
     progressDetail.replaceChildren(...parts.flatMap((p, i) => (i ? [" · ", p] : [p])));
     runError.textContent = sim.error ? `The run ${sim.status}: ${sim.error}` : "";
     cancelButton.hidden = !mayManage || FINAL.has(sim.status);
@@ -137,6 +138,7 @@ export async function render(view, ctx) {
     }
     const anyK = k.some((v) => v !== null && Number.isFinite(v));
     await draw(kPlot, traces, {
+      margin: { t: 40, r: 16, b: 48, l: 64 }, legend: TOP_LEGEND,
       xaxis: { title: { text: "injection time (ms); negative: spin-up" }, zeroline: true },
       yaxis: { title: { text: "K/K_init" }, rangemode: "tozero" },
       annotations: anyK ? [] : [{ text: t.length ? "K/K_init starts at injection (t = 0)" : "No samples yet", showarrow: false, xref: "paper", yref: "paper", x: 0.5, y: 0.5 }],
@@ -204,24 +206,26 @@ export async function render(view, ctx) {
     const f = snap.fields;
     snapPlot.querySelector(".empty-plot")?.remove();
     const groups = { 0: { x: [], y: [], c: [] }, 1: { x: [], y: [] }, 2: { x: [], y: [] } };
-    let xmin = Infinity, xmax = -Infinity, ymin = Infinity, ymax = -Infinity;
     for (let i = 0; i < f.x.length; i++) {
       const g = groups[f.kind[i]] ?? groups[1];
       g.x.push(f.x[i]); g.y.push(f.y[i]);
       if (f.kind[i] === 0) groups[0].c.push(f.c_ratio[i]);
-      if (f.x[i] < xmin) xmin = f.x[i]; if (f.x[i] > xmax) xmax = f.x[i];
-      if (f.y[i] < ymin) ymin = f.y[i]; if (f.y[i] > ymax) ymax = f.y[i];
     }
-    const dx = sim.parameters.dx;
-    xmin -= dx; xmax += dx; ymin -= dx; ymax += dx;
+    // The periodic domain [0, Lx] x [0, Ly]; particles sit inside it.
+    const xmin = 0, xmax = snap.Lx, ymin = 0, ymax = snap.Ly;
     const spanX = xmax - xmin, spanY = ymax - ymin;
-    // Size the div to the domain's aspect ratio, and the markers to one particle spacing.
-    const margin = { t: 16, r: 16, b: 48, l: 64 };
-    const colorbarPx = 70;
-    const widthPx = Math.max(200, snapPlot.clientWidth - margin.l - margin.r - colorbarPx);
-    const heightPx = Math.min(560, Math.max(160, widthPx * spanY / spanX));
+    const dx = sim.parameters.dx;
+    // Size the div to the domain's aspect ratio (equal scales), the colour bar beside the
+    // domain, and the markers to one particle spacing.
+    const margin = { t: 36, r: 16, b: 48, l: 64 };
+    const colorbarPx = 80;
+    const paperW = Math.max(240, snapPlot.clientWidth - margin.l - margin.r);
+    const availW = paperW - colorbarPx;
+    const heightPx = Math.min(560, Math.max(140, availW * spanY / spanX));
+    const plotW = Math.min(availW, heightPx * spanX / spanY);
+    const domainEnd = plotW / paperW;
     snapPlot.style.height = `${heightPx + margin.t + margin.b}px`;
-    const pxPerM = Math.min(widthPx / spanX, heightPx / spanY);
+    const pxPerM = plotW / spanX;
     const size = Math.max(1.5, Math.min(14, pxPerM * dx * 1.05));
     const um = (v) => v * 1e6;
     const traces = [
@@ -229,15 +233,15 @@ export async function render(view, ctx) {
         marker: { size, color: WALL }, hoverinfo: "skip" },
       { type: "scattergl", mode: "markers", name: "fluid (C/C_in)", x: groups[0].x.map(um), y: groups[0].y.map(um),
         marker: { size, color: groups[0].c, cmin: 0, cmax: 1, colorscale: C_SCALE,
-                  colorbar: { title: { text: "C/C_in" }, thickness: 14, len: 1, y: 0.5 } },
+                  colorbar: { title: { text: "C/C_in" }, thickness: 14, len: 1, y: 0.5, x: domainEnd + 0.015, xanchor: "left" } },
         text: groups[0].c.map((c) => `C/C_in ${fmt(c, 3)}`), hovertemplate: "%{x:.4g} µm, %{y:.4g} µm<br>%{text}<extra>fluid</extra>" },
       { type: "scattergl", mode: "markers", name: "deposits", x: groups[2].x.map(um), y: groups[2].y.map(um),
         marker: { size, color: DEPOSIT }, hovertemplate: "%{x:.4g} µm, %{y:.4g} µm<extra>deposit</extra>" },
     ];
     if (arrows.checked && f.vx) traces.push(velocityTrace(f, xmin, spanX, um));
     await draw(snapPlot, traces, {
-      margin, showlegend: true, legend: { orientation: "h", y: -0.12, x: 0 },
-      xaxis: { title: { text: "x (µm), flow →" }, range: [um(xmin), um(xmax)], showgrid: false, zeroline: false, constrain: "domain" },
+      margin, showlegend: true, legend: TOP_LEGEND, shapes: solidShapes(sim.parameters, snap, um),
+      xaxis: { title: { text: "x (µm), flow →" }, range: [um(xmin), um(xmax)], domain: [0, domainEnd], showgrid: false, zeroline: false, constrain: "domain" },
       yaxis: { title: { text: "y (µm)" }, range: [um(ymin), um(ymax)], showgrid: false, zeroline: false, scaleanchor: "x", scaleratio: 1, constrain: "domain" },
       plot_bgcolor: "#ffffff",
     });
@@ -379,6 +383,23 @@ export async function render(view, ctx) {
       liveStatus.set(`Stopped following the run: ${err.message}`, "error");
     });
   }
+}
+
+/** The solid drawn under the particles: the grains (array) or the plate (channel). */
+function solidShapes(p, snap, um) {
+  const style = { type: "circle", xref: "x", yref: "y", layer: "below", fillcolor: "#dfe3e8", line: { color: "#8a939e", width: 1 } };
+  if (p.geometry === "array") {
+    const out = [];
+    const R = p.D / 2;
+    for (let i = 0; i < p.nx; i++) {
+      for (let j = 0; j < p.ny; j++) {
+        const cx = (i + 0.5) * p.S, cy = (j + 0.5) * p.S;
+        out.push({ ...style, x0: um(cx - R), x1: um(cx + R), y0: um(cy - R), y1: um(cy + R) });
+      }
+    }
+    return out;
+  }
+  return [{ ...style, type: "rect", x0: 0, x1: um(snap.Lx), y0: um(p.channel_width), y1: um(snap.Ly) }];
 }
 
 const dt = (term, value) => h("div", {}, h("dt", {}, term), h("dd", {}, value));
