@@ -23,7 +23,7 @@ const DEFAULT_SNAPSHOTS = 11;
 /** The text an input shows for a parameter value. */
 function shown(value, type) {
   if (value === null || value === undefined) return "";
-  if (type === "list[float]") return value.map((v) => String(v)).join(", ");
+  if (type === "list[float]") return value.map((v) => String(Number(v.toPrecision(12)))).join(", ");
   return String(value);
 }
 
@@ -66,7 +66,8 @@ export async function render(view, ctx) {
     inputs.set(p.name, input);
     const unit = p.unit ? ` (${p.unit})` : "";
     const range = rangeText(p);
-    const from = parent ? `parent: ${shown(parent.parameters[p.name], p.type) || "automatic"}` : `Table 3: ${shown(p.default, p.type) || "automatic"}`;
+    const parentValue = p.name === "snapshot_times" && parentDefaultSnapshots ? "default" : shown(parent?.parameters[p.name], p.type);
+    const from = parent ? `parent: ${parentValue || "automatic"}` : `Table 3: ${shown(p.default, p.type) || "automatic"}`;
     const hint = [p.description, range, from].filter(Boolean).join(" · ");
     if (p.type === "bool") {
       const hintEl = h("small", { id: `${id}-hint`, class: "hint" }, hint);
@@ -199,6 +200,8 @@ export async function render(view, ctx) {
       status.set("Fix the marked values.", "error");
       return;
     }
+    const differing = new Set(Object.keys(request(values)));
+    for (const [name, input] of inputs) input.closest(".field").classList.toggle("changed", differing.has(name));
     const parameters = estimateParameters(values);
     const signature = JSON.stringify(request(values));
     status.set("Estimating the cost…");
