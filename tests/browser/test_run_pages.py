@@ -360,7 +360,7 @@ def test_prediction_plots_the_api_curves(open_page, api, db_session, live_worker
         data={"metadata": json.dumps(metadata_for(truth, "Prediction flood"))}).json()
     fitted = _wait_final(api, _submit(api)["id"])
     assert fitted["status"] == "succeeded", fitted["error"]
-    failed = _submit(api, V_cr=1e-4)
+    failed = _wait_final(api, _submit(api, V_cr=1e-4)["id"])  # finished: the worker is done with it
     # A known cell fit (the tiny run's own may fail or mean little), and a failed one.
     report = _known_cell_fit()
     db_session.execute(update(Simulation).where(Simulation.id == fitted["id"])

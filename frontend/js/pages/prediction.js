@@ -83,7 +83,8 @@ export async function render(view, ctx) {
       marker: { size: 3, color: "#1f4e9c" } },
     { type: "scatter", mode: "lines", name: `slim-tube curve (21) from run #${rid}`, x: hours(p.predicted.time_s), y: p.predicted.k_over_k0,
       line: { color: "#d62728", width: 2.5 } },
-  ], { xaxis: { title: { text: "time (h)" } }, yaxis: { title: { text: "K/K0" }, rangemode: "tozero" } });
+  ], { margin: { t: 40, r: 16, b: 48, l: 64 }, legend: { orientation: "h", x: 0, y: 1, yanchor: "bottom" },
+    xaxis: { title: { text: "time (h)" } }, yaxis: { title: { text: "K/K0" }, rangemode: "tozero" } });
   status.set(`${p.measured.time_s.length} measured points; RMSE ${fmt(p.rmse, 3)}.`, "ok");
 }
 
