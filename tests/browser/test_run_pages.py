@@ -192,7 +192,8 @@ def test_submit_a_small_run_watch_it_finish_and_move_the_slider(open_page, api, 
             """(k) => { const d = document.getElementById('snapshot-plot');
                         return d.dataset.index === String(k) && !('loading' in d.dataset); }""",
             arg=k, timeout=20_000)
-        snap = api("viewer").get(f"/simulations/{sim_id}/snapshots/{k}").json()
+        snap = api("viewer").get(f"/simulations/{sim_id}/snapshots/{k}",
+                                 params={"max_particles": 20000}).json()
         assert float(plot.get_attribute("data-t")) == pytest.approx(snap["t"], rel=1e-6)
         assert int(plot.get_attribute("data-n-total")) == snap["n_total"]
         traces = {t["name"]: t for t in bp.plot_data("snapshot-plot")}

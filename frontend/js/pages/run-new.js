@@ -10,7 +10,7 @@ const GROUPS = [
   ["Fluid", ["mu", "rho0", "c", "g"]],
   ["Asphaltene", ["C_in", "C_cr_ratio", "V_cr", "Dc"]],
   ["Deposition", ["deposition", "capture_factor", "deposit_viscosity_factor", "deposition_every"]],
-  ["Re-entrainment", ["reentrainment", "V_release", "release_exposure"]],
+  ["Re-entrainment", ["reentrainment", "V_release", "release_exposure", "deposit_min_age", "recapture_delay"]],
   ["Time", ["t_end", "spinup_time", "snapshot_times"]],
 ];
 const ARRAY_ONLY = new Set(["D", "S", "nx", "ny"]);

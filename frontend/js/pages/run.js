@@ -149,8 +149,16 @@ export async function render(view, ctx) {
   function drawCellFit() {
     if (state.cellFit) {
       const c = state.cellFit;
-      const row = (label, e, scale, unit) => [label, fmt(e.value === null ? null : e.value * scale, 4),
-        e.ci95_low === null ? "not identifiable" : `${fmt(e.ci95_low * scale, 4)} … ${fmt(e.ci95_high * scale, 4)}`, unit];
+      const scaled = (v, scale) => (v === null || v === undefined ? null : v * scale);
+      // A profile interval may be open on a side the data do not bound (that end null).
+      const interval = (e, scale) => {
+        const low = scaled(e.ci95_low, scale), high = scaled(e.ci95_high, scale);
+        if (low === null && high === null) return "not identifiable";
+        if (low === null) return `≤ ${fmt(high, 4)} (open below)`;
+        if (high === null) return `≥ ${fmt(low, 4)} (open above)`;
+        return `${fmt(low, 4)} … ${fmt(high, 4)}`;
+      };
+      const row = (label, e, scale, unit) => [label, fmt(scaled(e.value, scale), 4), interval(e, scale), unit];
       cellFitBox.replaceChildren(h("div", { class: "table-wrap" }, table(["Parameter", "Value", "95 % interval", "Unit"], [
         row("K_fin/K_init", c.k_fin_over_k_init, 1, ""), row("τ", c.tau_s, 1e3, "ms"), row("t_onset", c.t_onset_s, 1e3, "ms")],
       { class: "compact", id: "cell-fit-table" })),
