@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import re
+import shutil
 import time
 from collections.abc import Iterator
 
@@ -45,8 +46,10 @@ def _wait_final(api, sim_id: int, timeout_s: float = 240) -> dict:
 
 
 @pytest.fixture
-def settle(api) -> Iterator[None]:
-    """After the test, stop what it left running, so the worker is idle when tables are wiped."""
+def settle(api, settings) -> Iterator[None]:
+    """After the test, stop what it left running, so the worker is idle when tables are wiped,
+    and remove the runs' results: ids start again at 1 after the wipe, and a later run must not
+    find (and resume from) an earlier test's checkpoint in ``simulations/{id}``."""
     yield
     admin = api("admin")
     for sim in admin.get("/simulations", params={"limit": 200}).json()["items"]:
@@ -54,6 +57,7 @@ def settle(api) -> Iterator[None]:
             admin.post(f"/simulations/{sim['id']}/cancel")
     for sim in admin.get("/simulations", params={"limit": 200}).json()["items"]:
         _wait_final(api, sim["id"], timeout_s=120)
+    shutil.rmtree(settings.results_path / "simulations", ignore_errors=True)
 
 
 def _estimate(api, parameters: dict) -> dict:
@@ -311,6 +315,7 @@ def test_rerun_with_a_change_lands_on_the_child(open_page, api, settle) -> None:
 
 def test_viewer_sees_no_write_controls_and_other_staff_no_cancel(open_page, api, settle) -> None:
     sim = _submit(api, t_end=2.0)  # long enough to stay unfinished while the test looks
+    assert sim["resumed_from_steps"] == []
     viewer = open_page("viewer", WIDE)
     page = viewer.page
     assert page.locator("#nav a", has_text="New run").count() == 0
