@@ -11,6 +11,7 @@ import hashlib
 import itertools
 import json
 import math
+import secrets
 import statistics
 from dataclasses import dataclass
 from typing import Any
@@ -165,7 +166,9 @@ def new_simulation(session: Session, settings: Settings, parameters: dict[str, A
         resumed_from_steps=[], owner_id=owner_id)
     session.add(sim)
     session.flush()
-    sim.results_path = f"simulations/{sim.id}"
+    # The random part keeps a run from finding another run's files when ids are reused (a
+    # database rebuilt while the results directory was kept).
+    sim.results_path = f"simulations/{sim.id}-{secrets.token_hex(4)}"
     job.parameters = {"simulation_id": sim.id, **parameters}
     return sim
 

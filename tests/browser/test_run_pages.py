@@ -48,8 +48,7 @@ def _wait_final(api, sim_id: int, timeout_s: float = 240) -> dict:
 @pytest.fixture
 def settle(api, settings) -> Iterator[None]:
     """After the test, stop what it left running, so the worker is idle when tables are wiped,
-    and remove the runs' results: ids start again at 1 after the wipe, and a later run must not
-    find (and resume from) an earlier test's checkpoint in ``simulations/{id}``."""
+    and remove the runs' results (each run's folder is unique, so this only saves disk)."""
     yield
     admin = api("admin")
     for sim in admin.get("/simulations", params={"limit": 200}).json()["items"]:

@@ -235,6 +235,9 @@ def test_time_limits_follow_the_estimate_and_a_soft_limit_fails_with_progress(
 def test_only_the_newest_checkpoints_are_kept(client, fast, settings) -> None:
     sim = submit(client, t_end=1e-2)
     run_job(sim["job_id"], simulation_body, settings=fast)
-    folder = settings.results_path / f"simulations/{sim['id']}/checkpoints"
+    with session_factory()() as session:
+        folder = settings.results_path / session.get(Simulation, sim["id"]).results_path
+    assert folder.name.startswith(f"{sim['id']}-")  # unique even if ids are reused
+    folder = folder / "checkpoints"
     kept = sorted(p.name for p in folder.glob("ckpt_*.npz"))
     assert 1 <= len(kept) <= 2, kept

@@ -63,7 +63,7 @@ export async function render(view, ctx) {
     mainPlot, plotStatus,
     h("h3", {}, "Residuals (measured − model, K/K0)"), residualPlot,
     h("section", { "aria-labelledby": "fits-h" }, h("h3", { id: "fits-h" }, "Fitted models"), fitsBox),
-    ctx.canWrite ? fitForm() : null,
+    ctx.canWrite ? fitForm() : "",  // native append would write a null as text
     h("section", { "aria-labelledby": "cmp-h" }, h("h3", { id: "cmp-h" }, "Model comparison"), compareBox,
       ctx.canWrite ? comparisonForm() : null),
   );
