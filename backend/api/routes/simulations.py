@@ -62,6 +62,9 @@ def simulation_out(sim: Simulation) -> SimulationOut:
         particle_steps_per_s=sim.particle_steps_per_s, eta_s=eta, estimate=sim.estimate,
         dimensionless_groups=groups, warnings=warnings, parameters=sim.parameters,
         summary=sim.summary,
+        cell_fit_status="pending" if sim.cell_fit is None else (
+            "ok" if sim.cell_fit.get("success") else "failed"),
+        cell_fit_message=cell_fit_problem(sim),
         provenance=job.provenance, parent_id=sim.parent_id, sweep_id=sim.sweep_id,
         sweep_point=sim.sweep_point, deliveries=job.deliveries,
         resumed_from_steps=list(sim.resumed_from_steps or []),
@@ -277,14 +280,21 @@ def _estimate_entry(report: dict[str, Any], name: str) -> dict[str, float | None
     return {"value": None, "ci95_low": None, "ci95_high": None, "stderr": None}
 
 
-def finished_cell_fit(sim: Simulation) -> dict[str, Any]:
+def cell_fit_problem(sim: Simulation) -> str | None:
+    """Why the run has no usable cell fit (None when it has one)."""
     if sim.cell_fit is None:
-        raise HTTPException(status.HTTP_409_CONFLICT,
-                            f"simulation {sim.id} has no cell fit yet (status "
-                            f"{sim.job.status}); it is made when the run finishes")
+        return (f"simulation {sim.id} has no cell fit yet (status {sim.job.status}); it is "
+                "made when the run finishes")
     if not sim.cell_fit.get("success"):
-        raise HTTPException(status.HTTP_409_CONFLICT, f"the cell fit of simulation {sim.id} "
-                            f"failed: {sim.cell_fit.get('message', 'no reason recorded')}")
+        return (f"the cell fit of simulation {sim.id} failed: "
+                f"{sim.cell_fit.get('message', 'no reason recorded')}")
+    return None
+
+
+def finished_cell_fit(sim: Simulation) -> dict[str, Any]:
+    problem = cell_fit_problem(sim)
+    if problem is not None:
+        raise HTTPException(status.HTTP_409_CONFLICT, problem)
     return sim.cell_fit
 
 

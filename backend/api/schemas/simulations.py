@@ -255,6 +255,9 @@ class SimulationOut(BaseModel):
     summary: dict[str, Any] | None = Field(
         description="The solver's summary once the run has ended (K_init, K_final, deposits, "
         "wall time, measured dimensionless groups...)")
+    cell_fit_status: Literal["pending", "ok", "failed"] = Field(
+        description="Whether /cell-fit has a fit (it is made when the run finishes)")
+    cell_fit_message: str | None = Field(description="Why there is no cell fit, if there is none")
     provenance: dict[str, Any] | None
     parent_id: int | None
     sweep_id: int | None

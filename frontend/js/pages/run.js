@@ -301,6 +301,10 @@ export async function render(view, ctx) {
       state.cellFitReason = { text: FINAL.has(sim.status) ? `No fit: the run ${sim.status}.` : "The fit is made when the run finishes." };
       return;
     }
+    if (sim.cell_fit_status === "failed") {  // known from the run itself: no 409 to ask for
+      state.cellFitReason = { text: `No fitted curve: ${sim.cell_fit_message}` };
+      return;
+    }
     try {
       state.cellFit = await api(`/simulations/${id}/cell-fit`, { signal });
       state.cellFitReason = null;
