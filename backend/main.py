@@ -58,8 +58,8 @@ def _operation_id(route: APIRoute) -> str:
 def _lifespan(settings: Settings):  # noqa: ANN202
     @asynccontextmanager
     async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
-        # Fewer request threads than AnyIO's default 40: with more runnable threads than
-        # cores, every thread waits its turn for the GIL and tail latency grows.
+        # Fewer request threads than AnyIO's default 40: with many more runnable threads
+        # than cores, each waits its turn for the GIL and the tail latency grows.
         anyio.to_thread.current_default_thread_limiter().total_tokens = settings.api_threads
         yield
 
