@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from pathlib import Path
@@ -91,9 +92,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def _http_error(request: Request, exc: StarletteHTTPException) -> Response:
         if exc.status_code == 405:
             # Starlette names only the first route of the path in Allow; list them all.
-            allowed = sorted({method for route in app.routes if isinstance(route, APIRoute)
-                              and route.path_regex.match(request.url.path)
-                              for method in route.methods})
+            allowed = _allowed_methods(app, request.url.path)
             return JSONResponse({"detail": "Method Not Allowed"}, status_code=405,
                                 headers={"Allow": ", ".join(allowed)})
         return await http_exception_handler(request, exc)
@@ -114,6 +113,27 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                            allow_methods=["*"], allow_headers=["*"])
     _mount_frontend(app)
     return app
+
+
+def _allowed_methods(app: FastAPI, path: str) -> list[str]:
+    """Every method the API document declares for ``path`` (routers nest their routes, so
+    the document, not ``app.routes``, is the one flat list of operations)."""
+    table = getattr(app.state, "allowed_methods", None)
+    if table is None:
+        table = [(_path_pattern(template, item), {method.upper() for method in item})
+                 for template, item in app.openapi()["paths"].items()]
+        app.state.allowed_methods = table
+    return sorted({m for pattern, methods in table if pattern.match(path) for m in methods})
+
+
+def _path_pattern(template: str, item: dict) -> re.Pattern[str]:
+    """A regex for a path template; integer parameters match digits only, as they route."""
+    integers = {p["name"] for op in item.values() for p in op.get("parameters", [])
+                if p["in"] == "path" and p.get("schema", {}).get("type") == "integer"}
+    parts = re.split(r"\{([^}]+)\}", template)
+    regex = "".join(re.escape(part) if k % 2 == 0 else ("[0-9]+" if part in integers else "[^/]+")
+                    for k, part in enumerate(parts))
+    return re.compile(f"^{regex}$")
 
 
 def _mount_frontend(app: FastAPI) -> None:

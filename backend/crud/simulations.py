@@ -104,6 +104,18 @@ def estimate(session: Session, settings: Settings, parameters: dict[str, Any]) -
     if geometry.n_total > settings.sph_max_particles:
         raise _too_many(geometry.n_total, settings)
     dt = cfg.time_step()
+    if not dt > 1e-300:  # Cr or dt so small that the step underflows
+        raise ParameterLimitError("dt" if cfg.dt is not None else "Cr",
+                                  f"the time step {dt:.3g} s is too small to run",
+                                  "a time step of at least 1e-300 s")
+    steps = (cfg.spinup_time + cfg.t_end) / dt  # a tiny dt may overflow to inf
+    if not math.isfinite(steps) or steps * geometry.n_total > settings.sph_max_particle_steps:
+        raise ParameterLimitError(
+            "dt" if cfg.dt is not None else "t_end",
+            f"the run needs about {steps:.3g} steps of {dt:.3g} s for {geometry.n_total} "
+            "particles, more than this installation accepts",
+            f"<= {settings.sph_max_particle_steps:.3g} particle-steps: a larger dt, a shorter "
+            "t_end or a coarser dx")
     n_steps = math.ceil(cfg.spinup_time / dt - 1e-9) + math.ceil(cfg.t_end / dt - 1e-9)
     measured = measured_throughput(session)
     cost = Cost(n_particles=geometry.n_total, n_fluid=geometry.n_fluid, n_steps=n_steps, dt=dt,

@@ -72,6 +72,9 @@ def test_bad_parameters_are_422_naming_them(client, parameters, loc, fragment) -
 @pytest.mark.parametrize(("parameters", "field", "fragment"), [
     ({"t_end": 1e6}, "parameters.t_end", "longer than this installation accepts"),
     ({"dx": 2e-7, "nx": 8, "ny": 8}, "parameters.dx", "particles"),
+    ({"dt": 5e-324}, "parameters.dt", "too small"),  # t_end / dt overflows: found by the fuzzer
+    ({"dt": 1e-250}, "parameters.dt", "steps"),
+    ({"Cr": 5e-324}, "parameters.Cr", "too small"),  # dt underflows to 0: the fuzzer too
 ])
 def test_runs_past_the_limits_are_422_naming_the_field(client, parameters, field,
                                                        fragment) -> None:
@@ -203,3 +206,12 @@ def test_every_parameter_out_of_its_range_is_a_422_naming_it(client) -> None:
             assert ["body", "parameters", row["name"]] in locs, (row["name"], value, locs)
             checked += 1
     assert checked > 60  # every ranged parameter, both ends, and its type
+
+
+def test_literal_paths_beside_ids_answer_405_for_other_methods(client) -> None:
+    """GET /simulations/estimate is not GET /simulations/{id} with a bad id (the fuzzer)."""
+    for path in ("/api/v1/simulations/estimate", "/api/v1/experiments/preview"):
+        response = client.get(path)
+        assert response.status_code == 405, (path, response.text)
+        assert response.headers["allow"] == "POST"
+    assert client.get("/api/v1/simulations/parameters").status_code == 200

@@ -228,13 +228,13 @@ def list_experiments(
     return Page(items=items, total=total, limit=limit, offset=offset)
 
 
-@router.get("/{experiment_id}", response_model=ExperimentOut, operation_id="get_experiment")
+@router.get("/{experiment_id:int}", response_model=ExperimentOut, operation_id="get_experiment")
 def get_experiment(session: SessionDep, _user: CurrentUser, experiment_id: ResourceId) -> ExperimentOut:
     return to_out(get_or_404(session, experiment_id))
 
 
 @router.get(
-    "/{experiment_id}/permeability",
+    "/{experiment_id:int}/permeability",
     operation_id="get_experiment_permeability",
     response_model=PermeabilitySeries,
     responses={200: {"content": {"text/csv": {}}, "description": "JSON (default) or CSV"}},
@@ -278,7 +278,7 @@ def get_permeability(
                     media_type="application/json")
 
 
-@router.delete("/{experiment_id}", status_code=status.HTTP_204_NO_CONTENT,
+@router.delete("/{experiment_id:int}", status_code=status.HTTP_204_NO_CONTENT,
                operation_id="delete_experiment")
 def delete_experiment(session: SessionDep, _admin: AdminUser, experiment_id: ResourceId) -> Response:
     """Delete an experiment with its raw file, series, jobs and fits (admins only)."""
@@ -286,7 +286,7 @@ def delete_experiment(session: SessionDep, _admin: AdminUser, experiment_id: Res
     return Response(status_code=status.HTTP_204_NO_CONTENT)
 
 
-@router.get("/{experiment_id}/raw", operation_id="get_experiment_raw_file",
+@router.get("/{experiment_id:int}/raw", operation_id="get_experiment_raw_file",
             responses={200: {"content": {"application/octet-stream": {}}}})
 def get_raw_file(session: SessionDep, _user: CurrentUser, experiment_id: ResourceId) -> Response:
     """The uploaded file, byte for byte (its SHA-256 is in the experiment's record)."""

@@ -159,14 +159,14 @@ def list_simulations(
                 offset=offset)
 
 
-@router.get("/{simulation_id}", response_model=SimulationOut, operation_id="get_simulation")
+@router.get("/{simulation_id:int}", response_model=SimulationOut, operation_id="get_simulation")
 def get_simulation(session: SessionDep, _user: CurrentUser,
                    simulation_id: ResourceId) -> SimulationOut:
     """Status, progress, simulated time, speed, ETA, dimensionless groups, warnings."""
     return simulation_out(get_or_404(session, simulation_id))
 
 
-@router.post("/{simulation_id}/cancel", response_model=SimulationOut,
+@router.post("/{simulation_id:int}/cancel", response_model=SimulationOut,
              operation_id="cancel_simulation",
              responses={403: {"description": "Another user's run"},
                         409: {"description": "The run has already finished"}})
@@ -184,7 +184,7 @@ def cancel_simulation(session: SessionDep, user: StaffUser,
     return simulation_out(sim)
 
 
-@router.post("/{simulation_id}/rerun", status_code=status.HTTP_202_ACCEPTED,
+@router.post("/{simulation_id:int}/rerun", status_code=status.HTTP_202_ACCEPTED,
              response_model=SimulationAccepted, operation_id="rerun_simulation")
 def rerun_simulation(session: SessionDep, settings: SettingsDep, user: StaffUser,
                      simulation_id: ResourceId, request: RerunRequest,
@@ -201,7 +201,7 @@ def rerun_simulation(session: SessionDep, settings: SettingsDep, user: StaffUser
     return accepted(sim, False, response)
 
 
-@router.get("/{simulation_id}/series", operation_id="get_simulation_series",
+@router.get("/{simulation_id:int}/series", operation_id="get_simulation_series",
             responses={200: {"content": {"application/json": {}, "text/csv": {}},
                              "description": "Columns t (s), K (m2), K_ratio, deposits, "
                              "mean_speed (m/s), max_density_error, mach, fluid_mass"}})
@@ -222,7 +222,7 @@ def get_series(session: SessionDep, _user: CurrentUser, request: Request,
                     media_type="application/json")
 
 
-@router.get("/{simulation_id}/snapshots", response_model=list[SnapshotInfo],
+@router.get("/{simulation_id:int}/snapshots", response_model=list[SnapshotInfo],
             operation_id="list_simulation_snapshots")
 def list_snapshots(session: SessionDep, _user: CurrentUser,
                    simulation_id: ResourceId) -> list[SnapshotInfo]:
@@ -232,7 +232,7 @@ def list_snapshots(session: SessionDep, _user: CurrentUser,
             for s in crud.snapshots(session, sim.id)]
 
 
-@router.get("/{simulation_id}/snapshots/{index}", response_model=SnapshotOut,
+@router.get("/{simulation_id:int}/snapshots/{index}", response_model=SnapshotOut,
             operation_id="get_simulation_snapshot")
 def get_snapshot(
     session: SessionDep, settings: SettingsDep, _user: CurrentUser, simulation_id: ResourceId,
@@ -298,7 +298,7 @@ def finished_cell_fit(sim: Simulation) -> dict[str, Any]:
     return sim.cell_fit
 
 
-@router.get("/{simulation_id}/cell-fit", response_model=CellFitOut,
+@router.get("/{simulation_id:int}/cell-fit", response_model=CellFitOut,
             operation_id="get_simulation_cell_fit",
             responses={409: {"description": "The run has not finished, or the fit failed"}})
 def get_cell_fit(session: SessionDep, _user: CurrentUser,
@@ -312,7 +312,7 @@ def get_cell_fit(session: SessionDep, _user: CurrentUser,
                       t_onset_s=_estimate_entry(report, "t_onset"), report=report)
 
 
-@router.get("/{simulation_id}/prediction", response_model=PredictionOut,
+@router.get("/{simulation_id:int}/prediction", response_model=PredictionOut,
             operation_id="get_simulation_prediction",
             responses={409: {"description": "The run has no cell fit yet"}})
 def get_prediction(
