@@ -23,7 +23,7 @@ import numpy as np
 
 from worker.models.fitting import FitResult, _json_float, fit_model
 
-_SPEC_KEYS = {"model", "label", "fixed", "free", "initial", "bounds"}
+_SPEC_KEYS = {"model", "label", "fixed", "free", "initial", "bounds", "interval_method"}
 
 
 @dataclass
@@ -131,7 +131,8 @@ def compare_models(
     xs = np.asarray(x, dtype=float)
     rows = []
     for spec in parsed:
-        options = {k: spec[k] for k in ("fixed", "free", "initial", "bounds") if k in spec}
+        options = {k: spec[k] for k in ("fixed", "free", "initial", "bounds", "interval_method")
+                   if k in spec}
         try:
             fit = fit_model(spec["model"], x, y, x_unit=x_unit, loss=loss,
                             error_model=error_model, weights=weights, f_scale=f_scale,

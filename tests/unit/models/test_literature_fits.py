@@ -15,6 +15,10 @@ from worker.models.literature import load_runs
 REPO_ROOT = Path(__file__).resolve().parents[3]
 CSV = REPO_ROOT.parent / "shared" / "data" / "literature" / "kk0_vs_pvi_digitized.csv"
 SPECS = [{"model": name, "free": ["t_onset"]} for name in sorted(MODELS)]
+# Wald intervals for the sweep over all runs (profile intervals of the PDE models cost ~5 s a
+# fit); the profile intervals get their own termination test on a subset below.
+WALD_SPECS = [{**spec, "interval_method": "wald"} for spec in SPECS]
+PROFILED = [name for name in sorted(MODELS) if MODELS[name].interval_method == "profile"]
 MONOTONE = ["slim_tube", "long_tube", "single_cell", "cells_in_series", "civan_power_law",
             "gradual_pore_blocking", "single_pore_blocking", "cake_filtration",
             "deep_bed_filtration"]
@@ -47,7 +51,7 @@ def test_every_model_on_every_run_ends_with_a_status(runs):
     # About 90 s here (the long Minssieux runs take most); no exceptions, no NaN.
     statuses = {}
     for run in runs:
-        result = compare_models(SPECS, run.pvi, run.k_ratio, x_unit="PV",
+        result = compare_models(WALD_SPECS, run.pvi, run.k_ratio, x_unit="PV",
                                 conditions=run.conditions, curve_points=50)
         _check_terminates(result)
         assert len(result.rows) == len(MODELS) and result.best is not None
@@ -56,6 +60,25 @@ def test_every_model_on_every_run_ends_with_a_status(runs):
     # Only the 5-point Minssieux run is too short for Wang-Civan's 5 free parameters.
     assert statuses.get("invalid", 0) <= 1 and statuses.get("failed", 0) == 0
     assert statuses["ok"] >= 180, statuses
+
+
+def test_profile_intervals_terminate_on_real_curves(runs):
+    """The PDE models' default (profile-likelihood) intervals on the three Ali & Islam runs
+    and the longest Minssieux run: a status, finite or open (None) bounds, valid JSON."""
+    chosen = [r for r in runs if r.first_author.startswith("M.A. Ali")]
+    chosen.append(max((r for r in runs if r.first_author.startswith("L. Minssieux")),
+                      key=lambda r: r.pvi.size))
+    assert PROFILED  # the registry still marks the PDE models for profile intervals
+    for run in chosen:
+        result = compare_models([{"model": name, "free": ["t_onset"]} for name in PROFILED],
+                                run.pvi, run.k_ratio, x_unit="PV", conditions=run.conditions,
+                                curve_points=50)
+        _check_terminates(result)
+        for row in result.rows:
+            if row.status == "ok":  # (no method: a parameter without an interval, e.g. on a bound)
+                methods = {p["interval_method"] for p in row.fit.to_dict()["parameters"]
+                           if not p["fixed"]}
+                assert "profile" in methods and methods <= {"profile", None}, methods
 
 
 def test_entrainment_beats_monotone_models_on_ali_islam_120(runs):
