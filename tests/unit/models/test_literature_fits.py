@@ -75,10 +75,10 @@ def test_profile_intervals_terminate_on_real_curves(runs):
                                 curve_points=50)
         _check_terminates(result)
         for row in result.rows:
-            if row.status == "ok":  # (no method: a parameter without an interval, e.g. on a bound)
+            if row.status == "ok":  # (a profile may fall back to Wald; None: no interval)
                 methods = {p["interval_method"] for p in row.fit.to_dict()["parameters"]
                            if not p["fixed"]}
-                assert "profile" in methods and methods <= {"profile", None}, methods
+                assert "profile" in methods and methods <= {"profile", "wald", None}, methods
 
 
 def test_entrainment_beats_monotone_models_on_ali_islam_120(runs):
