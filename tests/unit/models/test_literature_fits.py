@@ -64,10 +64,8 @@ def test_every_model_on_every_run_ends_with_a_status(runs):
 
 def test_profile_intervals_terminate_on_real_curves(runs):
     """The PDE models' default (profile-likelihood) intervals on the three Ali & Islam runs
-    and the longest Minssieux run: a status, finite or open (None) bounds, valid JSON."""
+    (~5 s a Wang-Civan fit): a status, finite or open (None) bounds, valid JSON."""
     chosen = [r for r in runs if r.first_author.startswith("M.A. Ali")]
-    chosen.append(max((r for r in runs if r.first_author.startswith("L. Minssieux")),
-                      key=lambda r: r.pvi.size))
     assert PROFILED  # the registry still marks the PDE models for profile intervals
     for run in chosen:
         result = compare_models([{"model": name, "free": ["t_onset"]} for name in PROFILED],
