@@ -79,7 +79,9 @@ async function route() {
   const { path, query } = parseHash();
   const match = ROUTES.find((r) => r.path.test(path));
   const view = document.getElementById("view");
-  const fresh = h("div", { class: "page", dataset: { state: "loading" }, "aria-busy": "true" },
+  // data-route: which address this page is for, so that a test (or a script) waiting for
+  // "ready" after a click does not take the previous page's "ready" for the new one's.
+  const fresh = h("div", { class: "page", dataset: { state: "loading", route: location.hash }, "aria-busy": "true" },
                   h("p", { class: "loading" }, "Loading…"));
   view.replaceChildren(fresh);
   if (!match) {

@@ -113,8 +113,12 @@ class BrowserPage:
         self.wait_state(state)
 
     def wait_state(self, state: str = "ready", timeout_ms: int = 20_000) -> None:
-        """Wait until the current page has finished loading (or failed, for 'error')."""
-        self.page.wait_for_selector(f".page[data-state='{state}']", timeout=timeout_ms)
+        """Wait until the page for the current address has finished loading (or failed, for
+        'error'); the previous page's state does not count after a click that navigates."""
+        self.page.wait_for_function(
+            "(s) => { const p = document.querySelector('.page');"
+            " return !!p && p.dataset.state === s && p.dataset.route === location.hash; }",
+            arg=state, timeout=timeout_ms)
 
     def screenshot(self, name: str) -> Path:
         SCREENSHOTS.mkdir(parents=True, exist_ok=True)

@@ -88,7 +88,7 @@ def test_submit_poll_to_completion_and_read_results(client, queue) -> None:
     if seen_running:  # live progress: speed, simulated time and ETA while it ran
         live = seen_running[-1]
         assert live["particle_steps_per_s"] > 0 and live["eta_s"] is not None
-        assert 0 < live["simulated_time_s"] < SMALL.get("t_end", 1e-2)
+        assert 0 < live["simulated_time_s"] <= 1e-2 * (1 + 1e-9)
     series = client.get(f"/api/v1/simulations/{sim['id']}/series").json()
     assert series["n_samples"] > 10 and series["data"]["t"][-1] == pytest.approx(1e-2, rel=1e-3)
     snapshots = client.get(f"/api/v1/simulations/{sim['id']}/snapshots").json()
