@@ -144,6 +144,7 @@ def simulation_body(ctx: JobContext) -> None:
         ctx.progress(ctx.job.progress, f"resuming from the checkpoint at step {step}")
     else:
         ctx.progress(0.0, "setting up the particles")
+    # Chunks of about one progress interval, so progress and cancellation are seen in time.
     throughput = sim.estimate.get("throughput_particle_steps_per_s") or settings.sph_throughput
     chunk = int(min(max(throughput * settings.sph_progress_every_s / sim.n_particles, 1), 500))
     cfg = SPHConfig.from_dict({**sim.parameters, "threads": settings.sph_threads,

@@ -61,12 +61,6 @@ class Cost:
     def expected_s(self) -> float:
         return self.particle_steps / self.throughput
 
-    def chunk_steps(self, progress_every_s: float) -> int:
-        """Steps per solver chunk so that progress and cancellation are checked about as
-        often as the service writes progress."""
-        steps = self.throughput * progress_every_s / max(self.n_particles, 1)
-        return int(min(max(steps, 1), 500))
-
     def time_limits(self, settings: Settings) -> dict[str, float]:
         soft = max(settings.sph_time_limit_min_s,
                    settings.sph_time_limit_factor * self.expected_s + START_ALLOWANCE_S)
