@@ -103,6 +103,14 @@ def _parse_metadata_field(text: str | None) -> dict[str, Any]:
     return value
 
 
+# What an upload (stored or only previewed) can be refused for.
+UPLOAD_ERRORS: dict[int | str, dict] = {
+    413: {"description": "File over the configured size limit"},
+    415: {"description": "Unreadable encoding"},
+    422: {"description": "The log or metadata cannot be used; detail names line/field"},
+}
+
+
 @router.post(
     "",
     status_code=status.HTTP_201_CREATED,
@@ -110,9 +118,7 @@ def _parse_metadata_field(text: str | None) -> dict[str, Any]:
     operation_id="create_experiment",
     responses={
         200: {"model": ExperimentOut, "description": "Identical upload already stored"},
-        413: {"description": "File over the configured size limit"},
-        415: {"description": "Unreadable encoding"},
-        422: {"description": "The log or metadata cannot be used; detail names line/field"},
+        **UPLOAD_ERRORS,
     },
 )
 def create_experiment(
@@ -149,11 +155,7 @@ PREVIEW_COLUMNS = ("source_line", "time_s", "time_h", "pvi", "p_in_pa", "p_out_p
     "/preview",
     response_model=ExperimentPreview,
     operation_id="preview_experiment",
-    responses={
-        413: {"description": "File over the configured size limit"},
-        415: {"description": "Unreadable encoding"},
-        422: {"description": "The log or metadata cannot be used; detail names line/field"},
-    },
+    responses=UPLOAD_ERRORS,
 )
 def preview_experiment(
     session: SessionDep,

@@ -352,9 +352,10 @@ def get_prediction(
                                       "field": "T"})
         entry = _estimate_entry(fit, "T")
         T_s, ci = entry["value"], [entry["ci95_low"], entry["ci95_high"]]
+    curve = slim_tube(t, k_fin, tau, T_s, alpha)
+    rmse = float(np.sqrt(np.mean((curve - y) ** 2)))
     keep = _subsample(t.size, PREDICTION_POINTS, seed=0)
-    predicted = slim_tube(t[keep], k_fin, tau, T_s, alpha)
-    rmse = float(np.sqrt(np.mean((slim_tube(t, k_fin, tau, T_s, alpha) - y) ** 2)))
+    predicted = curve[keep]
     return PredictionOut(
         simulation_id=sim.id, experiment_id=exp.id, T_mode=T, T_s=float(T_s), T_ci95=ci,
         k_fin_over_k_init=k_fin, tau_s=tau, alpha=alpha, rmse=rmse,

@@ -10,7 +10,7 @@ from fastapi import APIRouter, HTTPException, Query, Response, status
 from sqlalchemy import func, select
 
 from backend.api.deps import CurrentUser, SessionDep, SettingsDep, StaffUser
-from backend.api.routes.simulations import costed, finished_cell_fit, validated_parameters
+from backend.api.routes.simulations import cell_fit_problem, costed, validated_parameters
 from backend.api.schemas.common import MAX_ID, Page, ResourceId
 from backend.api.schemas.simulations import SERVICE_FIELDS, SweepOut, SweepPoint, SweepRequest
 from backend.crud import simulations as crud
@@ -25,11 +25,9 @@ NUMERIC_PARAMETERS = {name: hint for name, hint in typing.get_type_hints(SPHConf
 
 
 def _cell_value(sim: Simulation, name: str) -> float | None:
-    try:
-        report = finished_cell_fit(sim)
-    except HTTPException:
+    if cell_fit_problem(sim) is not None:
         return None
-    return next((p["value"] for p in report["parameters"] if p["name"] == name), None)
+    return next((p["value"] for p in sim.cell_fit["parameters"] if p["name"] == name), None)
 
 
 def sweep_out(session: SessionDep, sweep: Sweep) -> SweepOut:
