@@ -58,6 +58,7 @@ def test_estimate_counts_particles_and_steps(client) -> None:
     ({"shape": "round"}, ["body", "parameters", "shape"], "Extra inputs"),
     ({"snapshot_times": [0.0, 1.0]}, ["body", "parameters"], "snapshot_times"),
     ({"capture_factor": 1.5}, ["body", "parameters", "capture_factor"], "less than or equal"),
+    ({"dt": 2.5e16}, ["body", "parameters"], "exceeds the stability limit"),  # the fuzzer
     ({"t_end": "soon"}, ["body", "parameters", "t_end"], "valid number"),
 ])
 def test_bad_parameters_are_422_naming_them(client, parameters, loc, fragment) -> None:

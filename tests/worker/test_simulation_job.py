@@ -7,6 +7,7 @@ from __future__ import annotations
 import csv
 import io
 import threading
+import time
 from datetime import timedelta
 
 import numpy as np
@@ -88,22 +89,27 @@ def test_a_run_stores_series_snapshots_summary_and_cell_fit(client, fast, tmp_pa
 
 
 def test_cancel_while_running_keeps_what_was_computed(client, fast) -> None:
-    sim = submit(client, t_end=2e-2)
+    sim = submit(client, t_end=0.5)  # far longer than the test waits
 
-    def cancel_soon() -> None:
+    def cancel_once_it_runs() -> None:
+        # Cancel when the run has made progress, however fast the solver is.
+        for _ in range(600):
+            if client.get(f"/api/v1/simulations/{sim['id']}").json()["steps_done"] > 0:
+                break
+            time.sleep(0.05)
         assert client.post(f"/api/v1/simulations/{sim['id']}/cancel").status_code == 200
 
-    timer = threading.Timer(1.5, cancel_soon)
-    timer.start()
+    canceller = threading.Thread(target=cancel_once_it_runs)
+    canceller.start()
     run_job(sim["job_id"], simulation_body, settings=fast)
-    timer.join()
+    canceller.join()
     done = client.get(f"/api/v1/simulations/{sim['id']}").json()
     assert done["status"] == "cancelled", done
     assert 0 < done["steps_done"] < done["n_steps"]
     assert done["checkpoint_step"] == done["steps_done"]  # the cancel wrote a checkpoint
     assert "cancelled at step" in done["progress_message"]
     series = client.get(f"/api/v1/simulations/{sim['id']}/series").json()
-    assert 0 < series["n_samples"] and series["data"]["t"][-1] < SMALL["t_end"] * 10
+    assert 0 < series["n_samples"] and series["data"]["t"][-1] < 0.5
 
 
 def test_a_live_claim_turns_a_second_delivery_away(client, fast, db_session) -> None:

@@ -131,8 +131,11 @@ class _ParametersBase(BaseModel):
 
     @model_validator(mode="after")
     def _consistent(self) -> _ParametersBase:
-        """The solver's own cross-field checks (D < S, ...), then the snapshot range."""
-        self.solver_config().validate()  # ValueError -> 422 naming the fields
+        """The solver's own cross-field checks (D < S, a given dt within the stability
+        limits, ...), then the snapshot range."""
+        config = self.solver_config()
+        config.validate()  # ValueError -> 422 naming the fields
+        config.time_step()  # a given dt must not exceed the stability limits
         times = getattr(self, "snapshot_times")
         if times and times[-1] > self.t_end * (1 + 1e-12):  # type: ignore[attr-defined]
             raise ValueError(f"snapshot_times: {times[-1]} is after t_end = "
