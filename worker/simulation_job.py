@@ -21,7 +21,7 @@ from backend.db.models import Job, Simulation, SimulationSnapshot
 from worker.job_lifecycle import JobCancelled, JobContext
 from worker.sph.checkpoint import load_checkpoint
 from worker.sph.config import SPHConfig
-from worker.sph.diagnostics import SERIES_COLUMNS, SeriesRecorder
+from worker.sph.diagnostics import SeriesRecorder
 from worker.sph.kernel import KIND_DEPOSIT
 from worker.sph.postprocess import fit_single_cell
 from worker.sph.simulation import json_safe, run
@@ -93,7 +93,7 @@ class RunReporter:
         now = time.monotonic()
         if now - self.last_series >= self.series_every:
             self.last_series = now
-            store_series(self.ctx, self.sim, recorder.as_array())
+            store_series(self.ctx, self.sim, recorder.as_dict())
             self.ctx.session.commit()
         if now - self.last_checkpoint >= self.checkpoint_every:
             self.last_checkpoint = now
@@ -102,9 +102,8 @@ class RunReporter:
         return False
 
 
-def store_series(ctx: JobContext, sim: Simulation, rows: np.ndarray) -> None:
-    series_store.replace_simulation_series(
-        ctx.session, sim.id, {c: rows[:, k] for k, c in enumerate(SERIES_COLUMNS)})
+def store_series(ctx: JobContext, sim: Simulation, columns: dict[str, np.ndarray]) -> None:
+    series_store.replace_simulation_series(ctx.session, sim.id, columns)
 
 
 def register_snapshots(ctx: JobContext, sim: Simulation) -> None:

@@ -23,7 +23,9 @@ from pathlib import Path
 from typing import Any
 
 GEOMETRIES = ("array", "channel")
+PAIR_VISCOSITIES = ("harmonic", "arithmetic")
 INTEGRATORS = ("verlet", "midpoint")
+DRIVES = ("force", "rate")
 
 
 @dataclass
@@ -45,7 +47,11 @@ class SPHConfig:
     rho0: float = 1.0e3
     mu: float = 1.0e-3
     Dc: float = 1.0e-13              # floc diffusivity, m2/s ("1e-7 mm2/s")
-    g: float = 1.0e-2                # body-force acceleration along +x
+    g: float = 1.0e-2                # body-force acceleration along +x (drive "force")
+    drive: str = "force"             # "force": constant g; "rate": constant Darcy velocity
+    U: float | None = None           # target superficial (Darcy) velocity, m/s (drive "rate")
+    Re: float | None = None          # or the target as Re = U D / nu (channel: U H / nu)
+    drive_response_time: float | None = None  # controller time constant t_c (default: drive.py)
     c: float = 0.2                   # artificial sound speed
     Cr: float = 0.3                  # Courant number, dt_acoustic = Cr dx / c
     dt: float | None = None          # override the time step (must not exceed the limits)
@@ -60,6 +66,8 @@ class SPHConfig:
     V_cr: float = 2.0e-4             # critical speed for deposition
     capture_factor: float = 1.0      # capture distance = capture_factor * h (<= 1)
     deposit_viscosity_factor: float = 10.0
+    deposit_pair_viscosity: str = "harmonic"  # fluid-deposit pair: "harmonic" or "arithmetic" mean
+    capture_relax_time: float | None = None  # s over which a new deposit's velocity goes to 0
     deposition: bool = True
     deposition_every: int = 1        # apply the deposition rule every this many steps
     reentrainment: bool = False
@@ -109,8 +117,24 @@ class SPHConfig:
         return dataclasses.asdict(self)
 
     def validate(self) -> None:
+        if self.drive not in DRIVES:
+            raise ValueError(f"drive must be one of {DRIVES}, got {self.drive!r}")
+        if self.drive == "rate":
+            if (self.U is None) == (self.Re is None):
+                raise ValueError("drive 'rate' needs exactly one of U (m/s) and Re")
+            given = "U" if self.U is not None else "Re"
+            value = getattr(self, given)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"{given} must be a finite number > 0, got {value!r}")
+        if self.drive_response_time is not None and not self.drive_response_time > 0:
+            raise ValueError("drive_response_time must be > 0")
+        if self.capture_relax_time is not None and self.capture_relax_time < 0:
+            raise ValueError("capture_relax_time must be >= 0")
         if self.geometry not in GEOMETRIES:
             raise ValueError(f"geometry must be one of {GEOMETRIES}, got {self.geometry!r}")
+        if self.deposit_pair_viscosity not in PAIR_VISCOSITIES:
+            raise ValueError(f"deposit_pair_viscosity must be one of {PAIR_VISCOSITIES}, "
+                             f"got {self.deposit_pair_viscosity!r}")
         if self.integrator not in INTEGRATORS:
             raise ValueError(f"integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
         positive = ["dx", "h_factor", "rho0", "mu", "c", "Cr", "C_in", "wall_depth_factor"]
@@ -172,15 +196,46 @@ class SPHConfig:
     def nu(self) -> float:
         return self.mu / self.rho0
 
+    @property
+    def flow_length(self) -> float:
+        """Length of the Reynolds and Peclet numbers: D (array) or the channel gap."""
+        return self.D if self.geometry == "array" else self.channel_width
+
+    @property
+    def target_velocity(self) -> float | None:
+        """The constant-rate drive's target superficial velocity (None for constant force)."""
+        if self.drive != "rate":
+            return None
+        return self.U if self.U is not None else self.Re * self.nu / self.flow_length
+
+    @property
+    def deposit_pair_viscosity_ratio(self) -> float:
+        """Viscosity of a fluid-deposit pair over mu.
+
+        ``harmonic`` (default): ``2 k / (1 + k)``, the mean that keeps the shear stress
+        continuous across a fluid/deposit interface (Cleary 1998; Morris 1997 for
+        multi-viscosity SPH); it tends to 2 for a rigid deposit, so an immobile deposit does
+        not set the time step. ``arithmetic``: ``(1 + k) / 2``, the earlier choice, 5.5 at
+        ``k = 10``, which makes the viscous step 5.5 times smaller than the fluid needs.
+        """
+        k = self.deposit_viscosity_factor
+        if self.deposit_pair_viscosity == "arithmetic":
+            return 0.5 * (1.0 + k)
+        return 2.0 * k / (1.0 + k)
+
     def time_step_limits(self) -> dict[str, float]:
         dx, h = self.dx_effective, self.h
-        nu_max = self.nu * (self.deposit_viscosity_factor if self.deposition else 1.0)
-        nu_max = max(nu_max, self.nu)
+        # deposits are immobile: the stiffest viscous coupling a fluid particle feels is the
+        # fluid-deposit pair viscosity, not the deposit's own
+        ratio = self.deposit_pair_viscosity_ratio if self.deposition else 1.0
+        nu_max = self.nu * max(ratio, 1.0)
         limits = {
             "acoustic": self.Cr * dx / self.c,
             "viscous": self.viscous_coefficient * h * h / nu_max,
-            "body_force": 0.25 * math.sqrt(h / abs(self.g)) if self.g != 0 else math.inf,
         }
+        if self.drive == "force":
+            # (constant rate: the controller keeps g below the limit of the step instead)
+            limits["body_force"] = 0.25 * math.sqrt(h / abs(self.g)) if self.g != 0 else math.inf
         if self.Dc > 0:
             limits["diffusion"] = 0.125 * h * h / self.Dc
         return limits
@@ -196,6 +251,16 @@ class SPHConfig:
     @property
     def C_cr(self) -> float:
         return self.C_cr_ratio * self.C_in
+
+    def capture_relax_steps(self, dt: float) -> int:
+        """Steps over which a new deposit's velocity is ramped to zero (default 10 h / c).
+
+        Stopping a captured particle at once launches a pressure wave (an impulse of
+        ``rho c |v|``); ramping its velocity, as the fluid sees it, over several acoustic
+        times ``h / c`` imposes the no-slip condition of the new solid quasi-statically.
+        """
+        t = 10.0 * self.h / self.c if self.capture_relax_time is None else self.capture_relax_time
+        return max(0, math.ceil(t / dt - 1e-9))
 
     @property
     def v_release(self) -> float:
@@ -218,27 +283,44 @@ def gebart_square(D: float, S: float) -> float:
     return a * a * 16 / (9 * math.pi * math.sqrt(2)) * (math.sqrt(math.pi / (4 * c)) - 1) ** 2.5
 
 
-def dimensionless_groups(cfg: SPHConfig, U: float | None = None) -> dict[str, float]:
-    """Re = U D / nu, Pe = U D / Dc, Ma = U / c and V_cr / U, with U the Darcy velocity.
+def estimated_permeability(cfg: SPHConfig) -> float:
+    """A priori K (m2): Gebart for the array, H^2 / 12 for the channel gap."""
+    if cfg.geometry == "array":
+        return gebart_square(cfg.D, cfg.S)
+    return cfg.channel_width ** 2 / 12.0
 
-    Without a measured U the estimate from Gebart's permeability, U = K g / nu, is used.
+
+def dimensionless_groups(cfg: SPHConfig, U: float | None = None) -> dict[str, float]:
+    """The groups the physics depends on (spec "similarity"), with U the Darcy velocity.
+
+    ``Re = U D / nu``, ``Pe = U D / Dc``, ``Ma = U / c``, ``V_cr / U``, ``C_cr / C_in``,
+    capture distance / h, deposit viscosity ratio, ``D / S`` and the resolution ``S / dx``.
+    Without a measured U: the constant-rate target, or the estimate ``U = K g / nu`` with
+    Gebart's permeability (channel: the plane Poiseuille mean).
     """
-    length = cfg.D if cfg.geometry == "array" else cfg.channel_width
+    length = cfg.flow_length
     if U is None:
-        if cfg.geometry == "array":
-            U = gebart_square(cfg.D, cfg.S) * cfg.g / cfg.nu
+        if cfg.target_velocity is not None:
+            U = cfg.target_velocity
         else:
-            H = cfg.channel_width
-            U = cfg.g * H * H / (12 * cfg.nu)
+            U = estimated_permeability(cfg) * cfg.g / cfg.nu
     U = abs(U)
-    return {
+    groups = {
         "U": U,
         "Re": U * length / cfg.nu,
         "Pe": U * length / cfg.Dc if cfg.Dc > 0 else math.inf,
         "Ma": U / cfg.c,
         "V_cr_over_U": cfg.V_cr / U if U > 0 else math.inf,
+        "C_cr_ratio": cfg.C_cr_ratio,
+        "capture_over_h": cfg.capture_factor,
+        "deposit_viscosity_ratio": cfg.deposit_viscosity_factor,
         "cell_Reynolds": cfg.c * cfg.dx_effective / cfg.nu,
     }
+    if cfg.geometry == "array":
+        groups["D_over_S"] = cfg.D / cfg.S
+        groups["S_over_dx"] = cfg.S / cfg.dx_effective
+        groups["time_scale_s"] = cfg.S / U if U > 0 else math.inf
+    return groups
 
 
 def warnings_for(groups: dict[str, float], max_density_error: float | None = None,

@@ -58,6 +58,28 @@ def release_candidates(kind, fluid_share, vbx, vby, exposure, V_release, changed
                    and step - changed_at[i] >= min_age_steps)
 
 
+@njit(cache=True, parallel=True)
+def relax_new_deposits(kind, vx, vy, changed_at, step, relax_steps):
+    """Ramp each new deposit's velocity linearly to zero over ``relax_steps`` after capture.
+
+    ``v(age) = v_capture (1 - age / N)``: one step scales by ``(N - age) / (N - age + 1)``.
+    The deposit's position is fixed from capture; only the velocity the fluid sees (its
+    no-slip value) goes to rest gradually, so a capture does not launch a pressure wave.
+    """
+    n = kind.size
+    for i in prange(n):
+        if kind[i] != KIND_DEPOSIT:
+            continue
+        age = step - changed_at[i]
+        if age >= relax_steps:
+            vx[i] = 0.0
+            vy[i] = 0.0
+        elif age > 0:
+            f = (relax_steps - age) / (relax_steps - age + 1.0)
+            vx[i] *= f
+            vy[i] *= f
+
+
 def deposition_rule_mask(kind: np.ndarray, vx: np.ndarray, vy: np.ndarray, C: np.ndarray,
                          dmin: np.ndarray, C_cr: float, V_cr: float, capture: float,
                          changed_at: np.ndarray | None = None, step: int = 0,

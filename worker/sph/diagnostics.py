@@ -3,7 +3,14 @@
 Darcy velocity (12) is taken as the superficial velocity ``u = sum_i v_i w_i / A`` over the
 pore particles (fluid and deposits, the latter at rest), ``A`` the domain area; this is the
 paper's ``phi sum v w / sum w`` with ``phi`` the discrete pore fraction ``sum w / A``, so the
-lattice's porosity error does not enter ``K`` twice. Permeability (13): ``K = u_x mu / (rho0 g)``.
+lattice's porosity error does not enter ``K`` twice. Permeability (13): ``K = u_x mu / (rho0 g)``
+with ``g`` the body force applied in the sampled step (constant-rate runs adjust it).
+
+Columns: the fixed :data:`SERIES_COLUMNS`, then ``g`` (applied body force), ``tracking_error``
+(``u / U - 1`` for constant-rate runs, NaN otherwise), ``t_dimensionless`` (``t U / S``, ``U``
+the target or, for constant-force runs, the Darcy velocity at injection start), and one
+``deposits_cell_k`` per grain along the flow (deposits with ``k S <= x < (k + 1) S``) so the
+cell-by-cell onset of the paper's Figure 5 can be read off.
 """
 
 from __future__ import annotations
@@ -17,6 +24,12 @@ from worker.sph.kernel import KIND_DEPOSIT, KIND_FLUID
 
 SERIES_COLUMNS = ("t", "K", "K_ratio", "deposits", "mean_speed", "max_density_error", "mach",
                   "fluid_mass")
+DRIVE_COLUMNS = ("g", "tracking_error", "t_dimensionless")
+
+
+def series_columns(n_cells: int) -> tuple[str, ...]:
+    """All columns of a run's series: fixed, drive, and one deposit count per cell."""
+    return SERIES_COLUMNS + DRIVE_COLUMNS + tuple(f"deposits_cell_{k}" for k in range(n_cells))
 
 
 @njit(cache=True)
@@ -45,30 +58,81 @@ def _moments(vx, vy, rho, mass, kind, rho0):
     return sx, sp, math.sqrt(smax), derr, nf, nd, mass_pore
 
 
-class SeriesRecorder:
-    """Samples (t, K, K/K_init, deposits, mean speed, max |rho/rho0 - 1|, Mach, pore mass)."""
+@njit(cache=True)
+def superficial_velocity(vx, rho, mass, kind, area):
+    """``u = sum_fluid v_x m / rho / A``: the Darcy velocity (12) the drive controls."""
+    sx = 0.0
+    for i in range(vx.size):
+        if kind[i] == KIND_FLUID:
+            sx += vx[i] * mass[i] / rho[i]
+    return sx / area
 
-    def __init__(self, mu: float, rho0: float, g: float, c: float, area: float) -> None:
-        self.mu, self.rho0, self.g, self.c, self.area = mu, rho0, g, c, area
+
+@njit(cache=True)
+def _deposits_per_cell(x, kind, cell_length, counts):
+    counts[:] = 0.0
+    n_cells = counts.size
+    for i in range(x.size):
+        if kind[i] == KIND_DEPOSIT:
+            k = min(int(x[i] / cell_length), n_cells - 1)
+            counts[k] += 1.0
+
+
+class SeriesRecorder:
+    """Samples the columns of :func:`series_columns` (see the module docstring)."""
+
+    def __init__(self, mu: float, rho0: float, c: float, area: float, *,
+                 cell_length: float, n_cells: int, U_target: float | None = None) -> None:
+        self.mu, self.rho0, self.c, self.area = mu, rho0, c, area
+        self.cell_length, self.n_cells = cell_length, n_cells
+        self.columns = series_columns(n_cells)
         self.rows: list[tuple[float, ...]] = []
         self.K_init: float | None = None
+        self.U_init: float | None = None
+        self.U_target = U_target
+        self._counts = np.zeros(n_cells)
 
-    def permeability(self, state) -> float:
-        sx, *_ = _moments(state.vx, state.vy, state.rho, state.mass, state.kind, self.rho0)
-        return sx / self.area * self.mu / (self.rho0 * self.g) if self.g != 0 else 0.0
+    @property
+    def U_ref(self) -> float | None:
+        """Velocity of the dimensionless time: the target, else the Darcy velocity at K_init."""
+        return self.U_target if self.U_target is not None else self.U_init
 
-    def sample(self, t: float, state) -> tuple[float, ...]:
+    def permeability(self, state, g: float) -> float:
+        u = superficial_velocity(state.vx, state.rho, state.mass, state.kind, self.area)
+        return u * self.mu / (self.rho0 * g) if g != 0 else 0.0
+
+    def set_k_init(self, state, g: float) -> None:
+        k = self.permeability(state, g)
+        if k != 0.0:
+            self.K_init = k
+            self.U_init = superficial_velocity(state.vx, state.rho, state.mass, state.kind,
+                                               self.area)
+
+    def sample(self, t: float, state, g: float, tracking_error: float) -> tuple[float, ...]:
         sx, sp, smax, derr, nf, nd, mp = _moments(state.vx, state.vy, state.rho, state.mass,
                                                    state.kind, self.rho0)
-        K = sx / self.area * self.mu / (self.rho0 * self.g) if self.g != 0 else 0.0
+        K = sx / self.area * self.mu / (self.rho0 * g) if g != 0 else 0.0
         ratio = K / self.K_init if self.K_init else float("nan")
-        row = (t, K, ratio, float(nd), sp / max(nf, 1), derr, smax / self.c, mp)
+        u_ref = self.U_ref
+        t_star = t * u_ref / self.cell_length if u_ref else float("nan")
+        _deposits_per_cell(state.x, state.kind, self.cell_length, self._counts)
+        row = (t, K, ratio, float(nd), sp / max(nf, 1), derr, smax / self.c, mp,
+               g, tracking_error, t_star, *self._counts.tolist())
         self.rows.append(row)
         return row
 
     def as_array(self) -> np.ndarray:
-        return np.array(self.rows, dtype=float).reshape(-1, len(SERIES_COLUMNS))
+        return np.array(self.rows, dtype=float).reshape(-1, len(self.columns))
 
-    def load(self, arr: np.ndarray, K_init: float | None) -> None:
-        self.rows = [tuple(float(v) for v in r) for r in np.asarray(arr).reshape(-1, len(SERIES_COLUMNS))]
+    def as_dict(self) -> dict[str, np.ndarray]:
+        arr = self.as_array()
+        return {c: arr[:, k] for k, c in enumerate(self.columns)}
+
+    def load(self, arr: np.ndarray, K_init: float | None, U_init: float | None) -> None:
+        width = len(self.columns)
+        arr = np.asarray(arr, dtype=float)
+        if arr.ndim == 2 and 0 < arr.shape[1] < width:   # a checkpoint from before a column
+            arr = np.hstack([arr, np.full((arr.shape[0], width - arr.shape[1]), np.nan)])
+        self.rows = [tuple(float(v) for v in r) for r in arr.reshape(-1, width)]
         self.K_init = K_init
+        self.U_init = U_init

@@ -42,8 +42,10 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
-from worker.sph.config import SPHConfig
-from worker.sph.deposition import deposition_candidates, release_candidates
+from worker.sph.config import SPHConfig, estimated_permeability
+from worker.sph.deposition import deposition_candidates, relax_new_deposits, release_candidates
+from worker.sph.diagnostics import superficial_velocity
+from worker.sph.drive import ConstantForce, ConstantRate
 from worker.sph.geometry import Geometry, signed_distance, surface_normal
 from worker.sph.kernel import KIND_DEPOSIT, KIND_FLUID
 from worker.sph.neighbours import NeighbourList, min_image
@@ -136,8 +138,8 @@ def _predict(x, y, vx, vy, rho, C, kind, ax, ay, drho, dC, hdt, Lx, Ly,
         else:
             xh[i] = x[i]
             yh[i] = y[i]
-            vxh[i] = 0.0
-            vyh[i] = 0.0
+            vxh[i] = vx[i]     # zero but for a deposit still ramping to rest
+            vyh[i] = vy[i]
             rhoh[i] = rho[i]
             Ch[i] = C[i]
 
@@ -287,12 +289,28 @@ def _max_fluid_speed(vx, vy, kind):
     return math.sqrt(m)
 
 
+def make_drive(cfg: SPHConfig, geom: Geometry, dt: float) -> ConstantForce | ConstantRate:
+    """The drive of :mod:`drive` for this configuration and time step."""
+    if cfg.drive == "force":
+        return ConstantForce(cfg.g)
+    U = cfg.target_velocity
+    K_est = estimated_permeability(cfg)
+    phi = geom.porosity_discrete
+    t_relax = K_est / (cfg.nu * phi)
+    t_c = cfg.drive_response_time
+    if t_c is None:
+        t_c = max(5.0 * t_relax, 2.0 * max(geom.Lx, geom.Ly) / cfg.c, 50.0 * dt)
+    g_max = geom.h * (0.25 / dt) ** 2
+    return ConstantRate(U, cfg.nu * U / K_est, t_c, g_max)
+
+
 class Solver:
     """Holds the state, scratch arrays and neighbour list; :meth:`step` advances by ``dt``."""
 
     def __init__(self, cfg: SPHConfig, geom: Geometry, state: State) -> None:
         self.cfg, self.geom, self.state = cfg, geom, state
         self.dt = cfg.time_step()
+        self.drive = make_drive(cfg, geom, self.dt)
         self.h = geom.h
         self.Lx, self.Ly = geom.Lx, geom.Ly
         self.c2 = cfg.c * cfg.c
@@ -320,6 +338,7 @@ class Solver:
             self.ax, self.ay = state.ax, state.ay     # the fluid pass writes into the state
         else:
             state.ax = state.ay = None
+        self.relax_steps = cfg.capture_relax_steps(self.dt)
         self.n_spinup_steps = math.ceil(cfg.spinup_time / self.dt - 1e-9)
         self.n_steps = self.n_spinup_steps + math.ceil(cfg.t_end / self.dt - 1e-9)
         self.deposits_made = 0
@@ -338,6 +357,10 @@ class Solver:
         """Time since injection started (negative during the spin-up)."""
         return (self.state.step - self.n_spinup_steps) * self.dt
 
+    def superficial_velocity(self) -> float:
+        s = self.state
+        return superficial_velocity(s.vx, s.rho, s.mass, s.kind, self.Lx * self.Ly)
+
     @property
     def injecting(self) -> bool:
         return self.cfg.inject and self.state.step >= self.n_spinup_steps
@@ -350,7 +373,7 @@ class Solver:
         _prepare(x, y, rho, s.kind, s.mass, s.P, cfg.rho0, self.c2, g.gtype, g.gparams,
                  self.vol, self.sd)
         wall_prepare(x, y, vx, vy, self.vol, s.kind, self.sd, ptr, idx, self.Lx, self.Ly,
-                     self.h, g.dx, cfg.wall_extrapolation_cap, cfg.rho0, cfg.g, 0.0,
+                     self.h, g.dx, cfg.wall_extrapolation_cap, cfg.rho0, self.drive.g, 0.0,
                      s.nsx, s.nsy, self.vwx, self.vwy, self.base, self.den,
                      self.fluid_share, self.vbx, self.vby)
 
@@ -369,7 +392,7 @@ class Solver:
         cfg, s = self.cfg, self.state
         fluid_rates(x, y, vx, vy, rho, C, s.P, self.vol, s.kind, self.vwx, self.vwy,
                     self.nlist.ptr, self.nlist.idx, self.Lx, self.Ly, self.h, cfg.c, cfg.mu,
-                    cfg.deposit_viscosity_factor, cfg.Dc, cfg.g, 0.0, cfg.delta,
+                    cfg.deposit_pair_viscosity_ratio, cfg.Dc, self.drive.g, 0.0, cfg.delta,
                     self.ax, self.ay, drho, self.dC, self.dmin, self.grads)
 
     def rates(self, x, y, vx, vy, rho, C) -> None:
@@ -389,7 +412,7 @@ class Solver:
         cfg, s = self.cfg, self.state
         dt = self.dt
         _kick_drift(s.x, s.y, s.vx, s.vy, s.C, s.kind, s.ax, s.ay, 0.5 * dt, dt, self.Lx,
-                    self.Ly, cfg.g, self.injecting, cfg.C_in)
+                    self.Ly, self.drive.g, self.injecting, cfg.C_in)
         self.nlist.update(s.x, s.y)
         self._wall_pass(s.x, s.y, s.vx, s.vy, s.rho)
         continuity_rates(s.x, s.y, self.vwx, self.vwy, s.rho, self.vol, s.kind,
@@ -412,7 +435,7 @@ class Solver:
         self.nlist.update(self.xh, self.yh)
         self.rates(self.xh, self.yh, self.vxh, self.vyh, self.rhoh, self.Ch)
         _correct(s.x, s.y, s.vx, s.vy, s.rho, s.C, s.P, s.kind, self.vxh, self.vyh,
-                 self.ax, self.ay, self.drho, self.dC, dt, self.Lx, self.Ly, cfg.g,
+                 self.ax, self.ay, self.drho, self.dC, dt, self.Lx, self.Ly, self.drive.g,
                  inject, cfg.C_in, cfg.rho0, self.c2)
 
     def _finish_step(self) -> None:
@@ -428,6 +451,9 @@ class Solver:
             _volume_correction(s.rho, s.P, s.kind, s.mass, cfg.rho0, self.c2)
         self.nlist.update(s.x, s.y)
         s.step += 1
+        self.drive.update(self.superficial_velocity(), dt)
+        if self.relax_steps and self.deposits_made:
+            relax_new_deposits(s.kind, s.vx, s.vy, s.changed_at, s.step, self.relax_steps)
         if cfg.deposition and inject and s.step % cfg.deposition_every == 0:
             self._deposit()
         if cfg.sort_every and s.step % cfg.sort_every == 0:
@@ -470,8 +496,9 @@ class Solver:
         if new.size:
             s.kind[new] = KIND_DEPOSIT
             s.changed_at[new] = s.step
-            s.vx[new] = 0.0
-            s.vy[new] = 0.0
+            if not self.relax_steps:   # else the velocity ramps to zero (relax_new_deposits)
+                s.vx[new] = 0.0
+                s.vy[new] = 0.0
             fluid_normals(s.x, s.y, self.vol, s.kind, ptr, idx, self.Lx, self.Ly, self.h,
                           s.nsx, s.nsy, self.flag)
             self.deposits_made += int(new.size)

@@ -21,8 +21,10 @@ Boundary values seen by a fluid particle:
 * wall neighbours carry the extrapolated (antisymmetric) velocity of :mod:`walls`, so the
   no-slip condition sits on the grain surface; their pressure comes from the Neumann
   condition (9); their concentration is the fluid particle's own (no flux into the solid);
-* deposit neighbours carry zero velocity and a pair viscosity ``(1 + k) mu / 2`` (``k`` the
-  deposit viscosity factor), and no flux of ``C``.
+* deposit neighbours carry their velocity (zero once at rest) and a pair viscosity
+  ``mu_pair mu`` (``SPHConfig.deposit_pair_viscosity_ratio``: by default the harmonic mean
+  ``2 k / (1 + k)`` of fluid and deposit, ``k`` the deposit viscosity factor), and no flux
+  of ``C``.
 
 The numerical filter is the delta-SPH density diffusion of Molteni and Colagrossi (2009),
 ``delta h c sum_j 2 (rho_j - rho_i) (r_ji . grad W) / r^2 w_j`` over fluid neighbours only.
@@ -56,7 +58,7 @@ def _solve3(a11, a12, a13, a21, a22, a23, a31, a32, a33, b1, b2, b3):
 
 @njit(cache=True, parallel=True, fastmath=FAST)
 def fluid_rates(x, y, vx, vy, rho, C, P, vol, kind, vwx, vwy, ptr, idx,
-                Lx, Ly, h, c, mu, k_dep, Dc, gx, gy, delta,
+                Lx, Ly, h, c, mu, mu_pair, Dc, gx, gy, delta,
                 ax, ay, drho, dC, dmin, grads):
     """Write ``dv/dt``, ``drho/dt``, ``dC/dt`` of every fluid particle (zero for solids).
 
@@ -67,7 +69,7 @@ def fluid_rates(x, y, vx, vy, rho, C, P, vol, kind, vwx, vwy, ptr, idx,
     """
     n = x.size
     h2 = h * h
-    mu_dep_rel = 0.5 * (1.0 + k_dep)
+    mu_dep_rel = mu_pair     # viscosity of a fluid-deposit pair over mu
     for i in prange(n):
         if kind[i] != KIND_FLUID:
             ax[i] = 0.0
@@ -147,8 +149,8 @@ def fluid_rates(x, y, vx, vy, rho, C, P, vol, kind, vwx, vwy, ptr, idx,
                 Cj = Ci
                 dm2 = min(dm2, r2)
             else:
-                uxj = 0.0
-                uyj = 0.0
+                uxj = vwx[j]   # deposit: at rest, or ramping to rest after capture
+                uyj = vwy[j]
                 Cj = Ci
                 dm2 = min(dm2, r2)
             gs1 += s * rx

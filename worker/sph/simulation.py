@@ -25,7 +25,7 @@ import numpy as np
 
 from worker.sph.checkpoint import load_checkpoint, physics_mismatch, save_checkpoint
 from worker.sph.config import SPHConfig, dimensionless_groups, gebart_square, warnings_for
-from worker.sph.diagnostics import SERIES_COLUMNS, SeriesRecorder
+from worker.sph.diagnostics import SeriesRecorder
 from worker.sph.geometry import build_geometry
 from worker.sph.integrator import Solver, State
 from worker.sph.kernel import KIND_DEPOSIT, KIND_FLUID
@@ -66,6 +66,76 @@ def json_safe(obj: Any) -> Any:
     return obj
 
 
+def cell_onsets(series: dict[str, np.ndarray], n_cells: int,
+                fraction: float = 0.1) -> list[float | None]:
+    """Per cell, the first injection time at which its deposit count reaches ``fraction`` of
+    the cell's largest count (None: no deposits); a stray early capture does not count."""
+    out: list[float | None] = []
+    t = series["t"]
+    for k in range(n_cells):
+        d = series.get(f"deposits_cell_{k}")
+        if d is None or not d.size or d.max() <= 0:
+            out.append(None)
+            continue
+        hit = np.flatnonzero(d >= max(1.0, fraction * d.max()))
+        out.append(float(t[hit[0]]))
+    return out
+
+
+def run_summary(cfg: SPHConfig, geom, solver: Solver, recorder: SeriesRecorder,
+                series: dict[str, np.ndarray]) -> dict[str, Any]:
+    """The run's numbers: groups, drive, extremes of density and Mach, deposits per cell."""
+    state = solver.state
+    fluid = state.kind == KIND_FLUID
+    U = solver.superficial_velocity()
+    groups_est = dimensionless_groups(cfg)
+    groups = dimensionless_groups(cfg, U if U != 0 else None)
+    has = series["t"].size > 0
+    after = series["t"] >= 0 if has else np.zeros(0, bool)
+    max_derr = float(np.nanmax(series["max_density_error"])) if has else 0.0
+    max_mach = float(np.nanmax(series["mach"])) if has else 0.0
+    err = series["tracking_error"][after] if has else np.zeros(0)
+    n_cells = recorder.n_cells
+    onsets = cell_onsets(series, n_cells) if has else [None] * n_cells
+    known = [t for t in onsets if t is not None]
+    U_ref = recorder.U_ref
+    return {
+        "config": cfg.to_dict(),
+        "geometry": geom.summary(),
+        "dt": solver.dt,
+        "dt_limits": cfg.time_step_limits(),
+        "steps": state.step,
+        "n_steps": solver.n_steps,
+        "spinup_steps": solver.n_spinup_steps,
+        "dimensionless_groups_estimated": groups_est,
+        "dimensionless_groups": groups,
+        "warnings": warnings_for(groups, max_derr, max_mach),
+        "max_density_error": max_derr,
+        "max_mach": max_mach,
+        "drive": {
+            "kind": solver.drive.kind,
+            "U_target": solver.drive.target,
+            "g_final": solver.drive.g,
+            "max_abs_tracking_error": float(np.nanmax(np.abs(err))) if err.size and
+            np.isfinite(err).any() else None,
+        },
+        "time_scale_s": recorder.cell_length / U_ref if U_ref else None,
+        "U_ref": U_ref,
+        "K_init": recorder.K_init,
+        "K_final": float(series["K"][-1]) if has else None,
+        "K_gebart": gebart_square(cfg.D, cfg.S) if cfg.geometry == "array" else None,
+        "deposits": int((state.kind == KIND_DEPOSIT).sum()),
+        "deposits_made": solver.deposits_made,
+        "deposits_released": solver.deposits_released,
+        "deposits_per_cell": [int(series[f"deposits_cell_{k}"][-1]) if has else 0
+                              for k in range(n_cells)],
+        "cell_onset_times": onsets,
+        "cell_onset_delay": float(np.mean(np.diff(known))) if len(known) > 1 else None,
+        "n_fluid": int(fluid.sum()),
+        "neighbour_builds": solver.nlist.builds,
+    }
+
+
 def run(config: SPHConfig | dict | str | Path, out_dir: str | Path | None = None, *,
         restart_from: str | Path | None = None,
         progress: ProgressCallback | None = None,
@@ -91,9 +161,13 @@ def run(config: SPHConfig | dict | str | Path, out_dir: str | Path | None = None
     numba.set_num_threads(max(1, min(cfg.threads, numba.config.NUMBA_NUM_THREADS)))
 
     geom = build_geometry(cfg)
-    recorder = SeriesRecorder(cfg.mu, cfg.rho0, cfg.g, cfg.c, geom.Lx * geom.Ly)
+    n_cells = cfg.nx if cfg.geometry == "array" else 1
+    recorder = SeriesRecorder(cfg.mu, cfg.rho0, cfg.c, geom.Lx * geom.Ly,
+                              cell_length=cfg.S if cfg.geometry == "array" else geom.Lx,
+                              n_cells=n_cells, U_target=cfg.target_velocity)
     next_snap = 0
     counters = (0, 0)
+    drive_state = None
     if restart_from is not None:
         state, extra, saved_cfg = load_checkpoint(Path(restart_from))
         bad = physics_mismatch(saved_cfg, cfg.to_dict())
@@ -102,30 +176,41 @@ def run(config: SPHConfig | dict | str | Path, out_dir: str | Path | None = None
         if state.x.size != geom.n_total:
             raise ValueError("checkpoint particle count does not match the geometry")
         k_init = float(extra["K_init"])
-        recorder.load(extra["series"], None if math.isnan(k_init) else k_init)
+        u_init = float(extra.get("U_init", np.nan))
+        recorder.load(extra["series"], None if math.isnan(k_init) else k_init,
+                      None if math.isnan(u_init) else u_init)
         next_snap = int(extra["next_snapshot"])
         counters = tuple(int(v) for v in extra["counters"])
+        drive_state = extra.get("drive")
     else:
         state = State.initial(cfg, geom)
     solver = Solver(cfg, geom, state)
     solver.deposits_made, solver.deposits_released = counters
+    if drive_state is not None:
+        solver.drive.load(drive_state)
     snap_times = sorted(float(t) for t in cfg.snapshot_times)
     checkpoints: list[Path] = []
     snapshots: list[Path] = []
 
-    def k_init_value() -> float:
-        return recorder.K_init if recorder.K_init is not None else float("nan")
+    def nan_if_none(v: float | None) -> float:
+        return v if v is not None else float("nan")
 
     def checkpoint() -> None:
         if out is None or (checkpoints and checkpoints[-1].stem == f"ckpt_{state.step:09d}"):
             return
         path = out / "checkpoints" / f"ckpt_{state.step:09d}.npz"
         save_checkpoint(path, state, {
-            "series": recorder.as_array(), "K_init": k_init_value(),
+            "series": recorder.as_array(), "K_init": nan_if_none(recorder.K_init),
+            "U_init": nan_if_none(recorder.U_init),
             "next_snapshot": next_snap,
-            "counters": np.array([solver.deposits_made, solver.deposits_released])},
+            "counters": np.array([solver.deposits_made, solver.deposits_released]),
+            "drive": solver.drive.state_array()},
             cfg.to_dict())
         checkpoints.append(path)
+
+    def dimensionless(t: float) -> float:
+        u_ref = recorder.U_ref
+        return t * u_ref / recorder.cell_length if u_ref else float("nan")
 
     def maybe_snapshots() -> None:
         nonlocal next_snap
@@ -133,18 +218,23 @@ def run(config: SPHConfig | dict | str | Path, out_dir: str | Path | None = None
                 solver.injection_time >= snap_times[next_snap] - 1e-12 * max(1.0, solver.dt):
             if out is not None:
                 p = out / "snapshots" / f"snap_{next_snap:04d}.npz"
-                write_snapshot(p, solver.injection_time, state, cfg.C_in, geom.Lx, geom.Ly)
+                write_snapshot(p, solver.injection_time, state, cfg.C_in, geom.Lx, geom.Ly,
+                               t_dimensionless=dimensionless(solver.injection_time))
                 snapshots.append(p)
             next_snap += 1
 
     def maybe_k_init() -> None:
         if recorder.K_init is None and state.step >= solver.n_spinup_steps:
-            k = recorder.permeability(state)
-            recorder.K_init = k if k != 0.0 else None
+            recorder.set_k_init(state, solver.drive.g)
+
+    def sample() -> None:
+        maybe_k_init()
+        u = solver.superficial_velocity()
+        recorder.sample(solver.injection_time, state, solver.drive.g,
+                        solver.drive.tracking_error(u))
 
     if restart_from is None:
-        maybe_k_init()
-        recorder.sample(solver.injection_time, state)
+        sample()
         maybe_snapshots()
 
     status = "finished"
@@ -159,8 +249,7 @@ def run(config: SPHConfig | dict | str | Path, out_dir: str | Path | None = None
             maybe_k_init()
             solver.step()
             if state.step % cfg.series_every == 0 or state.step == solver.n_steps:
-                maybe_k_init()
-                recorder.sample(solver.injection_time, state)
+                sample()
             maybe_snapshots()
             if cfg.checkpoint_every and state.step % cfg.checkpoint_every == 0:
                 checkpoint()
@@ -179,39 +268,16 @@ def run(config: SPHConfig | dict | str | Path, out_dir: str | Path | None = None
     wall = time.perf_counter() - t_wall
 
     series_arr = recorder.as_array()
-    series = {c: series_arr[:, k] for k, c in enumerate(SERIES_COLUMNS)}
-    fluid = state.kind == KIND_FLUID
-    U = recorder.permeability(state) * cfg.rho0 * cfg.g / cfg.mu
-    groups_est = dimensionless_groups(cfg)
-    groups = dimensionless_groups(cfg, U if U != 0 else None)
-    max_derr = float(np.nanmax(series["max_density_error"])) if series_arr.size else 0.0
-    max_mach = float(np.nanmax(series["mach"])) if series_arr.size else 0.0
-    summary = {
+    series = recorder.as_dict()
+    summary = run_summary(cfg, geom, solver, recorder, series)
+    summary.update({
         "status": status,
-        "config": cfg.to_dict(),
-        "geometry": geom.summary(),
-        "dt": solver.dt,
-        "dt_limits": cfg.time_step_limits(),
-        "steps": state.step,
-        "n_steps": solver.n_steps,
-        "spinup_steps": solver.n_spinup_steps,
-        "dimensionless_groups_estimated": groups_est,
-        "dimensionless_groups": groups,
-        "warnings": warnings_for(groups, max_derr, max_mach),
-        "K_init": recorder.K_init,
-        "K_final": float(series["K"][-1]) if series_arr.size else None,
-        "K_gebart": gebart_square(cfg.D, cfg.S) if cfg.geometry == "array" else None,
-        "deposits": int((state.kind == KIND_DEPOSIT).sum()),
-        "deposits_made": solver.deposits_made,
-        "deposits_released": solver.deposits_released,
-        "n_fluid": int(fluid.sum()),
         "wall_time_s": wall,
         "particle_steps_per_second": steps_done * n / wall if wall > 0 else None,
-        "neighbour_builds": solver.nlist.builds,
-    }
+    })
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
-        write_series(out, series_arr)
+        write_series(out, series_arr, recorder.columns)
         (out / "summary.json").write_text(json.dumps(json_safe(summary), indent=2))
     return RunResult(status=status, series=series, summary=summary, state=state, out_dir=out,
                      checkpoints=checkpoints, snapshots=snapshots)

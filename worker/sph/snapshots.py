@@ -15,7 +15,9 @@ Series ``series.csv`` (header line, then one row per sample) and ``series.npz`` 
 ``series``, columns as ``columns``): t (injection time, negative during spin-up), K (m2),
 K_ratio = K / K_init (K_init: K when injection starts; NaN before), deposits (count),
 mean_speed (m/s, fluid), max_density_error (max |rho/rho0 - 1|), mach (max speed / c),
-fluid_mass (kg per m of depth, fluid plus deposits).
+fluid_mass (kg per m of depth, fluid plus deposits), then the drive columns and per-cell
+deposit counts of :func:`worker.sph.diagnostics.series_columns`. Snapshots also carry
+``t_dimensionless`` (``t U / S``).
 """
 
 from __future__ import annotations
@@ -27,18 +29,20 @@ import numpy as np
 from worker.sph.diagnostics import SERIES_COLUMNS
 
 
-def write_snapshot(path: Path, t: float, state, C_in: float, Lx: float, Ly: float) -> None:
+def write_snapshot(path: Path, t: float, state, C_in: float, Lx: float, Ly: float, *,
+                   t_dimensionless: float = float("nan")) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     speed = np.hypot(state.vx, state.vy)
-    np.savez_compressed(path, t=t, x=state.x, y=state.y, kind=state.kind, vx=state.vx,
+    np.savez_compressed(path, t=t, t_dimensionless=t_dimensionless, x=state.x, y=state.y, kind=state.kind, vx=state.vx,
                         vy=state.vy, speed=speed, c_ratio=state.C / C_in, pressure=state.P,
                         Lx=Lx, Ly=Ly)
 
 
-def write_series(out_dir: Path, series: np.ndarray) -> None:
+def write_series(out_dir: Path, series: np.ndarray,
+                 columns: tuple[str, ...] = SERIES_COLUMNS) -> None:
     out_dir.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(out_dir / "series.npz", series=series, columns=np.array(SERIES_COLUMNS))
-    np.savetxt(out_dir / "series.csv", series, delimiter=",", header=",".join(SERIES_COLUMNS),
+    np.savez_compressed(out_dir / "series.npz", series=series, columns=np.array(columns))
+    np.savetxt(out_dir / "series.csv", series, delimiter=",", header=",".join(columns),
                comments="", fmt="%.10g")
 
 

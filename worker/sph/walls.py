@@ -10,7 +10,9 @@ extrapolation of the nearby fluid velocity,
 so that a velocity varying linearly with distance from the surface vanishes *on* the surface
 (the Morris 1997 / Adami 2012 idea; with ``v_w = 0`` the no-slip condition would sit half a
 spacing inside the grain and a 20-particle channel would run ~10 % fast). Deposit particles
-have no analytic surface and carry ``v = 0``.
+have no analytic surface and carry their own velocity: zero, except for a new deposit whose
+velocity is ramped to zero over ``capture_relax_time`` after capture (see
+:func:`~worker.sph.deposition.relax_new_deposits`).
 
 Normal. ``n_i = sum_f w_f grad W_if / |...|`` over fluid neighbours, as (10); where a solid
 particle sees too little fluid for that sum to be meaningful (``|sum| h < 0.05``) the stored
@@ -108,8 +110,9 @@ def wall_prepare(x, y, vx, vy, vol, kind, sd, ptr, idx, Lx, Ly, h, dx, cap, rho0
             vwx[i] = -ratio * svx / sw
             vwy[i] = -ratio * svy / sw
         else:
-            vwx[i] = 0.0
-            vwy[i] = 0.0
+            # deposits: their own velocity, zero once a new deposit has come to rest
+            vwx[i] = vx[i]
+            vwy[i] = vy[i]
         # constant part of the Neumann extrapolation: the normal (g . n) correction
         gn = gx * nx_ + gy * ny_
         acc = 0.0

@@ -44,7 +44,10 @@ def test_time_step_is_the_minimum_of_the_limits():
     cfg = SPHConfig()
     lim = cfg.time_step_limits()
     assert lim["acoustic"] == pytest.approx(0.3 * cfg.dx_effective / 0.2)
-    assert lim["viscous"] == pytest.approx(0.04 * cfg.h ** 2 / (10 * 1e-6))   # deposit viscosity
+    # the stiffest coupling is the fluid-deposit pair viscosity: harmonic 2 k / (1 + k) mu
+    assert lim["viscous"] == pytest.approx(0.04 * cfg.h ** 2 / (20 / 11 * 1e-6))
+    arith = SPHConfig(deposit_pair_viscosity="arithmetic").time_step_limits()
+    assert arith["viscous"] == pytest.approx(0.04 * cfg.h ** 2 / (5.5 * 1e-6))
     assert cfg.time_step() == min(lim.values())
     assert SPHConfig(deposition=False).time_step() == pytest.approx(0.04 * cfg.h ** 2 / 1e-6)
     assert SPHConfig(deposition=False, dx=2e-5).time_step() == pytest.approx(0.3 * 2.5e-4 / 12 / 0.2)

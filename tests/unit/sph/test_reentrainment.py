@@ -62,7 +62,7 @@ def test_hysteresis_stops_flicker_and_high_shear_still_releases():
     n1 = (s1.state.kind == KIND_DEPOSIT).sum()
     assert n1 > 0.5 * n0
     # five times the forcing: the shear erodes most of the (old enough) deposit
-    s1.cfg.g *= 5.0
+    s1.drive.g *= 5.0   # the constant-force drive holds the applied g
     r = s1.deposits_released
     for _ in range(1500):
         s1.step()

@@ -63,7 +63,8 @@ def test_outputs_written(tiny_run):
     assert summary["status"] == "finished"
     assert {"Re", "Pe", "Ma", "V_cr_over_U"} <= set(summary["dimensionless_groups"])
     header = (out / "series.csv").read_text().splitlines()[0]
-    assert header == "t,K,K_ratio,deposits,mean_speed,max_density_error,mach,fluid_mass"
+    assert header == ("t,K,K_ratio,deposits,mean_speed,max_density_error,mach,fluid_mass,"
+                      "g,tracking_error,t_dimensionless,deposits_cell_0")
     snaps = sorted((out / "snapshots").glob("snap_*.npz"))
     assert len(snaps) == 2
     with np.load(snaps[1]) as z:

@@ -1,0 +1,194 @@
+"""Runs specified by their dimensionless groups (spec "Driving: constant flow rate, and similarity").
+
+The physics of a deposition run depends only on ``Re = U D / nu``, ``Pe = U D / Dc``,
+``V_cr / U``, ``C_cr / C_in``, capture distance / ``h``, the deposit viscosity ratio and the
+geometry ``D / S`` (with the resolution ``S / dx``); a run at another ``U`` with the same groups
+is the same run with every time scaled by ``S / U``. :class:`SimilaritySpec` holds those groups
+and the run length in units of ``S / U``; :meth:`SimilaritySpec.to_config` chooses the
+dimensional values:
+
+* ``S``, ``mu``, ``rho0`` as given (the paper's by default), ``D = (D / S) S``,
+  ``dx = S / (S / dx)``;
+* ``U = Re nu / D``, held by the constant-rate drive; ``Dc = U D / Pe``; ``V_cr = (V_cr / U) U``;
+* the sound speed from the state the run ends in, not from ``U``: a deposit layer grows until
+  the speed a capture distance from its surface reaches ``V_cr``, i.e. to a gap
+  ``w_f = sqrt(6 Q h_c / V_cr)`` with ``Q = U S`` (spec, "orientation"; bounded below by two
+  kernel radii and above by the clean throat ``S - D``), where the peak speed is
+  ``1.5 Q / w_f`` and the force holding ``U`` is ``nu U / K_f``; ``c`` is the larger of
+  ``u_peak / Ma_max`` and the speed that keeps the density variation of that force below
+  ``density_variation_max`` (:meth:`SimilaritySpec.sound_speed`).
+
+Nothing else is free: with ``S / dx`` and ``Ma`` fixed the steps per unit of ``t U / S`` are
+``Cr (dx / S) Ma_U`` (acoustic) and ``0.04 h^2 U / (S nu k)`` (viscous, ``k`` the pair
+viscosity ratio), independent of the dimensional scale; :meth:`SimilaritySpec.report` gives
+them and the limiting one. Times (``t_end``, spin-up, snapshots) are given as ``t U / S``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from worker.sph.config import SPHConfig, gebart_square
+
+#: Keys of :class:`SPHConfig` that a similarity specification may also set directly
+#: (run control and numerics that do not change the physical groups).
+PASS_THROUGH = ("nx", "ny", "h_factor", "Cr", "integrator", "delta", "shift_A", "threads",
+                "series_every", "checkpoint_every", "chunk_steps", "sort_every",
+                "deposition", "reentrainment", "inject", "wall_iterations",
+                "drive_response_time", "capture_relax_time", "viscous_coefficient")
+
+
+@dataclass
+class SimilaritySpec:
+    """A deposition run by its dimensionless groups; defaults: the paper's Figure 7 case."""
+
+    Re: float = 0.2                   # U D / nu (U the superficial velocity)
+    Pe: float = 200.0                 # U D / Dc
+    V_cr_over_U: float = 20.0         # critical speed of capture over U
+    C_cr_ratio: float = 0.5           # C_cr / C_in
+    capture_over_h: float = 1.0       # capture distance / h
+    deposit_viscosity_ratio: float = 10.0
+    D_over_S: float = 0.8             # grain diameter over spacing (paper: 200 / 250 um)
+    S_over_dx: float = 60.0           # resolution (paper: 60)
+    V_release_over_V_cr: float = 2.0  # re-entrainment speed over V_cr
+    Ma_max: float = 0.1               # Mach number at the fastest throat speed
+    density_variation_max: float = 0.02   # target max |rho / rho0 - 1| at the final force
+    t_end: float = 20.0               # run length after injection starts, in S / U
+    spinup: float = 0.05              # flow establishment before injection, in S / U
+    snapshot_times: list[float] = field(default_factory=list)   # in S / U
+    S: float = 2.5e-4                 # m (paper)
+    mu: float = 1.0e-3                # Pa s (paper)
+    rho0: float = 1.0e3               # kg/m3 (repaired)
+    extra: dict[str, Any] = field(default_factory=dict)   # PASS_THROUGH keys
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> SimilaritySpec:
+        names = {f.name for f in dataclasses.fields(cls)} - {"extra"}
+        extra = {k: v for k, v in data.items() if k in PASS_THROUGH}
+        unknown = sorted(set(data) - names - set(PASS_THROUGH))
+        if unknown:
+            raise ValueError(f"unknown similarity keys: {unknown} (groups: {sorted(names)}, "
+                             f"also accepted: {list(PASS_THROUGH)})")
+        spec = cls(**{k: v for k, v in data.items() if k in names}, extra=extra)
+        spec.validate()
+        return spec
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        extra = d.pop("extra")
+        return {**d, **extra}
+
+    def validate(self) -> None:
+        for name in ("Re", "Pe", "V_cr_over_U", "S_over_dx", "Ma_max", "S", "mu", "rho0",
+                     "density_variation_max",
+                     "deposit_viscosity_ratio", "V_release_over_V_cr"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
+        if not 0 < self.D_over_S < 1:
+            raise ValueError(f"D_over_S must be in (0, 1) (grains may not touch), got {self.D_over_S}")
+        if not 0 < self.capture_over_h <= 1:
+            raise ValueError(f"capture_over_h must be in (0, 1], got {self.capture_over_h}")
+        if not 0 <= self.C_cr_ratio:
+            raise ValueError(f"C_cr_ratio must be >= 0, got {self.C_cr_ratio}")
+        if self.V_release_over_V_cr < 1:
+            raise ValueError("V_release_over_V_cr must be >= 1 (release above the capture speed)")
+        if not self.Ma_max <= 0.3:
+            raise ValueError(f"Ma_max must be <= 0.3 (weak compressibility), got {self.Ma_max}")
+        if self.t_end < 0 or self.spinup < 0:
+            raise ValueError("t_end and spinup (in S / U) must be >= 0")
+
+    # ------------------------------------------------------------------ dimensional values
+    @property
+    def nu(self) -> float:
+        return self.mu / self.rho0
+
+    @property
+    def D(self) -> float:
+        return self.D_over_S * self.S
+
+    @property
+    def U(self) -> float:
+        return self.Re * self.nu / self.D
+
+    @property
+    def time_scale(self) -> float:
+        """``S / U`` in seconds: the unit of the dimensionless times."""
+        return self.S / self.U
+
+    def peak_speed(self) -> float:
+        """The fastest throat speed expected over the run (see the module docstring)."""
+        return 1.5 * self.U * self.S / self.peak_speed_gap()
+
+    def final_gap_ratio(self) -> float:
+        """Estimated final over clean throat gap, ``w_f / w0`` (at most 1)."""
+        return self.peak_speed_gap() / (self.S - self.D)
+
+    def peak_speed_gap(self) -> float:
+        h_factor = float(self.extra.get("h_factor", 2.5))
+        dx = self.S / self.S_over_dx
+        h_capture = self.capture_over_h * h_factor * dx
+        w_f = math.sqrt(6.0 * self.S * h_capture / self.V_cr_over_U)
+        return min(max(w_f, 2.0 * h_factor * dx), self.S - self.D)
+
+    def sound_speed(self) -> float:
+        """``c`` from the larger of the Mach and the density-variation limits.
+
+        Mach: ``c = u_peak / Ma_max``. Density: in Stokes flow the modified pressure varies
+        by about ``0.4 rho g S`` over a cell (measured on the clean array: 2.6 % at
+        ``g S / c^2 = 0.071``), so ``c^2 >= 0.4 g_f S / density_variation_max`` with ``g_f``
+        the force that holds ``U`` through the deposits, ``nu U / K_f``, ``K_f`` from the
+        cubic law of the gap estimate. At low Re the density limit is the larger one.
+        """
+        K_f = gebart_square(self.D, self.S) * max(self.final_gap_ratio() ** 3, 0.02)
+        g_f = self.nu * self.U / K_f
+        c_density = math.sqrt(0.4 * g_f * self.S / self.density_variation_max)
+        return max(self.peak_speed() / self.Ma_max, c_density)
+
+    def to_config(self) -> SPHConfig:
+        U, ts = self.U, self.time_scale
+        data: dict[str, Any] = {
+            "geometry": "array", "D": self.D, "S": self.S, "nx": 4, "ny": 1,
+            "dx": self.S / self.S_over_dx, "rho0": self.rho0, "mu": self.mu,
+            "Dc": U * self.D / self.Pe, "drive": "rate", "Re": self.Re,
+            "g": self.nu * U / gebart_square(self.D, self.S),
+            "c": self.sound_speed(),
+            "V_cr": self.V_cr_over_U * U, "C_cr_ratio": self.C_cr_ratio,
+            "capture_factor": self.capture_over_h,
+            "deposit_viscosity_factor": self.deposit_viscosity_ratio,
+            "V_release": self.V_release_over_V_cr * self.V_cr_over_U * U,
+            "deposition": True, "reentrainment": True, "integrator": "verlet",
+            "t_end": self.t_end * ts, "spinup_time": self.spinup * ts,
+            "snapshot_times": [float(t) * ts for t in self.snapshot_times],
+        }
+        data.update(self.extra)
+        return SPHConfig.from_dict(data)
+
+    def report(self) -> dict[str, Any]:
+        """The chosen dimensional values and the cost per unit of ``t U / S``."""
+        cfg = self.to_config()
+        limits = cfg.time_step_limits()
+        dt = cfg.time_step()
+        return {
+            "U": self.U, "time_scale_s": self.time_scale, "c": cfg.c, "Dc": cfg.Dc,
+            "V_cr": cfg.V_cr, "peak_speed_estimate": self.peak_speed(),
+            "Ma_at_U": self.U / cfg.c, "dt": dt,
+            "limiting_step": min(limits, key=limits.get),
+            "steps_per_time_unit": self.time_scale / dt,
+        }
+
+
+def config_from_mapping(data: dict[str, Any]) -> SPHConfig:
+    """An :class:`SPHConfig` from a mapping with either SPHConfig fields or a ``similarity``
+    table (groups, with optional SPHConfig overrides beside it in ``sph``)."""
+    if "similarity" in data:
+        spec = SimilaritySpec.from_dict(dict(data["similarity"]))
+        cfg = spec.to_config()
+        overrides = dict(data.get("sph", {}))
+        if overrides:
+            cfg = SPHConfig.from_dict({**cfg.to_dict(), **overrides})
+        return cfg
+    return SPHConfig.from_dict(data.get("sph", data))
