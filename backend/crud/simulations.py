@@ -180,8 +180,11 @@ def new_simulation(session: Session, settings: Settings, parameters: dict[str, A
 
 
 def submit(session: Session, settings: Settings, parameters: dict[str, Any], *, owner_id: int,
-           new_run: bool = False, parent_id: int | None = None) -> tuple[Simulation, bool]:
-    """Queue a run, or return an identical existing one; ``(run, existing)``."""
+           new_run: bool = False, parent_id: int | None = None, name: str = "",
+           notes: str = "", groups: dict[str, Any] | None = None) -> tuple[Simulation, bool]:
+    """Queue a run, or return an identical existing one; ``(run, existing)``.
+
+    Name, notes and groups describe the run; identity is by parameters alone."""
     cost = estimate(session, settings, parameters)
     if not new_run:
         found = find_identical(session, canonical_sha256(parameters))
@@ -189,6 +192,7 @@ def submit(session: Session, settings: Settings, parameters: dict[str, Any], *, 
             return found, True
     sim = new_simulation(session, settings, parameters, cost, owner_id=owner_id,
                          parent_id=parent_id)
+    sim.name, sim.notes, sim.groups = name, notes, groups
     session.commit()
     jobs_crud.publish_or_remove(session, [sim.job], [sim, sim.job])
     return sim, False

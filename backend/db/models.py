@@ -305,7 +305,11 @@ class Simulation(Base):
 
     id: Mapped[int] = mapped_column(primary_key=True)
     job_id: Mapped[int] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"), unique=True)
+    name: Mapped[str] = mapped_column(String(200), default="", server_default="")
+    notes: Mapped[str] = mapped_column(Text, default="", server_default="")
     parameters: Mapped[dict[str, Any]] = mapped_column(JSON)
+    # the dimensionless groups the parameters were made from (None: given dimensionally)
+    groups: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     # sha256 of the canonical parameters: identical requests find the existing run.
     parameters_sha256: Mapped[str] = mapped_column(String(64), index=True)
     estimate: Mapped[dict[str, Any]] = mapped_column(JSON)

@@ -216,3 +216,53 @@ def test_literal_paths_beside_ids_answer_405_for_other_methods(client) -> None:
         assert response.status_code == 405, (path, response.text)
         assert response.headers["allow"] == "POST"
     assert client.get("/api/v1/simulations/parameters").status_code == 200
+
+
+def test_a_run_by_its_dimensionless_groups_gets_the_dimensional_values(client) -> None:
+    groups = {"Re": 0.5, "Pe": 300.0, "V_cr_over_U": 10.0, "S_over_dx": 12, "nx": 1,
+              "t_end": 0.5}
+    response = client.post("/api/v1/simulations", json={
+        "name": "groups run", "notes": "coarse", "groups": groups})
+    assert response.status_code == 202, response.text
+    sim = response.json()["simulation"]
+    p = sim["parameters"]
+    U = 0.5 * (p["mu"] / p["rho0"]) / p["D"]          # Re = U D / nu
+    assert p["drive"] == "rate" and p["Re"] == 0.5
+    assert p["D"] / p["S"] == pytest.approx(0.8)
+    assert p["Dc"] == pytest.approx(U * p["D"] / 300.0)     # Pe = U D / Dc
+    assert p["V_cr"] == pytest.approx(10.0 * U)
+    assert p["t_end"] == pytest.approx(0.5 * p["S"] / U)   # t_end given in S / U
+    assert sim["name"] == "groups run" and sim["notes"] == "coarse"
+    assert sim["groups"]["V_cr_over_U"] == 10.0
+    assert sim["dimensionless_groups"]["Re"] == pytest.approx(0.5)
+    listed = client.get("/api/v1/simulations").json()["items"]
+    assert listed[0]["name"] == "groups run"
+
+
+def test_groups_and_parameters_together_are_refused(client) -> None:
+    response = client.post("/api/v1/simulations/estimate", json={
+        "groups": {"Re": 0.5}, "parameters": {"nx": 1}})
+    assert response.status_code == 422
+    assert "either parameters or groups" in response.text
+    response = client.post("/api/v1/simulations/estimate", json={"groups": {"Re": -1}})
+    assert response.status_code == 422
+    assert response.json()["detail"][0]["loc"][-1] == "Re"
+
+
+def test_cli_file_round_trip_through_the_api(client, tmp_path) -> None:
+    """A CLI config (with its CLI-only keys) is accepted as it is; the run's parameters come
+    back as the file the CLI reads, giving the same configuration."""
+    cli = {**SMALL, "checkpoint_every": 500, "threads": 2, "drive": "rate", "U": 2e-3}
+    response = client.post("/api/v1/simulations", json={"parameters": cli})
+    assert response.status_code == 202, response.text
+    body = response.json()
+    assert body["ignored_fields"] == ["checkpoint_every", "threads"]
+    sim = body["simulation"]
+    text = client.get(f"/api/v1/simulations/{sim['id']}/config.toml")
+    assert text.status_code == 200
+    assert text.headers["content-type"].startswith("application/toml")
+    path = tmp_path / "run.toml"
+    path.write_text(text.text)
+    cfg = SPHConfig.from_file(path)
+    expected = {k: v for k, v in sim["parameters"].items() if v is not None}
+    assert {k: getattr(cfg, k) for k in expected} == expected

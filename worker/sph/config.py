@@ -67,6 +67,7 @@ class SPHConfig:
     capture_factor: float = 1.0      # capture distance = capture_factor * h (<= 1)
     deposit_viscosity_factor: float = 10.0
     deposit_pair_viscosity: str = "harmonic"  # fluid-deposit pair: "harmonic" or "arithmetic" mean
+    capture_time: float | None = None  # s: attachment at rate 1/capture_time (None: at once)
     capture_relax_time: float | None = None  # s over which a new deposit's velocity goes to 0
     deposition: bool = True
     deposition_every: int = 1        # apply the deposition rule every this many steps
@@ -128,6 +129,8 @@ class SPHConfig:
                 raise ValueError(f"{given} must be a finite number > 0, got {value!r}")
         if self.drive_response_time is not None and not self.drive_response_time > 0:
             raise ValueError("drive_response_time must be > 0")
+        if self.capture_time is not None and not self.capture_time > 0:
+            raise ValueError("capture_time must be > 0 (or unset: capture at once)")
         if self.capture_relax_time is not None and self.capture_relax_time < 0:
             raise ValueError("capture_relax_time must be >= 0")
         if self.geometry not in GEOMETRIES:
@@ -274,6 +277,30 @@ class SPHConfig:
             t = default if v is None else v
             out.append(math.ceil(t / dt - 1e-9) if t > 0 else 0)
         return out[0], out[1]
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        return repr(value) if math.isfinite(value) else ("inf" if value > 0 else "-inf")
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(f"cannot write {value!r} to TOML")
+
+
+def config_toml(parameters: dict[str, Any], header: list[str] | None = None) -> str:
+    """Parameters as the ``[sph]`` TOML file the CLI reads (``None`` values: left out, the
+    solver's default applies). ``SPHConfig.from_file`` reads it back to the same config."""
+    lines = [f"# {line}" for line in header or []]
+    lines.append("[sph]")
+    names = [f.name for f in dataclasses.fields(SPHConfig)]
+    for name in names:
+        if name in parameters and parameters[name] is not None:
+            lines.append(f"{name} = {_toml_value(parameters[name])}")
+    return "\n".join(lines) + "\n"
 
 
 def gebart_square(D: float, S: float) -> float:

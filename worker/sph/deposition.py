@@ -22,6 +22,14 @@ be carried one kernel radius at the release speed, i.e. off the deposit it left)
 counted in steps from ``changed_at``, the step of each particle's last change of kind
 (``-1``: never), which is part of the state (and of the checkpoint).
 
+Attachment kinetics (``capture_time``, off by default): a particle that meets the three
+conditions is captured with probability ``deposition_every dt / capture_time`` per rule
+application, i.e. at the first-order rate ``1 / capture_time``, instead of at once. Without
+it the whole near-wall layer that the injected front reaches is captured in the same step,
+and the layer beside it a step later: the throats close within a few acoustic times and
+each burst launches a pressure wave. The draw is a hash of (particle, step), so it is the
+same for any thread count and across restarts.
+
 Every candidate is decided from the state before any conversion in the same call (a Jacobi
 update), so the outcome does not depend on particle order or thread count.
 """
@@ -34,17 +42,37 @@ from numba import njit, prange
 from worker.sph.kernel import KIND_DEPOSIT, KIND_FLUID
 
 
+@njit(cache=True, inline="always")
+def uniform_hash(i, step):
+    """A uniform number in [0, 1) from (particle index, step): splitmix64 of the pair.
+
+    Deterministic and independent of the thread count, so runs and restarts stay bit for bit.
+    """
+    z = np.uint64(i) * np.uint64(0x9E3779B97F4A7C15) + np.uint64(step) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    z = z ^ (z >> np.uint64(31))
+    return (z >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
 @njit(cache=True, parallel=True)
 def deposition_candidates(kind, vx, vy, C, dmin, C_cr, V_cr, capture, changed_at, step,
-                          recapture_steps, flag):
+                          recapture_steps, flag, p_capture=1.0):
     """Flag fluid particles that satisfy the three conditions and are not within
-    ``recapture_steps`` of their release; fills ``flag``."""
+    ``recapture_steps`` of their release; fills ``flag``.
+
+    With ``p_capture < 1`` a qualifying particle is captured with that probability per call
+    (first-order attachment kinetics, rate ``1 / capture_time``), drawn from
+    :func:`uniform_hash`."""
     n = kind.size
     v2 = V_cr * V_cr
     for i in prange(n):
-        flag[i] = (kind[i] == KIND_FLUID and C[i] > C_cr and dmin[i] < capture
-                   and vx[i] * vx[i] + vy[i] * vy[i] < v2
-                   and (changed_at[i] < 0 or step - changed_at[i] >= recapture_steps))
+        ok = (kind[i] == KIND_FLUID and C[i] > C_cr and dmin[i] < capture
+              and vx[i] * vx[i] + vy[i] * vy[i] < v2
+              and (changed_at[i] < 0 or step - changed_at[i] >= recapture_steps))
+        if ok and p_capture < 1.0:
+            ok = uniform_hash(i, step) < p_capture
+        flag[i] = ok
 
 
 @njit(cache=True)

@@ -339,6 +339,8 @@ class Solver:
         else:
             state.ax = state.ay = None
         self.relax_steps = cfg.capture_relax_steps(self.dt)
+        self.p_capture = (min(1.0, cfg.deposition_every * self.dt / cfg.capture_time)
+                          if cfg.capture_time else 1.0)
         self.n_spinup_steps = math.ceil(cfg.spinup_time / self.dt - 1e-9)
         self.n_steps = self.n_spinup_steps + math.ceil(cfg.t_end / self.dt - 1e-9)
         self.deposits_made = 0
@@ -491,7 +493,7 @@ class Solver:
                       cfg.capture_factor * self.h, self.dmin)
         deposition_candidates(s.kind, s.vx, s.vy, s.C, self.dmin, cfg.C_cr, cfg.V_cr,
                               cfg.capture_factor * self.h, s.changed_at, s.step,
-                              self.recapture_steps, self.flag)
+                              self.recapture_steps, self.flag, self.p_capture)
         new = np.flatnonzero(self.flag)
         if new.size:
             s.kind[new] = KIND_DEPOSIT

@@ -54,6 +54,7 @@ class SimilaritySpec:
     D_over_S: float = 0.8             # grain diameter over spacing (paper: 200 / 250 um)
     S_over_dx: float = 60.0           # resolution (paper: 60)
     V_release_over_V_cr: float = 2.0  # re-entrainment speed over V_cr
+    capture_time: float = 0.5         # attachment time, in S / U
     Ma_max: float = 0.1               # Mach number at the fastest throat speed
     density_variation_max: float = 0.02   # target max |rho / rho0 - 1| at the final force
     t_end: float = 20.0               # run length after injection starts, in S / U
@@ -83,6 +84,7 @@ class SimilaritySpec:
 
     def validate(self) -> None:
         for name in ("Re", "Pe", "V_cr_over_U", "S_over_dx", "Ma_max", "S", "mu", "rho0",
+                     "capture_time",
                      "density_variation_max",
                      "deposit_viscosity_ratio", "V_release_over_V_cr"):
             v = getattr(self, name)
@@ -160,6 +162,7 @@ class SimilaritySpec:
             "capture_factor": self.capture_over_h,
             "deposit_viscosity_factor": self.deposit_viscosity_ratio,
             "V_release": self.V_release_over_V_cr * self.V_cr_over_U * U,
+            "capture_time": self.capture_time * ts,
             "deposition": True, "reentrainment": True, "integrator": "verlet",
             "t_end": self.t_end * ts, "spinup_time": self.spinup * ts,
             "snapshot_times": [float(t) * ts for t in self.snapshot_times],

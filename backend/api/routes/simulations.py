@@ -37,6 +37,7 @@ from backend.db.models import Experiment, JobStatus, Simulation, SimulationSnaps
 from backend.settings import Settings
 from worker.models import fit_model
 from worker.models.slim_tube import slim_tube
+from worker.sph.config import config_toml
 from worker.sph.diagnostics import SERIES_COLUMNS
 
 router = APIRouter(prefix="/simulations", tags=["simulations"])
@@ -54,7 +55,8 @@ def simulation_out(sim: Simulation) -> SimulationOut:
         eta = (sim.n_steps - sim.steps_done) * sim.n_particles / sim.particle_steps_per_s
     base = f"/api/v1/simulations/{sim.id}"
     return SimulationOut(
-        id=sim.id, status=job.status, progress=job.progress,
+        id=sim.id, name=sim.name or "", notes=sim.notes or "", groups=sim.groups,
+        status=job.status, progress=job.progress,
         progress_message=job.progress_message, error=job.error, created_at=sim.created_at,
         started_at=job.started_at, finished_at=job.finished_at, heartbeat_at=job.heartbeat_at,
         steps_done=sim.steps_done, n_steps=sim.n_steps, n_particles=sim.n_particles,
@@ -71,7 +73,8 @@ def simulation_out(sim: Simulation) -> SimulationOut:
         checkpoint_step=sim.checkpoint_step, cancel_requested=job.cancel_requested,
         owner_id=sim.owner_id, job_id=job.id, job_url=f"/api/v1/jobs/{job.id}",
         links={"self": base, "series": f"{base}/series", "snapshots": f"{base}/snapshots",
-               "cell_fit": f"{base}/cell-fit", "prediction": f"{base}/prediction"})
+               "cell_fit": f"{base}/cell-fit", "prediction": f"{base}/prediction",
+               "config": f"{base}/config.toml"})
 
 
 def get_or_404(session: SessionDep, simulation_id: ResourceId) -> Simulation:
@@ -101,13 +104,14 @@ def costed(session: SessionDep, settings: Settings, parameters: dict[str, Any],
         raise HTTPException(422, exc.detail(loc)) from None
 
 
-def accepted(sim: Simulation, existing: bool, response: Response) -> SimulationAccepted:
+def accepted(sim: Simulation, existing: bool, response: Response,
+             ignored_fields: list[str] | None = None) -> SimulationAccepted:
     url = f"/api/v1/simulations/{sim.id}"
     response.headers["Location"] = url
     if existing:
         response.status_code = status.HTTP_200_OK
     return SimulationAccepted(simulation=simulation_out(sim), simulation_url=url,
-                              existing=existing)
+                              existing=existing, ignored_fields=ignored_fields or [])
 
 
 @router.get("/parameters", operation_id="list_simulation_parameters")
@@ -120,9 +124,10 @@ def list_parameters(_user: CurrentUser) -> list[dict[str, Any]]:
 def estimate_simulation(session: SessionDep, settings: SettingsDep, _user: CurrentUser,
                         request: SimulationRequest) -> EstimateOut:
     """Validate parameters and estimate the cost (particles, steps, minutes); stores nothing."""
-    parameters = request.parameters.normalised()
+    parameters = request.normalised()
     cost = costed(session, settings, parameters)
-    return EstimateOut(parameters=parameters, estimate=crud.estimate_report(cost, parameters))
+    return EstimateOut(parameters=parameters, estimate=crud.estimate_report(cost, parameters),
+                       ignored_fields=request.ignored_fields)
 
 
 @router.post("", status_code=status.HTTP_202_ACCEPTED, response_model=SimulationAccepted,
@@ -133,14 +138,16 @@ def create_simulation(session: SessionDep, settings: SettingsDep, user: StaffUse
                       request: SimulationRequest, response: Response) -> SimulationAccepted:
     """Queue a pore-scale run; identical parameters return the existing run unless
     ``new_run`` is set. Poll the simulation URL for progress."""
-    parameters = request.parameters.normalised()
+    parameters = request.normalised()
     costed(session, settings, parameters)
+    groups = request.groups.model_dump() if request.groups is not None else None
     try:
         sim, existing = crud.submit(session, settings, parameters, owner_id=user.id,
-                                    new_run=request.new_run)
+                                    new_run=request.new_run, name=request.name,
+                                    notes=request.notes, groups=groups)
     except ParameterLimitError as exc:
         raise HTTPException(422, exc.detail()) from None
-    return accepted(sim, existing, response)
+    return accepted(sim, existing, response, request.ignored_fields)
 
 
 @router.get("", response_model=Page[SimulationOut], operation_id="list_simulations")
@@ -164,6 +171,24 @@ def get_simulation(session: SessionDep, _user: CurrentUser,
                    simulation_id: ResourceId) -> SimulationOut:
     """Status, progress, simulated time, speed, ETA, dimensionless groups, warnings."""
     return simulation_out(get_or_404(session, simulation_id))
+
+
+@router.get("/{simulation_id:int}/config.toml", operation_id="get_simulation_config",
+            responses={200: {"content": {"application/toml": {}},
+                             "description": "The run's parameters as the CLI's file"}})
+def get_config_file(session: SessionDep, _user: CurrentUser,
+                    simulation_id: ResourceId) -> Response:
+    """The run's parameters as the TOML file ``python -m worker.sph run`` takes, so a run
+    started in the browser can be repeated on a workstation."""
+    sim = get_or_404(session, simulation_id)
+    header = [f"simulation {sim.id}" + (f": {sim.name}" if sim.name else ""),
+              "run with: python -m worker.sph run this-file.toml -o out/"]
+    if sim.groups:
+        header.append("specified by the dimensionless groups: " + ", ".join(
+            f"{k} = {v}" for k, v in sim.groups.items() if not isinstance(v, list)))
+    text = config_toml(sim.parameters, header)
+    return Response(text, media_type="application/toml", headers={
+        "Content-Disposition": f'attachment; filename="simulation-{sim.id}.toml"'})
 
 
 @router.post("/{simulation_id:int}/cancel", response_model=SimulationOut,

@@ -16,9 +16,10 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, create_model, field_validator, model_validator
 
-from worker.sph.config import GEOMETRIES, INTEGRATORS, SPHConfig
+from worker.sph.config import DRIVES, GEOMETRIES, INTEGRATORS, PAIR_VISCOSITIES, SPHConfig
 
-#: Set by the service, never by a request.
+#: Set by the service, never by a request (a CLI file that sets them is accepted: they are
+#: ignored with a warning, see :func:`split_service_fields`).
 SERVICE_FIELDS = frozenset({"checkpoint_every", "chunk_steps", "threads"})
 #: Snapshots taken when a request names none: this many, evenly spaced over [0, t_end].
 DEFAULT_SNAPSHOTS = 11
@@ -51,6 +52,20 @@ SPECS: dict[str, ParameterSpec] = {
     "Dc": ParameterSpec("m2/s", "floc diffusivity", ge=0, le=1e-3),
     "g": ParameterSpec("m/s2", "body-force acceleration driving the flow along +x", gt=0,
                        le=1e3),
+    "drive": ParameterSpec("", "force: constant body force g; rate: constant Darcy velocity "
+                           "(U or Re), g adjusted during the run"),
+    "U": ParameterSpec("m/s", "target superficial (Darcy) velocity (drive rate)", gt=0, le=10),
+    "Re": ParameterSpec("", "target Reynolds number U D / nu, instead of U (drive rate)", gt=0,
+                        le=100),
+    "drive_response_time": ParameterSpec("s", "time constant of the rate controller (default: "
+                                         "5 viscous relaxation times or 2 acoustic crossings)",
+                                         gt=0),
+    "deposit_pair_viscosity": ParameterSpec("", "viscosity of a fluid-deposit pair: harmonic "
+                                            "(2 k / (1 + k) mu) or arithmetic ((1 + k) / 2 mu) mean"),
+    "capture_time": ParameterSpec("s", "a floc meeting the capture conditions attaches at the "
+                                  "rate 1 / capture_time (unset: at once)", gt=0),
+    "capture_relax_time": ParameterSpec("s", "a new deposit's velocity ramps to zero over this "
+                                        "time (default 10 h / c)", ge=0),
     "c": ParameterSpec("m/s", "artificial sound speed", gt=0, le=1e3),
     "Cr": ParameterSpec("", "Courant number of the acoustic time step", gt=0, le=1),
     "dt": ParameterSpec("s", "time step override (must not exceed the stability limits)", gt=0),
@@ -105,6 +120,10 @@ def _field_definitions() -> dict[str, Any]:
             annotation = Literal[GEOMETRIES]  # type: ignore[valid-type]
         elif f.name == "integrator":
             annotation = Literal[INTEGRATORS]  # type: ignore[valid-type]
+        elif f.name == "drive":
+            annotation = Literal[DRIVES]  # type: ignore[valid-type]
+        elif f.name == "deposit_pair_viscosity":
+            annotation = Literal[PAIR_VISCOSITIES]  # type: ignore[valid-type]
         elif f.name == "snapshot_times":
             annotation = list[float] | None
         default = None if f.name == "snapshot_times" else getattr(defaults, f.name)
@@ -163,7 +182,8 @@ SPHParameters = create_model(  # type: ignore[call-overload]
     **_field_definitions())
 
 
-CHOICES = {"geometry": list(GEOMETRIES), "integrator": list(INTEGRATORS)}
+CHOICES = {"geometry": list(GEOMETRIES), "integrator": list(INTEGRATORS),
+           "drive": list(DRIVES), "deposit_pair_viscosity": list(PAIR_VISCOSITIES)}
 
 
 def parameter_table() -> list[dict[str, Any]]:
@@ -191,12 +211,93 @@ def _type_name(annotation: Any) -> str:
     return "string"
 
 
-class SimulationRequest(BaseModel):
+class SimilarityGroups(BaseModel):
+    """A deposition run by its dimensionless groups (:class:`worker.sph.similarity.SimilaritySpec`);
+    the service chooses the dimensional values (U from Re, c from the Mach and density limits).
+    Times are in units of S / U."""
+
     model_config = ConfigDict(extra="forbid")
 
+    Re: float = Field(0.2, gt=0, le=10, description="U D / nu")
+    Pe: float = Field(200.0, gt=0, le=1e7, description="U D / Dc")
+    V_cr_over_U: float = Field(20.0, gt=0, le=1e3, description="critical capture speed / U")
+    C_cr_ratio: float = Field(0.5, ge=0, le=1, description="C_cr / C_in")
+    capture_over_h: float = Field(1.0, gt=0, le=1, description="capture distance / h")
+    deposit_viscosity_ratio: float = Field(10.0, ge=1, le=1e4, description="deposit mu / mu")
+    D_over_S: float = Field(0.8, gt=0, lt=1, description="grain diameter / spacing")
+    S_over_dx: float = Field(60.0, ge=8, le=400, description="resolution: spacings per cell")
+    V_release_over_V_cr: float = Field(2.0, ge=1, le=100, description="release speed / V_cr")
+    capture_time: float = Field(0.5, gt=0, le=1e3,
+                                description="attachment time of a qualifying floc [S/U]")
+    Ma_max: float = Field(0.1, gt=0, le=0.3, description="Mach number at the fastest throat")
+    density_variation_max: float = Field(0.02, gt=0, le=0.1,
+                                         description="target max |rho/rho0 - 1|")
+    t_end: float = Field(20.0, gt=0, le=1e4, description="injection time [S/U]")
+    spinup: float = Field(0.05, ge=0, le=1e3, description="spin-up before injection [S/U]")
+    snapshot_times: list[float] = Field(default_factory=list, max_length=MAX_SNAPSHOTS,
+                                        description="snapshot times [S/U]")
+    nx: int = Field(4, ge=1, le=64, description="grain cells along the flow")
+    ny: int = Field(1, ge=1, le=64, description="grain cells across the flow")
+    reentrainment: bool = True
+
+    def parameters(self) -> dict[str, Any]:
+        """The dimensional solver parameters these groups give (service fields removed)."""
+        from worker.sph.similarity import SimilaritySpec
+
+        data = self.model_dump()
+        extra = {k: data.pop(k) for k in ("nx", "ny", "reentrainment")}
+        try:
+            cfg = SimilaritySpec(**data, extra=extra).to_config()
+        except ValueError as exc:
+            raise ValueError(f"groups: {exc}") from None
+        out = cfg.to_dict()
+        for k in SERVICE_FIELDS:
+            out.pop(k, None)
+        return out
+
+
+def split_service_fields(parameters: Any) -> tuple[Any, list[str]]:
+    """Remove the service's own fields from a parameter mapping (a CLI file may set them)."""
+    if not isinstance(parameters, dict):
+        return parameters, []
+    ignored = sorted(k for k in parameters if k in SERVICE_FIELDS)
+    return {k: v for k, v in parameters.items() if k not in SERVICE_FIELDS}, ignored
+
+
+class SimulationRequest(BaseModel):
+    """A run given by its solver ``parameters`` (SI units) or by its dimensionless ``groups``."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    name: str = Field(default="", max_length=200, description="A name to tell the run apart")
+    notes: str = Field(default="", max_length=10_000, description="Free-text notes")
     parameters: SPHParameters = Field(default_factory=SPHParameters)  # type: ignore[valid-type]
+    groups: SimilarityGroups | None = Field(
+        default=None, description="Instead of parameters: the dimensionless groups")
     new_run: bool = Field(
         default=False, description="Start a new run even if one with identical parameters exists")
+    ignored_fields: list[str] = Field(
+        default_factory=list, description="Set by the service: CLI-only keys that were ignored "
+        "(checkpoint_every, chunk_steps, threads: the service decides them)")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _cli_keys_and_groups(cls, data: Any) -> Any:
+        if not isinstance(data, dict):
+            return data
+        data = dict(data)
+        data["parameters"], ignored = split_service_fields(data.get("parameters", {}))
+        data["ignored_fields"] = ignored
+        if data.get("groups") is not None:
+            if data.get("parameters"):
+                raise ValueError("give either parameters or groups, not both")
+            groups = SimilarityGroups.model_validate(data["groups"])
+            data["groups"] = groups
+            data["parameters"] = groups.parameters()
+        return data
+
+    def normalised(self) -> dict[str, Any]:
+        return self.parameters.normalised()  # type: ignore[attr-defined]
 
 
 class RerunRequest(BaseModel):
@@ -232,10 +333,15 @@ class Estimate(BaseModel):
 class EstimateOut(BaseModel):
     parameters: dict[str, Any]
     estimate: Estimate
+    ignored_fields: list[str] = Field(default_factory=list)
 
 
 class SimulationOut(BaseModel):
     id: int
+    name: str
+    notes: str
+    groups: dict[str, Any] | None = Field(
+        description="The dimensionless groups the run was specified by, if it was")
     status: str
     progress: float
     progress_message: str
@@ -279,6 +385,8 @@ class SimulationAccepted(BaseModel):
     simulation: SimulationOut
     simulation_url: str
     existing: bool = Field(description="True when an identical earlier run was returned")
+    ignored_fields: list[str] = Field(
+        default_factory=list, description="CLI-only keys of the request that were ignored")
 
 
 class SnapshotInfo(BaseModel):

@@ -1,0 +1,29 @@
+"""simulation names and notes, and how the run was specified
+
+Revision ID: 0005
+Revises: 0004
+Create Date: 2026-12-16 18:00:00
+"""
+from alembic import op
+import sqlalchemy as sa
+
+
+revision = '0005'
+down_revision = '0004'
+branch_labels = None
+depends_on = None
+
+
+def upgrade() -> None:
+    with op.batch_alter_table('simulations', schema=None) as batch_op:
+        batch_op.add_column(sa.Column('name', sa.String(length=200), nullable=False,
+                                      server_default=''))
+        batch_op.add_column(sa.Column('notes', sa.Text(), nullable=False, server_default=''))
+        batch_op.add_column(sa.Column('groups', sa.JSON(), nullable=True))
+
+
+def downgrade() -> None:
+    with op.batch_alter_table('simulations', schema=None) as batch_op:
+        batch_op.drop_column('groups')
+        batch_op.drop_column('notes')
+        batch_op.drop_column('name')
