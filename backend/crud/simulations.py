@@ -205,14 +205,20 @@ def sweep_points(vary: dict[str, list[float]]) -> list[dict[str, float]]:
 
 def submit_sweep(session: Session, settings: Settings, name: str, base: dict[str, Any],
                  points: list[tuple[dict[str, float], dict[str, Any], Cost]], vary: dict,
-                 *, owner_id: int) -> Sweep:
-    """Queue one run per point (validated and costed by the caller); all or nothing."""
-    sweep = Sweep(name=name, base_parameters=base, varied=vary, n_points=len(points),
-                  owner_id=owner_id)
+                 *, owner_id: int, base_groups: dict[str, Any] | None = None) -> Sweep:
+    """Queue one run per point (validated and costed by the caller); all or nothing.
+
+    With ``base_groups`` the varied names are dimensionless groups; each run records the
+    groups it was made from."""
+    sweep = Sweep(name=name, base_parameters=base, base_groups=base_groups, varied=vary,
+                  n_points=len(points), owner_id=owner_id)
     session.add(sweep)
     session.flush()
     sims = [new_simulation(session, settings, parameters, cost, owner_id=owner_id, sweep=sweep,
                            sweep_point=point) for point, parameters, cost in points]
+    if base_groups is not None:
+        for sim, (point, _, _) in zip(sims, points):
+            sim.groups = {**base_groups, **point}
     session.commit()
     jobs = [s.job for s in sims]
     jobs_crud.publish_or_remove(session, jobs, [*sims, *jobs, sweep])

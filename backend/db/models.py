@@ -287,7 +287,9 @@ class Sweep(Base):
     id: Mapped[int] = mapped_column(primary_key=True)
     name: Mapped[str] = mapped_column(String(200), default="")
     base_parameters: Mapped[dict[str, Any]] = mapped_column(JSON)
-    varied: Mapped[dict[str, Any]] = mapped_column(JSON)  # {parameter: [values]}
+    # the groups every point starts from when the sweep varies dimensionless groups
+    base_groups: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    varied: Mapped[dict[str, Any]] = mapped_column(JSON)  # {parameter or group: [values]}
     n_points: Mapped[int] = mapped_column(Integer)
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
     owner_id: Mapped[int | None] = mapped_column(

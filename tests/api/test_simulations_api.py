@@ -266,3 +266,36 @@ def test_cli_file_round_trip_through_the_api(client, tmp_path) -> None:
     cfg = SPHConfig.from_file(path)
     expected = {k: v for k, v in sim["parameters"].items() if v is not None}
     assert {k: getattr(cfg, k) for k in expected} == expected
+
+
+COARSE_GROUPS = {"S_over_dx": 12, "nx": 1, "t_end": 0.5}
+
+
+def test_a_sweep_over_groups_is_the_design_chart_request(client) -> None:
+    response = client.post("/api/v1/sweeps", json={
+        "name": "design chart", "base_groups": COARSE_GROUPS,
+        "vary": {"V_cr_over_U": [2.0, 4.0, 8.0], "C_cr_ratio": [0.3, 0.6]}})
+    assert response.status_code == 202, response.text
+    sweep = response.json()
+    assert sweep["by_groups"] and sweep["n_points"] == 6
+    for point in sweep["points"]:
+        # every run holds its own group values (the a-priori groups before it has run)
+        assert point["groups"]["V_cr_over_U"] == pytest.approx(point["values"]["V_cr_over_U"])
+        assert point["groups"]["C_cr_ratio"] == pytest.approx(point["values"]["C_cr_ratio"])
+        assert point["tau_dimensionless"] is None           # not run yet
+    runs = client.get("/api/v1/simulations", params={"sweep_id": sweep["id"]}).json()["items"]
+    assert all(r["groups"]["S_over_dx"] == 12 for r in runs)
+    assert all(r["parameters"]["drive"] == "rate" for r in runs)
+
+
+@pytest.mark.parametrize(("body", "fragment"), [
+    ({"base_groups": COARSE_GROUPS, "vary": {"V_cr": [1e-3]}}, "cannot be varied"),
+    ({"base_groups": COARSE_GROUPS, "base": SMALL, "vary": {"Re": [0.1]}}, "not both"),
+    ({"base_groups": COARSE_GROUPS, "vary": {"D_over_S": [0.5, 1.2]}}, "point 1"),
+])
+def test_bad_group_sweeps_are_422_and_store_nothing(client, body, fragment) -> None:
+    response = client.post("/api/v1/sweeps", json=body)
+    assert response.status_code == 422, response.text
+    assert fragment in response.text
+    assert client.get("/api/v1/sweeps").json()["total"] == 0
+    assert client.get("/api/v1/simulations").json()["total"] == 0

@@ -52,6 +52,7 @@ class SPHConfig:
     U: float | None = None           # target superficial (Darcy) velocity, m/s (drive "rate")
     Re: float | None = None          # or the target as Re = U D / nu (channel: U H / nu)
     drive_response_time: float | None = None  # controller time constant t_c (default: drive.py)
+    g_max: float | None = None       # largest force the rate drive applies (default: dt's limit)
     c: float = 0.2                   # artificial sound speed
     Cr: float = 0.3                  # Courant number, dt_acoustic = Cr dx / c
     dt: float | None = None          # override the time step (must not exceed the limits)
@@ -67,6 +68,7 @@ class SPHConfig:
     capture_factor: float = 1.0      # capture distance = capture_factor * h (<= 1)
     deposit_viscosity_factor: float = 10.0
     deposit_pair_viscosity: str = "harmonic"  # fluid-deposit pair: "harmonic" or "arithmetic" mean
+    enclosed_share: float = 0.3      # fluid next to a deposit with less fluid kernel share joins it
     capture_time: float | None = None  # s: attachment at rate 1/capture_time (None: at once)
     capture_relax_time: float | None = None  # s over which a new deposit's velocity goes to 0
     deposition: bool = True
@@ -127,8 +129,12 @@ class SPHConfig:
             value = getattr(self, given)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"{given} must be a finite number > 0, got {value!r}")
+        if self.g_max is not None and not self.g_max > 0:
+            raise ValueError("g_max must be > 0")
         if self.drive_response_time is not None and not self.drive_response_time > 0:
             raise ValueError("drive_response_time must be > 0")
+        if not 0 <= self.enclosed_share < 0.5:
+            raise ValueError("enclosed_share must be in [0, 0.5) (0: off)")
         if self.capture_time is not None and not self.capture_time > 0:
             raise ValueError("capture_time must be > 0 (or unset: capture at once)")
         if self.capture_relax_time is not None and self.capture_relax_time < 0:

@@ -30,16 +30,24 @@ and the layer beside it a step later: the throats close within a few acoustic ti
 each burst launches a pressure wave. The draw is a hash of (particle, step), so it is the
 same for any thread count and across restarts.
 
+Enclosed pockets: a fluid particle next to a deposit whose kernel sum is less than
+``enclosed_share`` fluid (default 0.3; at a plane wall the share is above 0.5) has been
+closed in by the deposit and joins it (:func:`enclosed_fluid`, counted as
+``deposits_enclosed``); left as fluid it goes numerically unstable.
+
 Every candidate is decided from the state before any conversion in the same call (a Jacobi
 update), so the outcome does not depend on particle order or thread count.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit, prange
 
-from worker.sph.kernel import KIND_DEPOSIT, KIND_FLUID
+from worker.sph.kernel import KIND_DEPOSIT, KIND_FLUID, wendland_w
+from worker.sph.neighbours import min_image
 
 
 @njit(cache=True, inline="always")
@@ -106,6 +114,41 @@ def relax_new_deposits(kind, vx, vy, changed_at, step, relax_steps):
             f = (relax_steps - age) / (relax_steps - age + 1.0)
             vx[i] *= f
             vy[i] *= f
+
+
+@njit(cache=True, parallel=True)
+def enclosed_fluid(x, y, vol, kind, ptr, idx, Lx, Ly, h, share_min, flag):
+    """Flag fluid particles next to a deposit whose kernel sum is less than ``share_min``
+    fluid: pockets the deposit has closed around (they no longer take part in the flow).
+
+    Such a particle sees few fluid neighbours and many solids whose extrapolated no-slip
+    velocities oppose its own (up to ``wall_extrapolation_cap`` times), which makes its
+    viscous term several times stiffer than the step allows: left as fluid, its velocity
+    grows exponentially within a few dozen steps. It joins the deposit instead.
+    """
+    n = x.size
+    h2 = h * h
+    for i in prange(n):
+        flag[i] = False
+        if kind[i] != KIND_FLUID:
+            continue
+        s_fluid = 0.0
+        s_all = 0.0
+        near_deposit = False
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            rx = min_image(x[i] - x[j], Lx)
+            ry = min_image(y[i] - y[j], Ly)
+            r2 = rx * rx + ry * ry
+            if r2 >= h2:
+                continue
+            w = wendland_w(math.sqrt(r2), h) * vol[j]
+            s_all += w
+            if kind[j] == KIND_FLUID:
+                s_fluid += w
+            elif kind[j] == KIND_DEPOSIT:
+                near_deposit = True
+        flag[i] = near_deposit and s_all > 0.0 and s_fluid < share_min * s_all
 
 
 def deposition_rule_mask(kind: np.ndarray, vx: np.ndarray, vy: np.ndarray, C: np.ndarray,

@@ -14,7 +14,7 @@ tells the measured superficial velocity ``u`` after each step.
   at steady state ``g_I = nu U / K`` whatever ``K`` is, so the gain follows the deposits as
   they lower ``K`` (a linear PI tuned on ``K_init`` would be five times too slow at
   ``K_fin``), and ``g`` stays positive. ``t_c`` (``drive_response_time``) defaults to the
-  larger of 5 viscous relaxation times ``K / (nu phi)`` and 2 acoustic crossings ``L / c``:
+  larger of 2 viscous relaxation times ``K / (nu phi)`` and 2 acoustic crossings ``L / c``:
   slower than both, so the loop does not excite the acoustic modes, and still hundreds of
   times faster than deposition (``~S / U``). The error fed to the integral is clipped to
   ``|e| <= 1`` and ``g`` to ``[g_min, g_max]`` with ``g_max = h (0.25 / dt)^2``, the

@@ -43,7 +43,12 @@ import numpy as np
 from numba import njit, prange
 
 from worker.sph.config import SPHConfig, estimated_permeability
-from worker.sph.deposition import deposition_candidates, relax_new_deposits, release_candidates
+from worker.sph.deposition import (
+    deposition_candidates,
+    enclosed_fluid,
+    relax_new_deposits,
+    release_candidates,
+)
 from worker.sph.diagnostics import superficial_velocity
 from worker.sph.drive import ConstantForce, ConstantRate
 from worker.sph.geometry import Geometry, signed_distance, surface_normal
@@ -299,8 +304,10 @@ def make_drive(cfg: SPHConfig, geom: Geometry, dt: float) -> ConstantForce | Con
     t_relax = K_est / (cfg.nu * phi)
     t_c = cfg.drive_response_time
     if t_c is None:
-        t_c = max(5.0 * t_relax, 2.0 * max(geom.Lx, geom.Ly) / cfg.c, 50.0 * dt)
+        t_c = max(2.0 * t_relax, 2.0 * max(geom.Lx, geom.Ly) / cfg.c, 50.0 * dt)
     g_max = geom.h * (0.25 / dt) ** 2
+    if cfg.g_max is not None:
+        g_max = min(g_max, cfg.g_max)
     return ConstantRate(U, cfg.nu * U / K_est, t_c, g_max)
 
 
@@ -345,6 +352,7 @@ class Solver:
         self.n_steps = self.n_spinup_steps + math.ceil(cfg.t_end / self.dt - 1e-9)
         self.deposits_made = 0
         self.deposits_released = 0
+        self.deposits_enclosed = 0
         if state.changed_at is None:
             state.changed_at = np.full(n, -1, np.int64)
         self.min_age_steps, self.recapture_steps = cfg.hysteresis_steps(self.dt)
@@ -495,6 +503,18 @@ class Solver:
                               cfg.capture_factor * self.h, s.changed_at, s.step,
                               self.recapture_steps, self.flag, self.p_capture)
         new = np.flatnonzero(self.flag)
+        if self.deposits_made and cfg.enclosed_share > 0.0:
+            enclosed_fluid(s.x, s.y, self.vol, s.kind, ptr, idx, self.Lx, self.Ly, self.h,
+                           cfg.enclosed_share, self.flag)
+            pocket = np.setdiff1d(np.flatnonzero(self.flag), new, assume_unique=True)
+            if pocket.size:
+                self.deposits_enclosed += int(pocket.size)
+                new = np.union1d(new, pocket)
+                self.flag[:] = False
+                self.flag[new] = True
+            else:
+                self.flag[:] = False
+                self.flag[new] = True
         if new.size:
             s.kind[new] = KIND_DEPOSIT
             s.changed_at[new] = s.step

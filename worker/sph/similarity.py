@@ -56,7 +56,7 @@ class SimilaritySpec:
     V_release_over_V_cr: float = 2.0  # re-entrainment speed over V_cr
     capture_time: float = 0.5         # attachment time, in S / U
     Ma_max: float = 0.1               # Mach number at the fastest throat speed
-    density_variation_max: float = 0.02   # target max |rho / rho0 - 1| at the final force
+    density_variation_max: float = 0.03   # target max |rho / rho0 - 1| at the final force
     t_end: float = 20.0               # run length after injection starts, in S / U
     spinup: float = 0.05              # flow establishment before injection, in S / U
     snapshot_times: list[float] = field(default_factory=list)   # in S / U
@@ -121,34 +121,65 @@ class SimilaritySpec:
         """``S / U`` in seconds: the unit of the dimensionless times."""
         return self.S / self.U
 
-    def peak_speed(self) -> float:
-        """The fastest throat speed expected over the run (see the module docstring)."""
-        return 1.5 * self.U * self.S / self.peak_speed_gap()
-
     def final_gap_ratio(self) -> float:
         """Estimated final over clean throat gap, ``w_f / w0`` (at most 1)."""
-        return self.peak_speed_gap() / (self.S - self.D)
+        return self.final_gap() / (self.S - self.D)
 
-    def peak_speed_gap(self) -> float:
+    def final_gap(self) -> float:
+        """The throat gap at which the deposit stops growing.
+
+        A plane Poiseuille throat of gap ``w`` carrying ``Q = U S`` per unit depth has the
+        speed ``u(d) = 6 Q d (w - d) / w^3`` a distance ``d`` from its wall; the deposit
+        grows while the speed a capture distance ``h_c`` from its surface is below
+        ``V_cr``: ``w_f`` is the largest ``w <= S - D`` with ``u(h_c) = V_cr`` (the spec's
+        ``sqrt(6 Q h / V_cr)`` for ``h_c << w``). If no gap reaches ``V_cr`` the throat closes
+        (returned as ``h_c / 2``, so that the estimates signal it).
+        """
         h_factor = float(self.extra.get("h_factor", 2.5))
-        dx = self.S / self.S_over_dx
-        h_capture = self.capture_over_h * h_factor * dx
-        w_f = math.sqrt(6.0 * self.S * h_capture / self.V_cr_over_U)
-        return min(max(w_f, 2.0 * h_factor * dx), self.S - self.D)
+        hc = self.capture_over_h * h_factor * self.S / self.S_over_dx
+        w0 = self.S - self.D
+        ratio = self.V_cr_over_U / (6.0 * self.S * hc)   # V_cr / (6 Q hc) in units of 1/U
+
+        def excess(w: float) -> float:   # u(h_c) / (6 Q h_c) - V_cr / (6 Q h_c)
+            return (w - hc) / w ** 3 - ratio
+
+        if excess(w0) >= 0.0:
+            return w0
+        lo, hi = 1.5 * hc, w0      # (w - hc) / w^3 peaks at w = 1.5 hc
+        if excess(lo) < 0.0:
+            return 0.5 * hc        # the speed never reaches V_cr: the throat closes
+        for _ in range(80):
+            mid = 0.5 * (lo + hi)
+            if excess(mid) >= 0.0:
+                lo = mid
+            else:
+                hi = mid
+        return lo
+
+    def final_permeability(self) -> float:
+        """``K_f``: the clean permeability times the cubic law of the gap (floor 0.02)."""
+        return gebart_square(self.D, self.S) * max(self.final_gap_ratio() ** 3, 0.02)
+
+    def final_force(self) -> float:
+        """The body force that holds ``U`` through the final deposit, ``nu U / K_f``."""
+        return self.nu * self.U / self.final_permeability()
 
     def sound_speed(self) -> float:
         """``c`` from the larger of the Mach and the density-variation limits.
 
         Mach: ``c = u_peak / Ma_max``. Density: in Stokes flow the modified pressure varies
-        by about ``0.4 rho g S`` over a cell (measured on the clean array: 2.6 % at
-        ``g S / c^2 = 0.071``), so ``c^2 >= 0.4 g_f S / density_variation_max`` with ``g_f``
-        the force that holds ``U`` through the deposits, ``nu U / K_f``, ``K_f`` from the
-        cubic law of the gap estimate. At low Re the density limit is the larger one.
+        by ``a rho g S`` over a cell; ``a`` is 0.37 on the clean array (2.6 % measured at
+        ``g S / c^2 = 0.071``) and grows towards 1 as deposits concentrate the drop in the
+        throats (measured 1-1.5 with nearly closed throats), so
+        ``c^2 = g_f S / density_variation_max`` with ``g_f`` :meth:`final_force`. At low Re
+        the density limit is the larger one.
         """
-        K_f = gebart_square(self.D, self.S) * max(self.final_gap_ratio() ** 3, 0.02)
-        g_f = self.nu * self.U / K_f
-        c_density = math.sqrt(0.4 * g_f * self.S / self.density_variation_max)
+        c_density = math.sqrt(self.final_force() * self.S / self.density_variation_max)
         return max(self.peak_speed() / self.Ma_max, c_density)
+
+    def peak_speed(self) -> float:
+        """The fastest throat speed expected: ``1.5 Q / w_f``."""
+        return 1.5 * self.U * self.S / self.final_gap()
 
     def to_config(self) -> SPHConfig:
         U, ts = self.U, self.time_scale
@@ -158,6 +189,7 @@ class SimilaritySpec:
             "Dc": U * self.D / self.Pe, "drive": "rate", "Re": self.Re,
             "g": self.nu * U / gebart_square(self.D, self.S),
             "c": self.sound_speed(),
+            "g_max": 3.0 * self.final_force(),
             "V_cr": self.V_cr_over_U * U, "C_cr_ratio": self.C_cr_ratio,
             "capture_factor": self.capture_over_h,
             "deposit_viscosity_factor": self.deposit_viscosity_ratio,
@@ -178,6 +210,8 @@ class SimilaritySpec:
         return {
             "U": self.U, "time_scale_s": self.time_scale, "c": cfg.c, "Dc": cfg.Dc,
             "V_cr": cfg.V_cr, "peak_speed_estimate": self.peak_speed(),
+            "final_gap_ratio_estimate": self.final_gap_ratio(),
+            "K_ratio_estimate": self.final_permeability() / gebart_square(self.D, self.S),
             "Ma_at_U": self.U / cfg.c, "dt": dt,
             "limiting_step": min(limits, key=limits.get),
             "steps_per_time_unit": self.time_scale / dt,

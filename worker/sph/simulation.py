@@ -127,6 +127,7 @@ def run_summary(cfg: SPHConfig, geom, solver: Solver, recorder: SeriesRecorder,
         "deposits": int((state.kind == KIND_DEPOSIT).sum()),
         "deposits_made": solver.deposits_made,
         "deposits_released": solver.deposits_released,
+        "deposits_enclosed": solver.deposits_enclosed,
         "deposits_per_cell": [int(series[f"deposits_cell_{k}"][-1]) if has else 0
                               for k in range(n_cells)],
         "cell_onset_times": onsets,
@@ -166,7 +167,7 @@ def run(config: SPHConfig | dict | str | Path, out_dir: str | Path | None = None
                               cell_length=cfg.S if cfg.geometry == "array" else geom.Lx,
                               n_cells=n_cells, U_target=cfg.target_velocity)
     next_snap = 0
-    counters = (0, 0)
+    counters = (0, 0, 0)
     drive_state = None
     if restart_from is not None:
         state, extra, saved_cfg = load_checkpoint(Path(restart_from))
@@ -180,12 +181,12 @@ def run(config: SPHConfig | dict | str | Path, out_dir: str | Path | None = None
         recorder.load(extra["series"], None if math.isnan(k_init) else k_init,
                       None if math.isnan(u_init) else u_init)
         next_snap = int(extra["next_snapshot"])
-        counters = tuple(int(v) for v in extra["counters"])
+        counters = (*(int(v) for v in extra["counters"]), 0, 0)[:3]
         drive_state = extra.get("drive")
     else:
         state = State.initial(cfg, geom)
     solver = Solver(cfg, geom, state)
-    solver.deposits_made, solver.deposits_released = counters
+    solver.deposits_made, solver.deposits_released, solver.deposits_enclosed = counters
     if drive_state is not None:
         solver.drive.load(drive_state)
     snap_times = sorted(float(t) for t in cfg.snapshot_times)
@@ -203,7 +204,8 @@ def run(config: SPHConfig | dict | str | Path, out_dir: str | Path | None = None
             "series": recorder.as_array(), "K_init": nan_if_none(recorder.K_init),
             "U_init": nan_if_none(recorder.U_init),
             "next_snapshot": next_snap,
-            "counters": np.array([solver.deposits_made, solver.deposits_released]),
+            "counters": np.array([solver.deposits_made, solver.deposits_released,
+                                  solver.deposits_enclosed]),
             "drive": solver.drive.state_array()},
             cfg.to_dict())
         checkpoints.append(path)

@@ -37,7 +37,7 @@ from backend.db.models import Experiment, JobStatus, Simulation, SimulationSnaps
 from backend.settings import Settings
 from worker.models import fit_model
 from worker.models.slim_tube import slim_tube
-from worker.sph.config import config_toml
+from worker.sph.config import SPHConfig, config_toml
 from worker.sph.diagnostics import SERIES_COLUMNS
 
 router = APIRouter(prefix="/simulations", tags=["simulations"])
@@ -316,6 +316,28 @@ def cell_fit_problem(sim: Simulation) -> str | None:
     return None
 
 
+def time_scale_s(sim: Simulation) -> float | None:
+    """``S / U`` of the run (the unit of ``t U / S``): the target U of a constant-rate run,
+    else the Darcy velocity measured at injection start (from the summary)."""
+    if sim.summary and sim.summary.get("time_scale_s"):
+        return float(sim.summary["time_scale_s"])
+    try:
+        cfg = SPHConfig.from_dict({k: v for k, v in sim.parameters.items()
+                                   if k != "snapshot_times"})
+    except (TypeError, ValueError):
+        return None
+    U = cfg.target_velocity
+    return cfg.cell_length / U if U else None
+
+
+def dimensionless_entry(entry: dict[str, float | None], scale: float | None
+                        ) -> dict[str, float | None]:
+    """An estimate with its interval in units of ``S / U``."""
+    if not scale:
+        return {k: None for k in entry}
+    return {k: (v / scale if v is not None else None) for k, v in entry.items()}
+
+
 def finished_cell_fit(sim: Simulation) -> dict[str, Any]:
     problem = cell_fit_problem(sim)
     if problem is not None:
@@ -331,10 +353,15 @@ def get_cell_fit(session: SessionDep, _user: CurrentUser,
     """The single-cell model (15) fitted to K(t)/K_init: K_fin/K_init and tau, with intervals."""
     sim = get_or_404(session, simulation_id)
     report = finished_cell_fit(sim)
+    scale = time_scale_s(sim)
+    tau = _estimate_entry(report, "tau")
+    onset = _estimate_entry(report, "t_onset")
     return CellFitOut(simulation_id=sim.id,
                       k_fin_over_k_init=_estimate_entry(report, "k_fin_ratio"),
-                      tau_s=_estimate_entry(report, "tau"),
-                      t_onset_s=_estimate_entry(report, "t_onset"), report=report)
+                      tau_s=tau, t_onset_s=onset, time_scale_s=scale,
+                      tau_dimensionless=dimensionless_entry(tau, scale),
+                      t_onset_dimensionless=dimensionless_entry(onset, scale),
+                      report=report)
 
 
 @router.get("/{simulation_id:int}/prediction", response_model=PredictionOut,

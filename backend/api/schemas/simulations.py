@@ -308,12 +308,18 @@ class RerunRequest(BaseModel):
 
 
 class SweepRequest(BaseModel):
+    """A grid of runs over one or two solver parameters (``base``), or over one or two
+    dimensionless groups (``base_groups``; e.g. the design chart over ``V_cr_over_U`` and
+    ``C_cr_ratio``)."""
+
     model_config = ConfigDict(extra="forbid")
 
     name: str = Field(default="", max_length=200)
     base: SPHParameters = Field(default_factory=SPHParameters)  # type: ignore[valid-type]
+    base_groups: SimilarityGroups | None = Field(
+        default=None, description="Instead of base: the groups every point starts from")
     vary: dict[str, list[float]] = Field(
-        description="One or two parameters, each with the list of values to run",
+        description="One or two parameters (or groups), each with the list of values to run",
         min_length=1, max_length=2)
 
 
@@ -414,6 +420,9 @@ class CellFitOut(BaseModel):
     k_fin_over_k_init: dict[str, float | None]
     tau_s: dict[str, float | None]
     t_onset_s: dict[str, float | None]
+    time_scale_s: float | None = Field(description="S / U: the unit of the dimensionless times")
+    tau_dimensionless: dict[str, float | None] = Field(description="tau U / S, with interval")
+    t_onset_dimensionless: dict[str, float | None]
     report: dict[str, Any]
 
 
@@ -438,11 +447,15 @@ class SweepPoint(BaseModel):
     progress: float
     k_fin_over_k_init: float | None
     tau_s: float | None
+    tau_dimensionless: float | None = Field(description="tau U / S")
+    groups: dict[str, float | None] = Field(
+        description="The run's dimensionless groups (V_cr_over_U, C_cr_ratio, Re, ...)")
 
 
 class SweepOut(BaseModel):
     id: int
     name: str
+    by_groups: bool = Field(description="True when the varied names are dimensionless groups")
     varied: dict[str, list[float]]
     n_points: int
     created_at: datetime

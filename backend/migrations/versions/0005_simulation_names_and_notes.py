@@ -1,4 +1,4 @@
-"""simulation names and notes, and how the run was specified
+"""simulation names and notes, and how a run or sweep was specified (groups)
 
 Revision ID: 0005
 Revises: 0004
@@ -20,9 +20,13 @@ def upgrade() -> None:
                                       server_default=''))
         batch_op.add_column(sa.Column('notes', sa.Text(), nullable=False, server_default=''))
         batch_op.add_column(sa.Column('groups', sa.JSON(), nullable=True))
+    with op.batch_alter_table('sweeps', schema=None) as batch_op:
+        batch_op.add_column(sa.Column('base_groups', sa.JSON(), nullable=True))
 
 
 def downgrade() -> None:
+    with op.batch_alter_table('sweeps', schema=None) as batch_op:
+        batch_op.drop_column('base_groups')
     with op.batch_alter_table('simulations', schema=None) as batch_op:
         batch_op.drop_column('groups')
         batch_op.drop_column('notes')
