@@ -11,6 +11,8 @@ import * as runNewPage from "./pages/run-new.js";
 import * as runsPage from "./pages/runs.js";
 import * as runPage from "./pages/run.js";
 import * as predictionPage from "./pages/prediction.js";
+import * as sweepsPage from "./pages/sweeps.js";
+import * as sweepPage from "./pages/sweep.js";
 
 const ROUTES = [
   { path: /^\/login$/, page: loginPage, public: true },
@@ -20,6 +22,8 @@ const ROUTES = [
   { path: /^\/runs\/new$/, page: runNewPage, nav: "new-run", role: "staff" },
   { path: /^\/runs$/, page: runsPage, nav: "runs" },
   { path: /^\/runs\/(\d+)$/, page: runPage, nav: "runs" },
+  { path: /^\/sweeps$/, page: sweepsPage, nav: "runs" },
+  { path: /^\/sweeps\/(\d+)$/, page: sweepPage, nav: "runs" },
   { path: /^\/prediction$/, page: predictionPage, nav: "prediction" },
 ];
 const NAV = [

@@ -7,13 +7,16 @@ tells the measured superficial velocity ``u`` after each step.
 * :class:`ConstantRate`: a target superficial (Darcy) velocity ``U``; ``g`` is adjusted by a
   proportional-integral law in logarithmic form,
 
-      d ln g_I / dt = e / t_c,          g = g_I (1 + k_p e),          e = (U - u) / U,
+      d ln g_I / dt = e / t_c,      g = g_I clip(1 + k_p e, 1/4, 4),      e = (U - u) / U,
 
   with ``g_I`` the integral state (started at the force that gives ``U`` with the estimated
   permeability). The logarithmic form makes the loop gain independent of the permeability:
   at steady state ``g_I = nu U / K`` whatever ``K`` is, so the gain follows the deposits as
   they lower ``K`` (a linear PI tuned on ``K_init`` would be five times too slow at
-  ``K_fin``), and ``g`` stays positive. ``t_c`` (``drive_response_time``) defaults to the
+  ``K_fin``), and ``g`` stays positive. ``k_p = 4``: the proportional part takes out the
+  flow's fluctuations (the sloshing of a small cell, a burst of captures) within the
+  relaxation time ``K / (nu phi)``, where ``k_p = 0.5`` left 1.6 % errors lasting a
+  millisecond on the 150-particle test cell (0.9 % with 4). ``t_c`` (``drive_response_time``) defaults to the
   larger of 2 viscous relaxation times ``K / (nu phi)`` and 2 acoustic crossings ``L / c``:
   slower than both, so the loop does not excite the acoustic modes, and still hundreds of
   times faster than deposition (``~S / U``). The error fed to the integral is clipped to
@@ -61,7 +64,7 @@ class ConstantRate:
     kind = "rate"
 
     def __init__(self, target: float, g_start: float, response_time: float,
-                 g_max: float, kp: float = 0.5, g_min_factor: float = 1e-3) -> None:
+                 g_max: float, kp: float = 4.0, g_min_factor: float = 1e-3) -> None:
         if not target > 0:
             raise ValueError("the target superficial velocity must be > 0")
         self.target = float(target)
@@ -79,7 +82,7 @@ class ConstantRate:
         g_int = self.g_int * math.exp(dt * e_int / self.t_c)
         # anti-windup: the integral does not run past the clip
         self.g_int = min(max(g_int, self.g_min), self.g_max)
-        g = self.g_int * (1.0 + self.kp * min(max(e, -1.0), 1.0))
+        g = self.g_int * min(max(1.0 + self.kp * e, 0.25), 4.0)
         self.g = min(max(g, self.g_min), self.g_max)
 
     def tracking_error(self, u: float) -> float:

@@ -393,7 +393,7 @@ class Solver:
         P, Pt = s.P, self.Ptmp
         for _ in range(cfg.wall_iterations):
             wall_pressure_sweep(x, y, P, Pt, self.vol, s.kind, ptr, idx, self.Lx, self.Ly,
-                                self.h, self.base, self.den)
+                                self.h, self.base, self.den, self.fluid_share)
             P, Pt = Pt, P
         if P is not s.P:
             s.P[:] = P

@@ -31,6 +31,14 @@ average in place of the renormalised-gradient division: with walls filled to the
 depth, a first-layer wall particle has a complete kernel support, ``sum_j w_j B grad W_ij``
 vanishes and (11) divides by nearly zero; the weighted form has positive weights and
 converges for any wall thickness.
+
+Deposits that see fluid take the extrapolation over their fluid neighbours only (as the
+solid particles of Adami et al. 2012 do). A deposit is made of captured fluid particles at
+irregular positions, often one or two particles thick with gaps; averaged over its solid
+neighbours too, its pressure barely responds to a fluid particle pressed against it, so
+fluid squeezes into the deposit (densities 25 % above rho0 were seen) and the run goes
+unstable. From the fluid alone, a compressed neighbour raises the deposit's pressure and is
+pushed back.
 """
 
 from __future__ import annotations
@@ -39,7 +47,7 @@ import math
 
 from numba import njit, prange
 
-from worker.sph.kernel import FAST, KIND_FLUID, KIND_WALL, wendland_f, wendland_w
+from worker.sph.kernel import FAST, KIND_DEPOSIT, KIND_FLUID, KIND_WALL, wendland_f, wendland_w
 from worker.sph.neighbours import min_image
 
 
@@ -96,7 +104,9 @@ def wall_prepare(x, y, vx, vy, vol, kind, sd, ptr, idx, Lx, Ly, h, dx, cap, rho0
         else:
             nx_ = nstore_x[i]
             ny_ = nstore_y[i]
-        den[i] = sall
+        # a deposit that sees fluid extrapolates from the fluid alone (see the module notes)
+        fluid_only = kind[i] == KIND_DEPOSIT and sw > 0.0
+        den[i] = sw if fluid_only else sall
         fluid_share[i] = sw / sall if sall > 0.0 else 0.0
         if sw > 0.0:
             vbx[i] = svx / sw
@@ -119,6 +129,8 @@ def wall_prepare(x, y, vx, vy, vol, kind, sd, ptr, idx, Lx, Ly, h, dx, cap, rho0
         if gn != 0.0:
             for k in range(ptr[i], ptr[i + 1]):
                 j = idx[k]
+                if fluid_only and kind[j] != KIND_FLUID:
+                    continue
                 rx = min_image(x[i] - x[j], Lx)
                 ry = min_image(y[i] - y[j], Ly)
                 r2 = rx * rx + ry * ry
@@ -128,8 +140,11 @@ def wall_prepare(x, y, vx, vy, vol, kind, sd, ptr, idx, Lx, Ly, h, dx, cap, rho0
 
 
 @njit(cache=True, parallel=True, fastmath=FAST)
-def wall_pressure_sweep(x, y, P, Pout, vol, kind, ptr, idx, Lx, Ly, h, base, den):
-    """One Jacobi sweep of the Neumann condition: ``Pout`` for solids, ``P`` copied for fluid."""
+def wall_pressure_sweep(x, y, P, Pout, vol, kind, ptr, idx, Lx, Ly, h, base, den,
+                        fluid_share):
+    """One Jacobi sweep of the Neumann condition: ``Pout`` for solids, ``P`` copied for fluid.
+
+    Deposits that see fluid (``fluid_share > 0``) sum over fluid neighbours only."""
     n = x.size
     h2 = h * h
     for i in prange(n):
@@ -140,8 +155,11 @@ def wall_pressure_sweep(x, y, P, Pout, vol, kind, ptr, idx, Lx, Ly, h, base, den
             Pout[i] = 0.0
             continue
         acc = base[i]
+        fluid_only = kind[i] == KIND_DEPOSIT and fluid_share[i] > 0.0
         for k in range(ptr[i], ptr[i + 1]):
             j = idx[k]
+            if fluid_only and kind[j] != KIND_FLUID:
+                continue
             rx = min_image(x[i] - x[j], Lx)
             ry = min_image(y[i] - y[j], Ly)
             r2 = rx * rx + ry * ry

@@ -16,6 +16,7 @@ from backend.api.routes.experiments import get_or_404 as get_experiment_or_404
 from backend.api.routes.fits import csv_response
 from backend.api.schemas.common import MAX_ID, Page, ResourceId
 from backend.api.schemas.simulations import (
+    SERVICE_FIELDS,
     CellFitOut,
     EstimateOut,
     PredictionOut,
@@ -39,6 +40,7 @@ from worker.models import fit_model
 from worker.models.slim_tube import slim_tube
 from worker.sph.config import SPHConfig, config_toml
 from worker.sph.diagnostics import SERIES_COLUMNS
+from worker.sph.presets import presets
 
 router = APIRouter(prefix="/simulations", tags=["simulations"])
 
@@ -118,6 +120,21 @@ def accepted(sim: Simulation, existing: bool, response: Response,
 def list_parameters(_user: CurrentUser) -> list[dict[str, Any]]:
     """Every solver parameter: default (the paper's Table 3), unit, range, description."""
     return parameter_table()
+
+
+@router.get("/presets", operation_id="list_simulation_presets")
+def list_presets(_user: CurrentUser) -> list[dict[str, Any]]:
+    """Named configurations the new-run form starts from: the paper's Figure 7 run (by its
+    dimensionless groups) first, Table 3 taken literally second."""
+    out = []
+    for preset in presets().values():
+        parameters = preset.parameters()
+        for k in SERVICE_FIELDS:
+            parameters.pop(k, None)
+        out.append({"name": preset.name, "title": preset.title,
+                    "description": preset.description, "parameters": parameters,
+                    "groups": preset.groups.to_dict() if preset.groups else None})
+    return out
 
 
 @router.post("/estimate", response_model=EstimateOut, operation_id="estimate_simulation")

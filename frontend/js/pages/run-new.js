@@ -1,19 +1,23 @@
 // Page 4: a new pore-scale run (or a re-run of one with changes). The form is built from the
-// API's parameter table (defaults: the paper's Table 3, with units); every change asks the API
-// for the cost estimate (debounced, stale answers dropped) and shows its errors at their fields.
+// API's parameter table (units, ranges, Table 3 defaults) and opens on the paper's Figure 7 run
+// (the preset "paper_figure7"), with Table 3's literal values one click away; every change
+// asks the API for the cost estimate (debounced, stale answers dropped) and shows its errors
+// at their fields.
 import { api, ApiError } from "../api.js";
 import { field, fmt, h, setFieldError, statusLine } from "../dom.js";
 import { duration, parameterProblems } from "../runs.js";
 
 const GROUPS = [
   ["Geometry", ["geometry", "D", "S", "nx", "ny", "channel_width", "channel_length", "dx"]],
-  ["Fluid", ["mu", "rho0", "c", "g"]],
+  ["Drive", ["drive", "U", "Re", "g"]],
+  ["Fluid", ["mu", "rho0", "c"]],
   ["Asphaltene", ["C_in", "C_cr_ratio", "V_cr", "Dc"]],
-  ["Deposition", ["deposition", "capture_factor", "deposit_viscosity_factor", "deposition_every"]],
+  ["Deposition", ["deposition", "capture_factor", "capture_time", "deposit_viscosity_factor", "deposition_every"]],
   ["Re-entrainment", ["reentrainment", "V_release", "release_exposure", "deposit_min_age", "recapture_delay"]],
   ["Time", ["t_end", "spinup_time", "snapshot_times"]],
 ];
 const ARRAY_ONLY = new Set(["D", "S", "nx", "ny"]);
+const RATE_ONLY = new Set(["U", "Re"]);
 const CHANNEL_ONLY = new Set(["channel_width", "channel_length"]);
 const GROUP_LABELS = { U: "U, Darcy velocity (m/s)", Re: "Re", Pe: "Pe", Ma: "Ma", V_cr_over_U: "V_cr / U",
   cell_Reynolds: "cell Reynolds c dx / ν" };
@@ -37,15 +41,23 @@ const same = (a, b) => JSON.stringify(a) === JSON.stringify(b);
 export async function render(view, ctx) {
   const signal = ctx.signal;
   const parentId = ctx.query.get("parent") ? Number(ctx.query.get("parent")) : null;
-  const [table, parent] = await Promise.all([
+  const [table, parent, presetList] = await Promise.all([
     api("/simulations/parameters", { signal }),
     parentId ? api(`/simulations/${parentId}`, { signal }) : null,
+    api("/simulations/presets", { signal }),
   ]);
   const specs = new Map(table.map((p) => [p.name, p]));
   const names = table.map((p) => p.name);
-  // What the form starts from: the defaults, or the parent's parameters.
+  const figure7 = presetList.find((p) => p.name === "paper_figure7");
+  // Table 3 (the solver's defaults): what a new run's request is the difference from.
+  const table3 = Object.fromEntries(table.map((p) => [p.name, p.default]));
+  // What the form starts from: the paper's Figure 7 run, or the parent's parameters.
   const base = {};
-  for (const p of table) base[p.name] = parent ? parent.parameters[p.name] ?? p.default : p.default;
+  for (const p of table) {
+    base[p.name] = parent ? parent.parameters[p.name] ?? p.default
+      : (figure7 && p.name in figure7.parameters ? figure7.parameters[p.name] : p.default);
+  }
+  const startName = parent ? `run #${parent.id}` : "the paper's Figure 7";
   const parentDefaultSnapshots = parent ? isDefaultSpread(parent.parameters.snapshot_times, parent.parameters.t_end) : true;
   if (parent && parentDefaultSnapshots) base.snapshot_times = null;
 
@@ -68,6 +80,7 @@ export async function render(view, ctx) {
     const range = rangeText(p);
     const parentValue = p.name === "snapshot_times" && parentDefaultSnapshots ? "default" : shown(parent?.parameters[p.name], p.type);
     const from = parent ? `parent: ${parentValue || "automatic"}` : `Table 3: ${shown(p.default, p.type) || "automatic"}`;
+    // (the Figure 7 value is the field's starting value; the hint keeps Table 3's)
     const hint = [p.description, range, from].filter(Boolean).join(" · ");
     if (p.type === "bool") {
       const hintEl = h("small", { id: `${id}-hint`, class: "hint" }, hint);
@@ -90,20 +103,29 @@ export async function render(view, ctx) {
   const generalProblem = h("div", { id: "params-problem", class: "file-problem", role: "alert" });
   const status = statusLine({ id: "run-form-status" });
   const submit = h("button", { type: "submit", id: "submit-run", disabled: true }, parent ? "Start the re-run" : "Start the run");
-  const reset = h("button", { type: "button", class: "secondary", id: "reset-form" }, parent ? "Back to the parent's values" : "Back to Table 3");
-  const form = h("form", { id: "run-form", novalidate: true }, fieldsets,
+  const reset = h("button", { type: "button", class: "secondary", id: "reset-form" }, parent ? "Back to the parent's values" : "Back to the paper's Figure 7");
+  const literal = parent ? null : h("button", { type: "button", class: "secondary", id: "table3-form",
+    title: "The paper's Table 3 as printed (repaired): constant force g = 1e-2 m/s2" }, "Table 3 (literal values)");
+  const nameInput = h("input", { id: "run-name", name: "name", type: "text", maxlength: 200, autocomplete: "off",
+    value: parent ? parent.name : (figure7 ? "Paper Figure 7" : "") });
+  const notesInput = h("textarea", { id: "run-notes", name: "notes", rows: 2, maxlength: 10000 }, parent ? parent.notes : "");
+  const describe = h("fieldset", { class: "describe" }, h("legend", {}, "Run"),
+    field("Name", nameInput, "shown in the runs list"), field("Notes", notesInput, "free text, shown on the run's page"));
+  const form = h("form", { id: "run-form", novalidate: true }, describe, fieldsets,
     h("details", { id: "advanced" }, h("summary", {}, `Numerics and output (${advanced.length} more)`),
       h("div", { class: "grid" }, advanced.map(makeInput))),
     generalProblem,
-    h("div", { class: "actions" }, submit, reset), status);
+    h("div", { class: "actions" }, submit, reset, literal), status);
 
-  // Array or channel: show the fields of the chosen geometry only.
+  // Array or channel, force or rate: show the fields of the chosen geometry and drive only.
   function showGeometry() {
     const geometry = inputs.get("geometry")?.value;
+    const drive = inputs.get("drive")?.value;
     for (const [name, input] of inputs) {
       const wrap = input.closest(".field");
       if (ARRAY_ONLY.has(name)) wrap.hidden = geometry !== "array";
       if (CHANNEL_ONLY.has(name)) wrap.hidden = geometry !== "channel";
+      if (RATE_ONLY.has(name)) wrap.hidden = drive !== "rate";
     }
   }
 
@@ -138,9 +160,10 @@ export async function render(view, ctx) {
   /** What is sent: a new run's values that differ from Table 3, or a re-run's changes. */
   function request(values) {
     const out = {};
+    const reference = parent ? base : table3;
     for (const name of names) {
       if (!(name in values)) continue;
-      if (!same(values[name], base[name])) out[name] = values[name];
+      if (!same(values[name], reference[name])) out[name] = values[name];
     }
     if (parent && !parentDefaultSnapshots && values.snapshot_times === null) out.snapshot_times = null;
     return out;
@@ -200,7 +223,7 @@ export async function render(view, ctx) {
       status.set("Fix the marked values.", "error");
       return;
     }
-    const differing = new Set(Object.keys(request(values)));
+    const differing = new Set(names.filter((n) => n in values && !same(values[n], base[n])));
     for (const [name, input] of inputs) input.closest(".field").classList.toggle("changed", differing.has(name));
     const parameters = estimateParameters(values);
     const signature = JSON.stringify(request(values));
@@ -213,9 +236,11 @@ export async function render(view, ctx) {
       estimateBox.dataset.state = "ok";
       estimateNote.textContent = "";
       submit.disabled = false;
-      const changes = Object.keys(request(values));
+      const changes = [...differing];
+      const isTable3 = !parent && !Object.keys(request(values)).length;
       status.set(parent ? (changes.length ? `Changes from run #${parent.id}: ${changes.join(", ")}.` : `No changes: the re-run repeats run #${parent.id}.`)
-        : (changes.length ? `Changed from Table 3: ${changes.join(", ")}.` : "Table 3 as it is."), "ok");
+        : isTable3 ? "Table 3 as it is (literal values)."
+        : (changes.length ? `Changed from ${startName}: ${changes.join(", ")}.` : `${startName[0].toUpperCase()}${startName.slice(1)} as it is.`), "ok");
     } catch (err) {
       if (err.name === "AbortError" || mine !== seq) return;
       estimateBox.dataset.state = "error";
@@ -249,14 +274,16 @@ export async function render(view, ctx) {
 
   form.addEventListener("input", changed);
   form.addEventListener("change", changed);
-  reset.addEventListener("click", () => {
+  function load(values) {
     for (const [name, input] of inputs) {
       const p = specs.get(name);
-      if (p.type === "bool") input.checked = !!base[name];
-      else input.value = shown(base[name], p.type);
+      if (p.type === "bool") input.checked = !!values[name];
+      else input.value = shown(values[name], p.type);
     }
     changed();
-  });
+  }
+  reset.addEventListener("click", () => load(base));
+  literal?.addEventListener("click", () => { nameInput.value = "Table 3"; load(table3); });
 
   form.addEventListener("submit", async (ev) => {
     ev.preventDefault();
@@ -270,7 +297,8 @@ export async function render(view, ctx) {
       if (parent) {
         accepted = await api(`/simulations/${parent.id}/rerun`, { method: "POST", json: { changes: request(values) }, signal });
       } else {
-        accepted = await api("/simulations", { method: "POST", json: { parameters: request(values), new_run: false }, signal });
+        accepted = await api("/simulations", { method: "POST", signal, json: {
+          parameters: request(values), new_run: false, name: nameInput.value.trim(), notes: notesInput.value } });
       }
       const q = accepted.existing ? new URLSearchParams({ existing: "1" }) : undefined;
       ctx.navigate(`/runs/${accepted.simulation.id}`, q);
@@ -293,7 +321,8 @@ export async function render(view, ctx) {
       parent ? h("a", { href: `#/runs/${parent.id}` }, `← run #${parent.id}`) : h("a", { href: "#/runs" }, "← all runs")),
     h("p", { class: "lead" }, parent
       ? "The form holds the parent's parameters; only what you change is sent, and the new run links back to its parent."
-      : "Defaults are the paper's Table 3 (SI units). The estimate follows every change; only values that differ from Table 3 are sent."),
+      : "The form opens on the paper's Figure 7 run: its geometry and resolution, constant rate, deposition and re-entrainment (SI units; "
+        + "each field's hint gives Table 3's value, and \"Table 3 (literal values)\" loads them all). The estimate follows every change."),
     h("div", { class: "run-form-layout" }, form, estimateBox));
   showGeometry();
   await estimate();

@@ -40,6 +40,14 @@ export async function render(view, ctx) {
   const rerunLink = ctx.canWrite ? h("a", { class: "button", id: "rerun-link", href: `#/runs/new?parent=${id}` }, "Re-run with changes") : null;
   const summaryBox = h("div", { id: "run-summary" });
   const kPlot = h("div", { id: "k-plot", class: "plot", role: "img", "aria-label": "K(t)/K_init of the run with the fitted single-cell curve" });
+  const cellPlot = h("div", { id: "cell-deposits-plot", class: "plot", role: "img", "aria-label": "Deposits per grain cell against time" });
+  // Time axis of the plots: t U / S (the similarity time, comparable between runs) or ms.
+  // Constant-rate runs default to t U / S; constant-force runs (whose U is only known once
+  // measured) to ms.
+  const byRate = sim.parameters.drive === "rate";
+  const timeAxis = h("select", { id: "time-axis", "aria-label": "Time axis" },
+    h("option", { value: "dimensionless", selected: byRate }, "t U / S"),
+    h("option", { value: "ms", selected: !byRate }, "injection time (ms)"));
   const kStatus = statusLine({ id: "k-status" });
   const cellFitBox = h("div", { id: "cell-fit" });
   const slider = h("input", { type: "range", id: "snapshot-slider", min: 0, max: 0, step: 1, value: 0, disabled: true });
@@ -50,20 +58,28 @@ export async function render(view, ctx) {
   const noticeBox = h("div", { id: "run-notice" });
 
   view.append(...[
-    h("div", { class: "title-row" }, h("h2", {}, `Run #${id}`),
+    h("div", { class: "title-row" }, h("h2", { id: "run-title" }, sim.name ? `Run #${id}: ${sim.name}` : `Run #${id}`),
       h("div", { class: "links" }, h("a", { href: "#/runs" }, "← all runs"),
         h("a", { href: `#/prediction?run=${id}` }, "Predict a slim-tube curve"),
-        h("a", { href: apiUrl(`/simulations/${id}/series`, { format: "csv" }), download: "", id: "series-csv" }, "series CSV"))),
+        h("a", { href: apiUrl(`/simulations/${id}/series`, { format: "csv" }), download: "", id: "series-csv" }, "series CSV"),
+        h("a", { href: apiUrl(`/simulations/${id}/config.toml`), download: "", id: "config-toml", title: "The parameters as the file `python -m worker.sph run` takes" }, "CLI config (TOML)"))),
+    sim.notes ? h("p", { id: "run-notes", class: "notes" }, sim.notes) : null,
+    sim.groups ? h("p", { id: "run-by-groups", class: "hint" }, "Specified by its dimensionless groups: ",
+      Object.entries(sim.groups).filter(([, v]) => typeof v === "number").map(([k, v]) => `${k} = ${fmt(v, 4)}`).join(", "), ".") : null,
     noticeBox,
     h("p", { class: "lineage" },
       sim.parent_id ? ["Re-run of ", h("a", { id: "parent-link", href: `#/runs/${sim.parent_id}` }, `run #${sim.parent_id}`), ". "] : null,
-      sim.sweep_id ? ["Part of ", h("a", { id: "sweep-link", href: `#/runs?sweep_id=${sim.sweep_id}` }, `sweep #${sim.sweep_id}`),
+      sim.sweep_id ? ["Part of ", h("a", { id: "sweep-link", href: `#/sweeps/${sim.sweep_id}` }, `sweep #${sim.sweep_id}`),
         sim.sweep_point ? ` (${Object.entries(sim.sweep_point).map(([k, v]) => `${k} = ${fmt(v, 4)}`).join(", ")})` : "", ". "] : null),
     liveBox,
     ctx.canWrite ? h("div", { class: "actions" }, cancelButton, rerunLink, actionStatus) : null,
     summaryBox,
-    h("section", { "aria-labelledby": "k-h" }, h("h3", { id: "k-h" }, "Permeability K(t)/K_init"), kPlot, kStatus,
-      h("h4", {}, "Single-cell fit (15)"), cellFitBox),
+    h("section", { "aria-labelledby": "k-h" }, h("h3", { id: "k-h" }, "Permeability K(t)/K_init"),
+      h("div", { class: "field inline-field" }, h("label", { for: "time-axis" }, "Time axis"), timeAxis),
+      kPlot, kStatus,
+      h("h4", {}, "Single-cell fit (15)"), cellFitBox,
+      h("h4", {}, "Deposits per grain cell"), cellPlot,
+      h("p", { class: "hint", id: "cell-onsets" })),
     h("section", { "aria-labelledby": "snap-h" }, h("h3", { id: "snap-h" }, "Particle snapshots"),
       h("div", { class: "snapshot-controls" },
         h("div", { class: "field slider-field" }, h("label", { for: "snapshot-slider" }, "Snapshot (injection time)"), slider, sliderLabel),
@@ -126,24 +142,56 @@ export async function render(view, ctx) {
   }
 
   // --- K(t)/K_init ----------------------------------------------------------------------
+  /** Seconds to the chosen axis: t U / S (scale = the run's S / U) or ms. */
+  function timeScale() {
+    const scale = state.cellFit?.time_scale_s ?? sim.summary?.time_scale_s ?? sim.estimate?.dimensionless_groups?.time_scale_s;
+    if (timeAxis.value === "dimensionless" && scale) return { f: 1 / scale, label: "t U / S (S / U = " + ms(scale) + "); negative: spin-up" };
+    return { f: 1e3, label: "injection time (ms); negative: spin-up" };
+  }
+
   async function drawK() {
     const d = state.series?.data ?? {};
     const t = d.t ?? [], k = d.K_ratio ?? [];
-    const traces = [{ type: "scattergl", mode: "lines+markers", name: "K/K_init (run)", x: t.map((v) => v * 1e3), y: k,
+    const ts = timeScale();
+    const traces = [{ type: "scattergl", mode: "lines+markers", name: "K/K_init (run)", x: t.map((v) => v * ts.f), y: k,
       marker: { size: 3, color: "#1f4e9c" }, line: { color: "#1f4e9c", width: 1.5 } }];
     const fit = state.cellFit?.report;
     if (fit?.curve?.x?.length) {
-      traces.push({ type: "scatter", mode: "lines", name: "single-cell fit (15)", x: fit.curve.x.map((v) => v * 1e3), y: fit.curve.y,
+      traces.push({ type: "scatter", mode: "lines", name: "single-cell fit (15)", x: fit.curve.x.map((v) => v * ts.f), y: fit.curve.y,
         line: { color: "#d62728", width: 2, dash: "dash" } });
     }
     const anyK = k.some((v) => v !== null && Number.isFinite(v));
+    kPlot.dataset.axis = timeAxis.value;
     await draw(kPlot, traces, {
       margin: { t: 40, r: 16, b: 48, l: 64 }, legend: TOP_LEGEND,
-      xaxis: { title: { text: "injection time (ms); negative: spin-up" }, zeroline: true },
+      xaxis: { title: { text: ts.label }, zeroline: true },
       yaxis: { title: { text: "K/K_init" }, rangemode: "tozero" },
       annotations: anyK ? [] : [{ text: t.length ? "K/K_init starts at injection (t = 0)" : "No samples yet", showarrow: false, xref: "paper", yref: "paper", x: 0.5, y: 0.5 }],
     });
     kStatus.set(`${state.series?.n_samples ?? 0} samples${FINAL.has(sim.status) ? "" : " so far (updated while the run goes)"}.`);
+    await drawCells(t, ts);
+  }
+
+  /** Deposit count of each grain cell: the cell-by-cell onset of the paper's Figure 5. */
+  async function drawCells(t, ts) {
+    const d = state.series?.data ?? {};
+    const names = Object.keys(d).filter((c) => /^deposits_cell_\d+$/.test(c))
+      .sort((a, b) => Number(a.split("_").at(-1)) - Number(b.split("_").at(-1)));
+    const traces = names.map((c) => ({ type: "scattergl", mode: "lines", name: `cell ${Number(c.split("_").at(-1)) + 1}`,
+      x: t.map((v) => v * ts.f), y: d[c], line: { width: 1.5 } }));
+    cellPlot.dataset.cells = String(names.length);
+    await draw(cellPlot, traces, {
+      margin: { t: 40, r: 16, b: 48, l: 64 }, legend: TOP_LEGEND, height: 260,
+      xaxis: { title: { text: ts.label } }, yaxis: { title: { text: "deposit particles" }, rangemode: "tozero" },
+    });
+    const onsets = sim.summary?.cell_onset_times;
+    const onsetBox = view.querySelector("#cell-onsets");
+    if (onsetBox) {
+      onsetBox.textContent = Array.isArray(onsets) && onsets.length ? "Onset per cell (10 % of its deposit): " +
+        onsets.map((v, i) => `cell ${i + 1}: ${v === null ? "none" : (timeAxis.value === "dimensionless" ? fmt(v * ts.f, 3) : ms(v))}`).join(", ") +
+        (sim.summary.cell_onset_delay !== null && sim.summary.cell_onset_delay !== undefined ? `; mean delay between cells ${timeAxis.value === "dimensionless" ? fmt(sim.summary.cell_onset_delay * ts.f, 3) : ms(sim.summary.cell_onset_delay)}` : "") + "."
+        : "";
+    }
   }
 
   function drawCellFit() {
@@ -160,7 +208,9 @@ export async function render(view, ctx) {
       };
       const row = (label, e, scale, unit) => [label, fmt(scaled(e.value, scale), 4), interval(e, scale), unit];
       cellFitBox.replaceChildren(h("div", { class: "table-wrap" }, table(["Parameter", "Value", "95 % interval", "Unit"], [
-        row("K_fin/K_init", c.k_fin_over_k_init, 1, ""), row("τ", c.tau_s, 1e3, "ms"), row("t_onset", c.t_onset_s, 1e3, "ms")],
+        row("K_fin/K_init", c.k_fin_over_k_init, 1, ""), row("τ", c.tau_s, 1e3, "ms"),
+        c.time_scale_s ? row("τ U / S", c.tau_s, 1 / c.time_scale_s, "S / U") : null,
+        row("t_onset", c.t_onset_s, 1e3, "ms")].filter(Boolean),
       { class: "compact", id: "cell-fit-table" })),
       h("p", { class: "hint" }, `RMSE ${fmt(c.report.rmse, 3)} on ${c.report.n_points} samples.`));
     } else {
@@ -177,7 +227,9 @@ export async function render(view, ctx) {
     if (!n) { sliderLabel.textContent = "no snapshots yet"; return; }
     if (state.followLatest) slider.value = n - 1;
     const s = state.snapshots[Number(slider.value)];
-    sliderLabel.textContent = `t = ${ms(s.t)} (${Number(slider.value) + 1} of ${n})`;
+    const scale = state.cellFit?.time_scale_s ?? sim.summary?.time_scale_s ?? sim.estimate?.dimensionless_groups?.time_scale_s;
+    const star = scale ? `, t U / S = ${fmt(s.t / scale, 3)}` : "";
+    sliderLabel.textContent = `t = ${ms(s.t)}${star} (${Number(slider.value) + 1} of ${n})`;
     slider.setAttribute("aria-valuetext", sliderLabel.textContent);
   }
 
@@ -293,6 +345,7 @@ export async function render(view, ctx) {
     snapTimer = setTimeout(showSnapshot, 120);
   });
   arrows.addEventListener("change", showSnapshot);
+  timeAxis.addEventListener("change", () => { drawK(); drawSlider(); });
 
   // --- loading ----------------------------------------------------------------------------
   async function loadCellFit() {

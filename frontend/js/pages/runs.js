@@ -36,7 +36,7 @@ export async function render(view, ctx) {
   const tbody = h("tbody");
   const count = h("p", { class: "count", id: "runs-count" });
   const live = statusLine({ id: "runs-live" });
-  const headers = ["Run", "Status", "Progress", "Geometry", "Particles", "Injection time", "dx (µm)", "Created", "Parent", "Sweep"];
+  const headers = ["Run", "Name", "Status", "Progress", "Geometry", "Drive", "Particles", "Injection time", "dx (µm)", "Created", "Parent", "Sweep"];
 
   function drawRows() {
     tbody.replaceChildren(...page.items.map((s) => {
@@ -44,15 +44,17 @@ export async function render(view, ctx) {
       const pct = Math.round(s.progress * 100);
       return h("tr", { dataset: { id: s.id, status: s.status } },
         h("td", {}, h("a", { href: `#/runs/${s.id}` }, `#${s.id}`)),
+        h("td", { class: "run-name", title: s.notes || null }, s.name || ""),
         h("td", {}, badge(s.status)),
         h("td", { class: "num" }, h("progress", { max: 1, value: s.progress, "aria-label": `Progress of run ${s.id}` }), ` ${pct} %`),
         h("td", {}, p.geometry === "array" ? `array ${p.nx}×${p.ny}` : "channel"),
+        h("td", {}, p.drive === "rate" ? (p.Re !== null && p.Re !== undefined ? `rate, Re ${fmt(p.Re, 3)}` : `rate, U ${fmt(p.U, 3)} m/s`) : "force"),
         h("td", { class: "num" }, String(s.n_particles)),
         h("td", { class: "num" }, ms(s.t_end_s)),
         h("td", { class: "num" }, fmt(p.dx * 1e6, 4)),
         h("td", {}, s.created_at.slice(0, 16).replace("T", " ")),
         h("td", {}, s.parent_id ? h("a", { href: `#/runs/${s.parent_id}` }, `#${s.parent_id}`) : ""),
-        h("td", {}, s.sweep_id ? h("a", { href: `#/runs?sweep_id=${s.sweep_id}` }, `#${s.sweep_id}`) : ""));
+        h("td", {}, s.sweep_id ? h("a", { href: `#/sweeps/${s.sweep_id}` }, `#${s.sweep_id}`) : ""));
     }));
     const first = page.total ? offset + 1 : 0;
     const last = Math.min(offset + page.items.length, page.total);
@@ -61,7 +63,8 @@ export async function render(view, ctx) {
 
   view.append(
     h("div", { class: "title-row" }, h("h2", {}, sweepId ? `Runs of sweep #${sweepId}` : "Pore-scale runs"),
-      ctx.canWrite ? h("a", { class: "button", href: "#/runs/new", id: "new-run-link" }, "New run") : null),
+      h("div", { class: "links" }, h("a", { href: "#/sweeps", id: "sweeps-link" }, "Sweeps and design charts"),
+        ctx.canWrite ? h("a", { class: "button", href: "#/runs/new", id: "new-run-link" }, "New run") : null)),
     filters, count, live,
     h("div", { class: "table-wrap" }, h("table", { id: "runs", class: "list" },
       h("caption", { class: "sr-only" }, "Pore-scale runs, newest first"),

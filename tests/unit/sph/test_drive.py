@@ -124,7 +124,10 @@ def test_same_groups_at_another_scale_give_the_same_dimensionless_series():
                                rtol=1e-9)
     ka, kb = a.series["K_ratio"], b.series["K_ratio"]
     keep = np.isfinite(ka)
-    np.testing.assert_allclose(kb[keep], ka[keep], rtol=1e-6, atol=1e-9)
+    # Not bit for bit: every dimensional value differs in its last bits (S, dt, c, ...), and
+    # the particle motion amplifies round-off; 1e-5 is ten times the largest difference seen
+    # over these 520 samples (1.3e-6), a thousandth of what any physical change gives.
+    np.testing.assert_allclose(kb[keep], ka[keep], rtol=1e-5, atol=1e-9)
     np.testing.assert_array_equal(a.series["deposits"], b.series["deposits"])
 
 

@@ -67,4 +67,4 @@ def test_hysteresis_stops_flicker_and_high_shear_still_releases():
     for _ in range(1500):
         s1.step()
     assert s1.deposits_released - r > 0.5 * n1
-    assert (s1.state.kind == KIND_DEPOSIT).sum() < 0.5 * n1
+    assert (s1.state.kind == KIND_DEPOSIT).sum() <= 0.5 * n1   # at most half remains

@@ -1,0 +1,53 @@
+"""Named run configurations the form and the CLI start from.
+
+* ``paper_figure7``: the paper's deposition run (Figures 5-7) through its dimensionless
+  groups (spec "similarity"): the paper's geometry (D = 200 um, S = 250 um, four grains in a
+  row) and resolution (S/dx = 60), constant rate, deposition and re-entrainment on. Its
+  choice of groups is explained in ``docs/sph-figure7.md``; ``examples/sph/paper_figure7.toml``
+  is the same configuration as a file (a test keeps them equal).
+* ``paper_table3``: the paper's Table 3 taken literally (repaired as in the spec), which at
+  its own g cannot reach the deposition time scale in any affordable run.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from worker.sph.config import SPHConfig
+from worker.sph.similarity import SimilaritySpec
+
+#: The Figure 7 run by its groups (see docs/sph-figure7.md for the choice of each).
+PAPER_FIGURE7 = SimilaritySpec(
+    Re=1.0, Pe=200.0, V_cr_over_U=6.0, C_cr_ratio=0.5, capture_over_h=1.0,
+    deposit_viscosity_ratio=10.0, D_over_S=0.8, S_over_dx=60.0, V_release_over_V_cr=2.0,
+    capture_time=0.5, Ma_max=0.1, density_variation_max=0.03, t_end=8.0, spinup=0.05,
+    snapshot_times=[0.0, 0.5, 1.0, 2.0, 4.0, 8.0],
+    extra={"nx": 4, "ny": 1, "series_every": 200})
+
+
+@dataclass(frozen=True)
+class Preset:
+    name: str
+    title: str
+    description: str
+    groups: SimilaritySpec | None
+    config: SPHConfig
+
+    def parameters(self) -> dict[str, Any]:
+        return self.config.to_dict()
+
+
+def presets() -> dict[str, Preset]:
+    return {
+        "paper_figure7": Preset(
+            "paper_figure7", "The paper's Figure 7 (constant rate, by its groups)",
+            "Four grains at the paper's geometry and resolution; deposition and "
+            "re-entrainment at constant Darcy velocity; K falls in three regions.",
+            PAPER_FIGURE7, PAPER_FIGURE7.to_config()),
+        "paper_table3": Preset(
+            "paper_table3", "The paper's Table 3, literally",
+            "Table 3 as printed (repaired): constant force g = 1e-2 m/s2; at this g the "
+            "injected front needs ~200 s per cell, so 10 ms show no deposition.",
+            None, SPHConfig()),
+    }
