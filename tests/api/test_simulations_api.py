@@ -299,3 +299,23 @@ def test_bad_group_sweeps_are_422_and_store_nothing(client, body, fragment) -> N
     assert fragment in response.text
     assert client.get("/api/v1/sweeps").json()["total"] == 0
     assert client.get("/api/v1/simulations").json()["total"] == 0
+
+
+def test_the_shipped_figure7_file_is_accepted_as_it_is(client) -> None:
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "examples" / "sph" / "paper_figure7.toml"
+    with path.open("rb") as fh:
+        response = client.post("/api/v1/simulations/from-file",
+                               files={"file": ("paper_figure7.toml", fh, "application/toml")},
+                               data={"name": "figure 7"})
+    assert response.status_code == 202, response.text
+    sim = response.json()["simulation"]
+    assert sim["name"] == "figure 7" and sim["groups"]["S_over_dx"] == 60
+    assert sim["parameters"]["drive"] == "rate" and sim["parameters"]["nx"] == 4
+    bad = client.post("/api/v1/simulations/from-file",
+                      files={"file": ("x.toml", b"[sph]\nnx = 0\n", "application/toml")})
+    assert bad.status_code == 422 and bad.json()["detail"][0]["loc"][:3] == ["file", "parameters", "nx"]
+    broken = client.post("/api/v1/simulations/from-file",
+                         files={"file": ("x.toml", b"[sph\n", "application/toml")})
+    assert broken.status_code == 422 and "not a TOML" in broken.text

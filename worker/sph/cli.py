@@ -1,7 +1,10 @@
 """Command line: ``python -m worker.sph run CONFIG [-o OUT] [--restart CKPT] [--threads N]``.
 
 ``CONFIG`` is TOML or JSON with the fields of :class:`~worker.sph.config.SPHConfig`
-(optionally under a ``[sph]`` table). Writes ``summary.json``, ``series.csv``/``.npz``,
+(optionally under a ``[sph]`` table), or a run by its dimensionless groups under a
+``[similarity]`` table (:class:`~worker.sph.similarity.SimilaritySpec`; e.g.
+``examples/sph/paper_figure7.toml``). A run downloaded from the API
+(``GET /api/v1/simulations/{id}/config.toml``) is such a file. Writes ``summary.json``, ``series.csv``/``.npz``,
 snapshots and checkpoints to ``OUT`` (default: ``CONFIG``'s name without suffix, beside it)
 and draws a progress bar on stderr. ``python -m worker.sph fit OUT`` fits (15) to a run.
 """
@@ -13,7 +16,7 @@ import json
 import sys
 from pathlib import Path
 
-from worker.sph.config import SPHConfig
+from worker.sph.similarity import config_from_file
 
 
 def _bar(fraction: float, t: float, rate: float) -> None:
@@ -46,7 +49,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from worker.sph.simulation import run
 
-    cfg = SPHConfig.from_file(args.config)
+    cfg = config_from_file(args.config)
     if args.threads is not None:
         cfg.threads = args.threads
     out = args.out if args.out is not None else args.config.with_suffix("")

@@ -285,7 +285,8 @@ class SPHConfig:
         return out[0], out[1]
 
 
-def _toml_value(value: Any) -> str:
+def toml_value(value: Any) -> str:
+    """One value in TOML syntax (numbers, booleans, strings and lists of them)."""
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, (int, float)):
@@ -293,7 +294,7 @@ def _toml_value(value: Any) -> str:
     if isinstance(value, str):
         return json.dumps(value)
     if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
     raise TypeError(f"cannot write {value!r} to TOML")
 
 
@@ -305,7 +306,7 @@ def config_toml(parameters: dict[str, Any], header: list[str] | None = None) -> 
     names = [f.name for f in dataclasses.fields(SPHConfig)]
     for name in names:
         if name in parameters and parameters[name] is not None:
-            lines.append(f"{name} = {_toml_value(parameters[name])}")
+            lines.append(f"{name} = {toml_value(parameters[name])}")
     return "\n".join(lines) + "\n"
 
 

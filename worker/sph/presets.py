@@ -14,7 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from worker.sph.config import SPHConfig
+from worker.sph.config import SPHConfig, toml_value
 from worker.sph.similarity import SimilaritySpec
 
 #: The Figure 7 run by its groups (see docs/sph-figure7.md for the choice of each).
@@ -24,6 +24,14 @@ PAPER_FIGURE7 = SimilaritySpec(
     capture_time=0.5, Ma_max=0.1, density_variation_max=0.03, t_end=8.0, spinup=0.05,
     snapshot_times=[0.0, 0.5, 1.0, 2.0, 4.0, 8.0],
     extra={"nx": 4, "ny": 1, "series_every": 200})
+
+
+def similarity_toml(spec: SimilaritySpec, header: list[str]) -> str:
+    """A ``[similarity]`` run file for the CLI and the API (groups, then run control)."""
+    lines = [f"# {line}" for line in header] + ["[similarity]"]
+    for name, value in spec.to_dict().items():
+        lines.append(f"{name} = {toml_value(value)}")
+    return "\n".join(lines) + "\n"
 
 
 @dataclass(frozen=True)

@@ -11,12 +11,11 @@ dimensional values:
   ``dx = S / (S / dx)``;
 * ``U = Re nu / D``, held by the constant-rate drive; ``Dc = U D / Pe``; ``V_cr = (V_cr / U) U``;
 * the sound speed from the state the run ends in, not from ``U``: a deposit layer grows until
-  the speed a capture distance from its surface reaches ``V_cr``, i.e. to a gap
-  ``w_f = sqrt(6 Q h_c / V_cr)`` with ``Q = U S`` (spec, "orientation"; bounded below by two
-  kernel radii and above by the clean throat ``S - D``), where the peak speed is
-  ``1.5 Q / w_f`` and the force holding ``U`` is ``nu U / K_f``; ``c`` is the larger of
-  ``u_peak / Ma_max`` and the speed that keeps the density variation of that force below
-  ``density_variation_max`` (:meth:`SimilaritySpec.sound_speed`).
+  the fluid next to it moves at ``V_cr``, i.e. to a channel width ``w_f = sqrt(6 U S dx /
+  V_cr)`` (:meth:`SimilaritySpec.final_gap`), where the peak speed is ``1.5 U S / w_f`` and
+  the force holding ``U`` is ``nu U / K_f``; ``c`` is the larger of ``u_peak / Ma_max`` and
+  the speed that keeps the density variation of that force below ``density_variation_max``
+  (:meth:`SimilaritySpec.sound_speed`); the drive may apply up to ten times that force.
 
 Nothing else is free: with ``S / dx`` and ``Ma`` fixed the steps per unit of ``t U / S`` are
 ``Cr (dx / S) Ma_U`` (acoustic) and ``0.04 h^2 U / (S nu k)`` (viscous, ``k`` the pair
@@ -27,8 +26,11 @@ them and the limiting one. Times (``t_end``, spin-up, snapshots) are given as ``
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
+import tomllib
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from worker.sph.config import SPHConfig, gebart_square
@@ -126,39 +128,26 @@ class SimilaritySpec:
         return self.final_gap() / (self.S - self.D)
 
     def final_gap(self) -> float:
-        """The throat gap at which the deposit stops growing.
+        """The channel width at which the deposit stops growing, ``w_f``.
 
-        A plane Poiseuille throat of gap ``w`` carrying ``Q = U S`` per unit depth has the
-        speed ``u(d) = 6 Q d (w - d) / w^3`` a distance ``d`` from its wall; the deposit
-        grows while the speed a capture distance ``h_c`` from its surface is below
-        ``V_cr``: ``w_f`` is the largest ``w <= S - D`` with ``u(h_c) = V_cr`` (the spec's
-        ``sqrt(6 Q h / V_cr)`` for ``h_c << w``). If no gap reaches ``V_cr`` the throat closes
-        (returned as ``h_c / 2``, so that the estimates signal it).
+        A deposit grows while the fluid particles next to it are slower than ``V_cr``. They
+        sit about one spacing ``dx`` from the deposit's particles, where the velocity is
+        zero, so in a channel of width ``w`` carrying ``Q = U S`` per unit depth (wall shear
+        ``6 Q / w^2``) growth stops at ``6 Q dx / w^2 = V_cr``: ``w_f = sqrt(6 U S dx / V_cr)``,
+        at most the clean throat ``S - D``. (The spec's estimate puts the capture distance
+        ``h`` where ``dx`` is; runs follow ``dx``: the near-wall particle is the one that is
+        captured. The rule is resolution dependent, which is why ``S_over_dx`` is a group.)
         """
-        h_factor = float(self.extra.get("h_factor", 2.5))
-        hc = self.capture_over_h * h_factor * self.S / self.S_over_dx
-        w0 = self.S - self.D
-        ratio = self.V_cr_over_U / (6.0 * self.S * hc)   # V_cr / (6 Q hc) in units of 1/U
-
-        def excess(w: float) -> float:   # u(h_c) / (6 Q h_c) - V_cr / (6 Q h_c)
-            return (w - hc) / w ** 3 - ratio
-
-        if excess(w0) >= 0.0:
-            return w0
-        lo, hi = 1.5 * hc, w0      # (w - hc) / w^3 peaks at w = 1.5 hc
-        if excess(lo) < 0.0:
-            return 0.5 * hc        # the speed never reaches V_cr: the throat closes
-        for _ in range(80):
-            mid = 0.5 * (lo + hi)
-            if excess(mid) >= 0.0:
-                lo = mid
-            else:
-                hi = mid
-        return lo
+        dx = self.S / self.S_over_dx
+        w_f = math.sqrt(6.0 * self.S * dx / self.V_cr_over_U)
+        return min(w_f, self.S - self.D)
 
     def final_permeability(self) -> float:
-        """``K_f``: the clean permeability times the cubic law of the gap (floor 0.02)."""
-        return gebart_square(self.D, self.S) * max(self.final_gap_ratio() ** 3, 0.02)
+        """``K_f``: the channels narrowed to ``w_f`` all along the cell (the deposits fill
+        the slow zones beside them): ``w_f^3 / 12`` per cell height ``S``, at most the clean
+        permeability."""
+        K0 = gebart_square(self.D, self.S)
+        return min(K0, self.final_gap() ** 3 / (12.0 * self.S))
 
     def final_force(self) -> float:
         """The body force that holds ``U`` through the final deposit, ``nu U / K_f``."""
@@ -189,7 +178,7 @@ class SimilaritySpec:
             "Dc": U * self.D / self.Pe, "drive": "rate", "Re": self.Re,
             "g": self.nu * U / gebart_square(self.D, self.S),
             "c": self.sound_speed(),
-            "g_max": 3.0 * self.final_force(),
+            "g_max": 10.0 * self.final_force(),
             "V_cr": self.V_cr_over_U * U, "C_cr_ratio": self.C_cr_ratio,
             "capture_factor": self.capture_over_h,
             "deposit_viscosity_factor": self.deposit_viscosity_ratio,
@@ -218,6 +207,15 @@ class SimilaritySpec:
         }
 
 
+def config_from_file(path: str | Path) -> SPHConfig:
+    """A TOML/JSON run file: an ``[sph]`` table of solver fields, or a ``[similarity]`` table
+    of groups (with optional ``[sph]`` overrides beside it)."""
+    path = Path(path)
+    text = path.read_bytes()
+    data = json.loads(text) if path.suffix.lower() == ".json" else tomllib.loads(text.decode("utf-8"))
+    return config_from_mapping(data)
+
+
 def config_from_mapping(data: dict[str, Any]) -> SPHConfig:
     """An :class:`SPHConfig` from a mapping with either SPHConfig fields or a ``similarity``
     table (groups, with optional SPHConfig overrides beside it in ``sph``)."""
@@ -228,4 +226,5 @@ def config_from_mapping(data: dict[str, Any]) -> SPHConfig:
         if overrides:
             cfg = SPHConfig.from_dict({**cfg.to_dict(), **overrides})
         return cfg
-    return SPHConfig.from_dict(data.get("sph", data))
+    inner = data.get("sph", data)
+    return SPHConfig.from_dict(inner if isinstance(inner, dict) else data)

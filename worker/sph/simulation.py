@@ -29,6 +29,7 @@ from worker.sph.diagnostics import SeriesRecorder
 from worker.sph.geometry import build_geometry
 from worker.sph.integrator import Solver, State
 from worker.sph.kernel import KIND_DEPOSIT, KIND_FLUID
+from worker.sph.similarity import config_from_file
 from worker.sph.snapshots import write_series, write_snapshot
 
 ProgressCallback = Callable[[float, float, float], None]
@@ -147,12 +148,13 @@ def run(config: SPHConfig | dict | str | Path, out_dir: str | Path | None = None
     ``on_chunk(recorder)`` lets a caller read the series so far and ask for a checkpoint by
     wall-clock time (the service checkpoints every few minutes, not every N steps).
 
-    ``config``: an :class:`SPHConfig`, a dict of its fields, or a TOML/JSON file path.
+    ``config``: an :class:`SPHConfig`, a dict of its fields, or a TOML/JSON file path (solver
+    fields under ``[sph]``, or dimensionless groups under ``[similarity]``).
     Files: ``summary.json``, ``series.csv``/``series.npz``, ``snapshots/snap_NNNN.npz`` and
     ``checkpoints/ckpt_SSSSSSSSS.npz`` (formats in :mod:`snapshots` and :mod:`checkpoint`).
     """
     if isinstance(config, (str, Path)):
-        cfg = SPHConfig.from_file(config)
+        cfg = config_from_file(config)
     elif isinstance(config, dict):
         cfg = SPHConfig.from_dict(config)
     else:

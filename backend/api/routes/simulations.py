@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import tomllib
 from typing import Annotated, Any, Literal
 
 import numpy as np
 import orjson
-from fastapi import APIRouter, HTTPException, Query, Request, Response, status
+from fastapi import APIRouter, File, Form, HTTPException, Query, Request, Response, UploadFile, status
 from fastapi import Path as PathParam
 from fastapi.exceptions import RequestValidationError
 from pydantic import ValidationError
@@ -165,6 +166,58 @@ def create_simulation(session: SessionDep, settings: SettingsDep, user: StaffUse
     except ParameterLimitError as exc:
         raise HTTPException(422, exc.detail()) from None
     return accepted(sim, existing, response, request.ignored_fields)
+
+
+MAX_CONFIG_FILE_BYTES = 64 * 1024
+
+
+@router.post("/from-file", status_code=status.HTTP_202_ACCEPTED,
+             response_model=SimulationAccepted, operation_id="create_simulation_from_file",
+             responses={200: {"model": SimulationAccepted,
+                              "description": "An identical run exists and is returned"}})
+def create_simulation_from_file(
+    session: SessionDep, settings: SettingsDep, user: StaffUser, response: Response,
+    file: Annotated[UploadFile, File(description="A run file of the CLI (TOML or JSON): "
+                                     "[sph] solver fields or [similarity] groups")],
+    name: Annotated[str, Form(max_length=200)] = "",
+    notes: Annotated[str, Form(max_length=10_000)] = "",
+    new_run: Annotated[bool, Form()] = False,
+) -> SimulationAccepted:
+    """Queue the run a CLI configuration file describes, as it is: its CLI-only keys
+    (``checkpoint_every``, ``threads``, ``chunk_steps``) are ignored and listed in
+    ``ignored_fields``; everything else is validated as ``POST /simulations`` does."""
+    raw = file.file.read(MAX_CONFIG_FILE_BYTES + 1)
+    if len(raw) > MAX_CONFIG_FILE_BYTES:
+        raise HTTPException(413, f"file: a run file is at most {MAX_CONFIG_FILE_BYTES} bytes")
+    try:
+        text = raw.decode("utf-8")
+        is_json = (file.filename or "").lower().endswith(".json")
+        data = orjson.loads(text) if is_json else tomllib.loads(text)
+    except (UnicodeDecodeError, orjson.JSONDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise HTTPException(422, {"message": f"file: not a TOML/JSON run file: {exc}",
+                                  "field": "file", "expected": "[sph] or [similarity] table"}
+                            ) from None
+    if not isinstance(data, dict):
+        raise HTTPException(422, {"message": "file: the run file must be a table",
+                                  "field": "file", "expected": "[sph] or [similarity] table"})
+    if "similarity" in data:
+        body: dict[str, Any] = {"groups": data["similarity"]}
+        if data.get("sph"):
+            raise HTTPException(422, {"message": "file: [sph] overrides beside [similarity] are "
+                                      "not accepted by the service", "field": "file.sph",
+                                      "expected": "groups only, or an [sph] file"})
+    else:
+        body = {"parameters": data.get("sph", data)}
+    try:
+        request = SimulationRequest.model_validate({**body, "name": name, "notes": notes,
+                                                    "new_run": new_run})
+    except ValidationError as exc:
+        errors = [{**e, "loc": ("file", *e["loc"])} for e in exc.errors(include_url=False)]
+        for e in errors:
+            if "ctx" in e:
+                e["ctx"] = {k: str(v) for k, v in e["ctx"].items()}
+        raise RequestValidationError(errors) from None
+    return create_simulation(session, settings, user, request, response)
 
 
 @router.get("", response_model=Page[SimulationOut], operation_id="list_simulations")

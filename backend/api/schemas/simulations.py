@@ -17,6 +17,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, create_model, field_validator, model_validator
 
 from worker.sph.config import DRIVES, GEOMETRIES, INTEGRATORS, PAIR_VISCOSITIES, SPHConfig
+from worker.sph.similarity import SimilaritySpec
 
 #: Set by the service, never by a request (a CLI file that sets them is accepted: they are
 #: ignored with a warning, see :func:`split_service_fields`).
@@ -239,13 +240,23 @@ class SimilarityGroups(BaseModel):
     nx: int = Field(4, ge=1, le=64, description="grain cells along the flow")
     ny: int = Field(1, ge=1, le=64, description="grain cells across the flow")
     reentrainment: bool = True
+    series_every: int = Field(20, ge=1, le=100_000, description="steps between samples")
+    S: float = Field(2.5e-4, gt=0, le=1e-2, description="grain spacing [m] (sets the scale only)")
+    mu: float = Field(1e-3, gt=0, le=10, description="viscosity [Pa s] (sets the scale only)")
+    rho0: float = Field(1e3, gt=0, le=1e5, description="density [kg/m3] (sets the scale only)")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _cli_keys(cls, data: Any) -> Any:
+        """A CLI file's run-control keys are the service's to decide: dropped here."""
+        if isinstance(data, dict):
+            return {k: v for k, v in data.items() if k not in SERVICE_FIELDS}
+        return data
 
     def parameters(self) -> dict[str, Any]:
         """The dimensional solver parameters these groups give (service fields removed)."""
-        from worker.sph.similarity import SimilaritySpec
-
         data = self.model_dump()
-        extra = {k: data.pop(k) for k in ("nx", "ny", "reentrainment")}
+        extra = {k: data.pop(k) for k in ("nx", "ny", "reentrainment", "series_every")}
         try:
             cfg = SimilaritySpec(**data, extra=extra).to_config()
         except ValueError as exc:
@@ -287,6 +298,9 @@ class SimulationRequest(BaseModel):
             return data
         data = dict(data)
         data["parameters"], ignored = split_service_fields(data.get("parameters", {}))
+        if isinstance(data.get("groups"), dict):
+            data["groups"], ignored_groups = split_service_fields(data["groups"])
+            ignored = sorted(set(ignored) | set(ignored_groups))
         data["ignored_fields"] = ignored
         if data.get("groups") is not None:
             if data.get("parameters"):
