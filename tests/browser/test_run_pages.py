@@ -73,16 +73,31 @@ def _wait_estimate(page, particles: int) -> None:
 
 
 def _fill_small(page) -> None:
+    page.locator("#table3-form").click()   # from Table 3's values, not the Figure 7 preset
     for name in ("nx", "ny", "dx", "spinup_time", "t_end"):
         page.locator(f"#p-{name}").fill(str(SMALL[name]))
 
 
-def test_form_shows_table_3_with_units_and_the_estimate_follows(open_page, api) -> None:
+def test_form_opens_on_figure_7_and_table_3_is_one_click_away(open_page, api) -> None:
     table = {p["name"]: p for p in api("viewer").get("/simulations/parameters").json()}
+    figure7 = {p["name"]: p for p in api("viewer").get("/simulations/presets").json()}[
+        "paper_figure7"]["parameters"]
     bp = open_page("staff", WIDE)
     page = bp.page
     bp.console.allow_http(422, "/api/v1/simulations/estimate")
     bp.goto("/runs/new")
+    for name in ("D", "S", "nx", "dx", "mu", "c", "V_cr", "Dc", "t_end", "Re", "capture_time"):
+        p = table[name]
+        label = f"{name} ({p['unit']})" if p["unit"] else name
+        value = page.get_by_label(label, exact=True).input_value()
+        assert float(value) == pytest.approx(figure7[name], rel=1e-12), (name, value)
+    assert page.get_by_label("drive", exact=True).input_value() == "rate"
+    assert page.locator("#run-name").input_value() == "Paper Figure 7"
+    _wait_estimate(page, _estimate(api, figure7)["n_particles"])
+    assert "paper's Figure 7 as it is" in page.locator("#run-form-status").inner_text()
+    bp.screenshot("run-new-figure7")
+
+    page.locator("#table3-form").click()
     for name in ("D", "S", "nx", "ny", "dx", "mu", "rho0", "c", "g", "C_in", "C_cr_ratio", "V_cr",
                  "t_end", "spinup_time", "h_factor"):
         p = table[name]
@@ -123,9 +138,13 @@ def test_form_shows_table_3_with_units_and_the_estimate_follows(open_page, api) 
     page.get_by_label("nx", exact=True).fill("two")  # not a number: said at once, without the API
     page.wait_for_function("document.getElementById('p-nx-error').textContent.includes('not a number')")
     bp.screenshot("run-new-invalid")
-    page.get_by_role("button", name="Back to Table 3").click()
+    page.get_by_role("button", name="Table 3 (literal values)").click()
     _wait_estimate(page, _estimate(api, {})["n_particles"])
     assert page.locator("#p-D-error").inner_text() == "" and page.locator("#submit-run").is_enabled()
+    assert "Table 3 as it is" in page.locator("#run-form-status").inner_text()
+    page.get_by_role("button", name="Back to the paper's Figure 7").click()
+    _wait_estimate(page, _estimate(api, figure7)["n_particles"])
+    assert page.get_by_label("drive", exact=True).input_value() == "rate"
 
 
 def test_limit_errors_go_to_their_field(open_page, api) -> None:
@@ -152,8 +171,9 @@ def test_submit_a_small_run_watch_it_finish_and_move_the_slider(open_page, api, 
     page.wait_for_url(re.compile(r"#/runs/\d+$"))
     bp.wait_state("ready")
     sim_id = int(page.url.rsplit("/", 1)[1])
-    assert page.locator("h2").first.inner_text() == f"Run #{sim_id}"
+    assert page.locator("h2").first.inner_text() == f"Run #{sim_id}: Table 3"
     created = api("viewer").get(f"/simulations/{sim_id}").json()
+    assert created["name"] == "Table 3"   # the form names what it was loaded with
     assert created["parameters"]["dx"] == SMALL["dx"] and created["parameters"]["nx"] == 1
 
     # Progress without reloading: the page's own polling carries it to the end.

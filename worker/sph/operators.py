@@ -40,6 +40,10 @@ from numba import njit, prange
 from worker.sph.kernel import FAST, KIND_DEPOSIT, KIND_FLUID, KIND_WALL, wendland_f, wendland_w
 from worker.sph.neighbours import min_image
 
+#: Eigenvalue range of Bhat inside which (7) is used; outside it, Brookshaw's Laplacian.
+BHAT_MIN = 0.3
+BHAT_MAX = 3.0
+
 
 @njit(cache=True, inline="always")
 def _solve3(a11, a12, a13, a21, a22, a23, a31, a32, a33, b1, b2, b3):
@@ -265,20 +269,34 @@ def fluid_rates(x, y, vx, vy, rho, C, P, vol, kind, vwx, vwy, ptr, idx,
             drho[i] = -rhoi * (dvx1 + dvy2)
             dC[i] = 0.0
             continue
+        # On a full support Bhat is close to the identity (then (7) is Brookshaw's form
+        # plus the first-order correction). In a lopsided support (a fluid particle among
+        # deposits) it can turn indefinite or large, the weights of (7) change sign and the
+        # viscous term amplifies instead of damping: fall back to Brookshaw's
+        # 2 sum w F (u_i - u_j), first order but always dissipative.
+        half_tr = 0.5 * (b11 + b22)
+        rad = math.sqrt(0.25 * (b11 - b22) * (b11 - b22) + b12 * b12)
+        if half_tr - rad < BHAT_MIN or half_tr + rad > BHAT_MAX:
+            b11 = 1.0
+            b12 = 0.0
+            b22 = 1.0
+            corr = 0.0
+        else:
+            corr = 1.0
         # Laplacians (7): Bhat : (S - 2 P . grad)
-        e111 = p111 + (mu_dep_rel - 1.0) * d111
-        e112 = p112 + (mu_dep_rel - 1.0) * d112
-        e122 = p122 + (mu_dep_rel - 1.0) * d122
-        e222 = p222 + (mu_dep_rel - 1.0) * d222
+        e111 = corr * (p111 + (mu_dep_rel - 1.0) * d111)
+        e112 = corr * (p112 + (mu_dep_rel - 1.0) * d112)
+        e122 = corr * (p122 + (mu_dep_rel - 1.0) * d122)
+        e222 = corr * (p222 + (mu_dep_rel - 1.0) * d222)
         lx11 = sx11 - 2.0 * (e111 * dvx1 + e112 * dvx2)
         lx12 = sx12 - 2.0 * (e112 * dvx1 + e122 * dvx2)
         lx22 = sx22 - 2.0 * (e122 * dvx1 + e222 * dvx2)
         ly11 = sy11 - 2.0 * (e111 * dvy1 + e112 * dvy2)
         ly12 = sy12 - 2.0 * (e112 * dvy1 + e122 * dvy2)
         ly22 = sy22 - 2.0 * (e122 * dvy1 + e222 * dvy2)
-        lc11 = sc11 - 2.0 * (p111 * dc1 + p112 * dc2)
-        lc12 = sc12 - 2.0 * (p112 * dc1 + p122 * dc2)
-        lc22 = sc22 - 2.0 * (p122 * dc1 + p222 * dc2)
+        lc11 = sc11 - 2.0 * corr * (p111 * dc1 + p112 * dc2)
+        lc12 = sc12 - 2.0 * corr * (p112 * dc1 + p122 * dc2)
+        lc22 = sc22 - 2.0 * corr * (p122 * dc1 + p222 * dc2)
         lapvx = b11 * lx11 + 2.0 * b12 * lx12 + b22 * lx22
         lapvy = b11 * ly11 + 2.0 * b12 * ly12 + b22 * ly22
         lapc = b11 * lc11 + 2.0 * b12 * lc12 + b22 * lc22
