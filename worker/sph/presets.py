@@ -19,10 +19,10 @@ from worker.sph.similarity import SimilaritySpec
 
 #: The Figure 7 run by its groups (see docs/sph-figure7.md for the choice of each).
 PAPER_FIGURE7 = SimilaritySpec(
-    Re=1.0, Pe=200.0, V_cr_over_U=6.0, C_cr_ratio=0.5, capture_over_h=1.0,
-    deposit_viscosity_ratio=10.0, D_over_S=0.8, S_over_dx=60.0, V_release_over_V_cr=2.0,
-    capture_time=0.5, Ma_max=0.1, density_variation_max=0.03, t_end=8.0, spinup=0.05,
-    snapshot_times=[0.0, 0.5, 1.0, 2.0, 4.0, 8.0],
+    Re=1.0, Pe=200.0, V_cr_over_U=2.7, C_cr_ratio=0.5, capture_over_h=1.0,
+    deposit_viscosity_ratio=10.0, D_over_S=0.8, S_over_dx=60.0, V_release_over_V_cr=1.25,
+    capture_time=0.5, Ma_max=0.1, density_variation_max=0.03, K_ratio_floor=0.1, t_end=4.5,
+    spinup=0.05, snapshot_times=[0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 4.5],
     extra={"nx": 4, "ny": 1, "series_every": 200})
 
 

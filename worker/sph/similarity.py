@@ -15,7 +15,9 @@ dimensional values:
   V_cr)`` (:meth:`SimilaritySpec.final_gap`), where the peak speed is ``1.5 U S / w_f`` and
   the force holding ``U`` is ``nu U / K_f``; ``c`` is the larger of ``u_peak / Ma_max`` and
   the speed that keeps the density variation of that force below ``density_variation_max``
-  (:meth:`SimilaritySpec.sound_speed`); the drive may apply up to ten times that force.
+  (:meth:`SimilaritySpec.sound_speed`); the drive may apply up to 1.5 times that force
+  (density variation up to 4.5 %: runs went unstable past 5 %), so below ``K_f`` the rate
+  is no longer held and the run says so (its tracking error).
 
 Nothing else is free: with ``S / dx`` and ``Ma`` fixed the steps per unit of ``t U / S`` are
 ``Cr (dx / S) Ma_U`` (acoustic) and ``0.04 h^2 U / (S nu k)`` (viscous, ``k`` the pair
@@ -59,6 +61,7 @@ class SimilaritySpec:
     capture_time: float = 0.5         # attachment time, in S / U
     Ma_max: float = 0.1               # Mach number at the fastest throat speed
     density_variation_max: float = 0.03   # target max |rho / rho0 - 1| at the final force
+    K_ratio_floor: float = 0.1        # the rate is held down to this K/K_init (sets c, g_max)
     t_end: float = 20.0               # run length after injection starts, in S / U
     spinup: float = 0.05              # flow establishment before injection, in S / U
     snapshot_times: list[float] = field(default_factory=list)   # in S / U
@@ -86,7 +89,7 @@ class SimilaritySpec:
 
     def validate(self) -> None:
         for name in ("Re", "Pe", "V_cr_over_U", "S_over_dx", "Ma_max", "S", "mu", "rho0",
-                     "capture_time",
+                     "capture_time", "K_ratio_floor",
                      "density_variation_max",
                      "deposit_viscosity_ratio", "V_release_over_V_cr"):
             v = getattr(self, name)
@@ -143,11 +146,13 @@ class SimilaritySpec:
         return min(w_f, self.S - self.D)
 
     def final_permeability(self) -> float:
-        """``K_f``: the channels narrowed to ``w_f`` all along the cell (the deposits fill
-        the slow zones beside them): ``w_f^3 / 12`` per cell height ``S``, at most the clean
-        permeability."""
+        """``K_f`` the sound speed and the force bound are sized for: the smaller of the
+        channels narrowed to ``w_f`` all along the cell (``w_f^3 / 12`` per cell height
+        ``S``) and ``K_ratio_floor`` times the clean permeability. Runs at S/dx = 40 fell to
+        half the channel estimate, and went unstable once the density variation of the
+        force passed 5 %: the floor keeps the estimate on the safe side."""
         K0 = gebart_square(self.D, self.S)
-        return min(K0, self.final_gap() ** 3 / (12.0 * self.S))
+        return min(K0, self.final_gap() ** 3 / (12.0 * self.S), self.K_ratio_floor * K0)
 
     def final_force(self) -> float:
         """The body force that holds ``U`` through the final deposit, ``nu U / K_f``."""
@@ -178,7 +183,7 @@ class SimilaritySpec:
             "Dc": U * self.D / self.Pe, "drive": "rate", "Re": self.Re,
             "g": self.nu * U / gebart_square(self.D, self.S),
             "c": self.sound_speed(),
-            "g_max": 10.0 * self.final_force(),
+            "g_max": 1.5 * self.final_force(),
             "V_cr": self.V_cr_over_U * U, "C_cr_ratio": self.C_cr_ratio,
             "capture_factor": self.capture_over_h,
             "deposit_viscosity_factor": self.deposit_viscosity_ratio,

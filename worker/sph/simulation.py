@@ -38,6 +38,10 @@ CancelCheck = Callable[[], bool]
 ChunkHook = Callable[[SeriesRecorder], bool]
 
 
+class RunUnstable(RuntimeError):
+    """The state went non-finite: the run is stopped rather than continued on NaNs."""
+
+
 @dataclass
 class RunResult:
     status: str                          # "finished" or "cancelled"
@@ -258,6 +262,15 @@ def run(config: SPHConfig | dict | str | Path, out_dir: str | Path | None = None
             if cfg.checkpoint_every and state.step % cfg.checkpoint_every == 0:
                 checkpoint()
         steps_done += steps_chunk
+        if not (np.isfinite(state.vx).all() and np.isfinite(state.rho).all()):
+            last = recorder.rows[-1] if recorder.rows else None
+            detail = (f"; last sample: t U/S = {last[10]:.3g}, K/K_init = {last[2]:.3g}, "
+                      f"max density variation {last[5]:.3g}, Mach {last[6]:.3g}, "
+                      f"deposits {last[3]:.0f}") if last else ""
+            raise RunUnstable(
+                f"the run went unstable (non-finite velocities or densities) by step "
+                f"{state.step} of {solver.n_steps}{detail}: raise the sound speed c (or "
+                "lower V_cr/U, which narrows the throats less)")
         elapsed = time.perf_counter() - t_chunk
         rate = steps_chunk * n / elapsed if elapsed > 0 else float("inf")
         if progress is not None:

@@ -132,3 +132,12 @@ def test_fit_single_cell_recovers_known_curve():
     vals = {p["name"]: p["value"] for p in fit["parameters"]}
     assert vals["k_fin_ratio"] == pytest.approx(0.3, rel=1e-3)
     assert vals["tau"] == pytest.approx(6.0, rel=1e-3)
+
+
+def test_an_unstable_run_stops_with_its_reason():
+    """A sound speed far below the flow's (Mach ~ 10) blows up within a few hundred steps;
+    the run stops there with what went wrong rather than continuing on NaNs."""
+    from worker.sph.simulation import RunUnstable
+
+    with pytest.raises(RunUnstable, match="went unstable.*raise the sound speed"):
+        run(tiny(c=2e-3, dt=None, t_end=2e-2, checkpoint_every=0, snapshot_times=[]))
