@@ -319,3 +319,19 @@ def test_the_shipped_figure7_file_is_accepted_as_it_is(client) -> None:
     broken = client.post("/api/v1/simulations/from-file",
                          files={"file": ("x.toml", b"[sph\n", "application/toml")})
     assert broken.status_code == 422 and "not a TOML" in broken.text
+
+
+def test_the_estimate_works_for_groups(client) -> None:
+    from worker.sph.similarity import SimilaritySpec
+
+    groups = {"Re": 1.0, "S_over_dx": 20, "t_end": 2.0}
+    response = client.post("/api/v1/simulations/estimate", json={"groups": groups})
+    assert response.status_code == 200, response.text
+    estimate = response.json()["estimate"]
+    spec = SimilaritySpec(**{k: v for k, v in groups.items()})
+    report = spec.report()
+    spin_steps = math.ceil(spec.spinup * spec.time_scale / report["dt"] - 1e-9)
+    run_steps = math.ceil(spec.t_end * spec.time_scale / report["dt"] - 1e-9)
+    assert estimate["n_steps"] == spin_steps + run_steps
+    assert estimate["dt_s"] == pytest.approx(report["dt"])
+    assert estimate["dimensionless_groups"]["V_cr_over_U"] == pytest.approx(spec.V_cr_over_U)

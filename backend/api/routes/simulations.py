@@ -352,7 +352,10 @@ def get_snapshot(
         n = int(z["kind"].size)
         keep = _subsample(n, max_particles, seed=index)
         fields = {k: z[k][keep] for k in names}
-        body = {"index": index, "t": float(z["t"]), "Lx": float(z["Lx"]), "Ly": float(z["Ly"]),
+        t_star = float(z["t_dimensionless"]) if "t_dimensionless" in z.files else float("nan")
+        body = {"index": index, "t": float(z["t"]),
+                "t_dimensionless": t_star if np.isfinite(t_star) else None,
+                "Lx": float(z["Lx"]), "Ly": float(z["Ly"]),
                 "n_total": n, "n_returned": int(fields["x"].size)}
     body["fields"] = {k: (v.astype(np.float32) if v.dtype.kind == "f" else v.astype(np.int8))
                       for k, v in fields.items()}

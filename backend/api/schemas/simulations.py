@@ -212,38 +212,65 @@ def _type_name(annotation: Any) -> str:
     return "string"
 
 
-class SimilarityGroups(BaseModel):
-    """A deposition run by its dimensionless groups (:class:`worker.sph.similarity.SimilaritySpec`);
-    the service chooses the dimensional values (U from Re, c from the Mach and density limits).
-    Times are in units of S / U."""
+#: Ranges and descriptions of the groups; defaults come from SimilaritySpec (one source).
+GROUP_SPECS: dict[str, ParameterSpec] = {
+    "Re": ParameterSpec("", "U D / nu", gt=0, le=10),
+    "Pe": ParameterSpec("", "U D / Dc", gt=0, le=1e7),
+    "V_cr_over_U": ParameterSpec("", "critical capture speed / U", gt=0, le=1e3),
+    "C_cr_ratio": ParameterSpec("", "C_cr / C_in", ge=0, le=1),
+    "capture_over_h": ParameterSpec("", "capture distance / h", gt=0, le=1),
+    "deposit_viscosity_ratio": ParameterSpec("", "deposit mu / mu", ge=1, le=1e4),
+    "D_over_S": ParameterSpec("", "grain diameter / spacing", gt=0, le=0.99),
+    "S_over_dx": ParameterSpec("", "resolution: spacings per cell", ge=8, le=400),
+    "V_release_over_V_cr": ParameterSpec("", "release speed / V_cr", ge=1, le=100),
+    "capture_time": ParameterSpec("S/U", "attachment time of a qualifying floc", gt=0, le=1e3),
+    "Ma_max": ParameterSpec("", "Mach number at the fastest throat speed", gt=0, le=0.3),
+    "density_variation_max": ParameterSpec("", "target max |rho/rho0 - 1|", gt=0, le=0.1),
+    "K_ratio_floor": ParameterSpec("", "the rate is held down to this K/K_init (sizes c)",
+                                   gt=0, le=1),
+    "t_end": ParameterSpec("S/U", "injection time", gt=0, le=1e4),
+    "spinup": ParameterSpec("S/U", "flow establishment before injection", ge=0, le=1e3),
+    "snapshot_times": ParameterSpec("S/U", "snapshot times"),
+    "S": ParameterSpec("m", "grain spacing (sets the scale only)", gt=0, le=1e-2),
+    "mu": ParameterSpec("Pa s", "viscosity (sets the scale only)", gt=0, le=10),
+    "rho0": ParameterSpec("kg/m3", "density (sets the scale only)", gt=0, le=1e5),
+}
+#: SPHConfig fields a groups request may also set (run layout and output).
+GROUP_PASS_THROUGH = {"nx": (int, 4, ParameterSpec("", "grain cells along the flow", ge=1, le=64)),
+                      "ny": (int, 1, ParameterSpec("", "grain cells across the flow", ge=1, le=64)),
+                      "reentrainment": (bool, True, ParameterSpec("", "release under shear")),
+                      "series_every": (int, 20, ParameterSpec("steps", "steps between samples",
+                                                              ge=1, le=100_000))}
+
+
+def _group_fields() -> dict[str, Any]:
+    defaults = SimilaritySpec()
+    hints = typing.get_type_hints(SimilaritySpec)
+    fields: dict[str, Any] = {}
+    for f in dataclasses.fields(SimilaritySpec):
+        if f.name == "extra":
+            continue
+        spec = GROUP_SPECS[f.name]
+        unit = f" [{spec.unit}]" if spec.unit else ""
+        default = getattr(defaults, f.name)
+        if f.name == "snapshot_times":
+            fields[f.name] = (list[float], Field(default_factory=list, max_length=MAX_SNAPSHOTS,
+                                                 description=spec.description + unit))
+            continue
+        fields[f.name] = (hints[f.name], Field(default=default, description=spec.description + unit,
+                                               ge=spec.ge, gt=spec.gt, le=spec.le))
+    for name, (kind, default, spec) in GROUP_PASS_THROUGH.items():
+        fields[name] = (kind, Field(default=default, description=spec.description,
+                                    ge=spec.ge, gt=spec.gt, le=spec.le))
+    return fields
+
+
+class _GroupsBase(BaseModel):
+    """A deposition run by its dimensionless groups (:class:`worker.sph.similarity.SimilaritySpec`,
+    whose defaults these are); the service chooses the dimensional values (U from Re, c from the
+    Mach and density limits). Times are in units of S / U."""
 
     model_config = ConfigDict(extra="forbid")
-
-    Re: float = Field(0.2, gt=0, le=10, description="U D / nu")
-    Pe: float = Field(200.0, gt=0, le=1e7, description="U D / Dc")
-    V_cr_over_U: float = Field(20.0, gt=0, le=1e3, description="critical capture speed / U")
-    C_cr_ratio: float = Field(0.5, ge=0, le=1, description="C_cr / C_in")
-    capture_over_h: float = Field(1.0, gt=0, le=1, description="capture distance / h")
-    deposit_viscosity_ratio: float = Field(10.0, ge=1, le=1e4, description="deposit mu / mu")
-    D_over_S: float = Field(0.8, gt=0, lt=1, description="grain diameter / spacing")
-    S_over_dx: float = Field(60.0, ge=8, le=400, description="resolution: spacings per cell")
-    V_release_over_V_cr: float = Field(2.0, ge=1, le=100, description="release speed / V_cr")
-    capture_time: float = Field(0.5, gt=0, le=1e3,
-                                description="attachment time of a qualifying floc [S/U]")
-    Ma_max: float = Field(0.1, gt=0, le=0.3, description="Mach number at the fastest throat")
-    density_variation_max: float = Field(0.02, gt=0, le=0.1,
-                                         description="target max |rho/rho0 - 1|")
-    t_end: float = Field(20.0, gt=0, le=1e4, description="injection time [S/U]")
-    spinup: float = Field(0.05, ge=0, le=1e3, description="spin-up before injection [S/U]")
-    snapshot_times: list[float] = Field(default_factory=list, max_length=MAX_SNAPSHOTS,
-                                        description="snapshot times [S/U]")
-    nx: int = Field(4, ge=1, le=64, description="grain cells along the flow")
-    ny: int = Field(1, ge=1, le=64, description="grain cells across the flow")
-    reentrainment: bool = True
-    series_every: int = Field(20, ge=1, le=100_000, description="steps between samples")
-    S: float = Field(2.5e-4, gt=0, le=1e-2, description="grain spacing [m] (sets the scale only)")
-    mu: float = Field(1e-3, gt=0, le=10, description="viscosity [Pa s] (sets the scale only)")
-    rho0: float = Field(1e3, gt=0, le=1e5, description="density [kg/m3] (sets the scale only)")
 
     @model_validator(mode="before")
     @classmethod
@@ -253,18 +280,25 @@ class SimilarityGroups(BaseModel):
             return {k: v for k, v in data.items() if k not in SERVICE_FIELDS}
         return data
 
+    def spec(self) -> SimilaritySpec:
+        data = self.model_dump()
+        extra = {k: data.pop(k) for k in GROUP_PASS_THROUGH}
+        return SimilaritySpec(**data, extra=extra)
+
     def parameters(self) -> dict[str, Any]:
         """The dimensional solver parameters these groups give (service fields removed)."""
-        data = self.model_dump()
-        extra = {k: data.pop(k) for k in ("nx", "ny", "reentrainment", "series_every")}
         try:
-            cfg = SimilaritySpec(**data, extra=extra).to_config()
+            cfg = self.spec().to_config()
         except ValueError as exc:
             raise ValueError(f"groups: {exc}") from None
         out = cfg.to_dict()
         for k in SERVICE_FIELDS:
             out.pop(k, None)
         return out
+
+
+SimilarityGroups = create_model(  # type: ignore[call-overload]
+    "SimilarityGroups", __base__=_GroupsBase, __doc__=_GroupsBase.__doc__, **_group_fields())
 
 
 def split_service_fields(parameters: Any) -> tuple[Any, list[str]]:
@@ -420,6 +454,7 @@ class SnapshotInfo(BaseModel):
 class SnapshotOut(BaseModel):
     index: int
     t: float
+    t_dimensionless: float | None = Field(description="t U / S (None for runs made before it)")
     Lx: float
     Ly: float
     n_total: int
