@@ -9,6 +9,8 @@ Pure numerics (NumPy, Numba, SciPy): no web, queue or database imports.
 """
 
 from worker.sph.config import SPHConfig, dimensionless_groups, gebart_square
-from worker.sph.simulation import RunResult, run
+from worker.sph.similarity import SimilaritySpec
+from worker.sph.simulation import RunResult, RunUnstable, run
 
-__all__ = ["RunResult", "SPHConfig", "dimensionless_groups", "gebart_square", "run"]
+__all__ = ["RunResult", "RunUnstable", "SPHConfig", "SimilaritySpec", "dimensionless_groups",
+           "gebart_square", "run"]

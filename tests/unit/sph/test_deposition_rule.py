@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from worker.sph.deposition import deposition_rule_mask, release_rule_mask
 from worker.sph.kernel import KIND_DEPOSIT, KIND_FLUID, KIND_WALL
@@ -43,3 +44,40 @@ def test_hysteresis_in_the_rules():
                              0.5, 2e-4, 1.0, changed_at=np.array([-1, 10, 97]), step=100,
                              recapture_steps=10)
     assert m.tolist() == [True, True, False]
+
+
+def test_new_deposit_velocity_ramps_linearly_to_rest():
+    from worker.sph.deposition import relax_new_deposits
+
+    n_relax = 10
+    kind = np.array([KIND_DEPOSIT, KIND_DEPOSIT, KIND_FLUID], np.int8)
+    vx = np.array([1.0, 2.0, 3.0])
+    vy = np.array([-1.0, 0.0, 3.0])
+    changed = np.array([0, -5, -1], np.int64)   # captured at step 0; the second long ago
+    for step in range(1, n_relax + 2):
+        relax_new_deposits(kind, vx, vy, changed, step, n_relax)
+        expected = max(0.0, 1.0 - step / n_relax)
+        assert vx[0] == pytest.approx(expected) and vy[0] == pytest.approx(-expected)
+    assert vx[1] == 0.0 and vx[2] == 3.0          # an old deposit at rest; fluid untouched
+
+
+def test_attachment_kinetics_capture_at_the_given_rate():
+    """With p = 0.1 per call, a tenth of the qualifying particles is captured per call (the
+    hash draws are uniform), and the same particles for the same step (deterministic)."""
+    from worker.sph.deposition import deposition_candidates
+
+    n = 20_000
+    kind = np.zeros(n, np.int8)
+    v = np.zeros(n)
+    C = np.ones(n)
+    dmin = np.zeros(n)
+    changed = np.full(n, -1, np.int64)
+    flag = np.zeros(n, np.bool_)
+    deposition_candidates(kind, v, v, C, dmin, 0.5, 1.0, 1.0, changed, 7, 0, flag, 0.1)
+    assert flag.mean() == pytest.approx(0.1, abs=0.01)       # 3 sigma = 0.0064
+    again = np.zeros(n, np.bool_)
+    deposition_candidates(kind, v, v, C, dmin, 0.5, 1.0, 1.0, changed, 7, 0, again, 0.1)
+    np.testing.assert_array_equal(again, flag)
+    other = np.zeros(n, np.bool_)
+    deposition_candidates(kind, v, v, C, dmin, 0.5, 1.0, 1.0, changed, 8, 0, other, 0.1)
+    assert (other & flag).mean() == pytest.approx(0.01, abs=0.004)   # independent steps

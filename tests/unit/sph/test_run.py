@@ -42,7 +42,12 @@ def test_mass_and_particle_count_are_conserved_with_deposition(tiny_run):
     assert n_pore == res.summary["geometry"]["n_fluid"]
     assert np.isfinite(st.vx).all() and (st.x >= 0).all() and (st.x < res.summary["geometry"]["Lx"]).all()
     dep = st.kind == KIND_DEPOSIT
-    assert (st.vx[dep] == 0).all() and (st.vy[dep] == 0).all()
+    # deposits are at rest once their velocity has ramped down (capture_relax_time)
+    cfg = tiny()
+    relax = cfg.capture_relax_steps(cfg.time_step())
+    settled = dep & (st.step - st.changed_at >= relax)
+    assert settled.any()
+    assert (st.vx[settled] == 0).all() and (st.vy[settled] == 0).all()
     assert (st.C[dep] > 0.5).all()
 
 
