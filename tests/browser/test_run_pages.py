@@ -456,18 +456,21 @@ def test_prediction_plots_the_api_curves(open_page, api, db_session, live_worker
 
 def test_sweep_page_draws_the_design_chart_from_the_api(open_page, api, live_worker,
                                                         settle) -> None:
-    """A three-point sweep over V_cr / U (coarse cells, a few seconds each) runs on the real
+    """A three-point sweep over V_cr (the tiny cell, a few seconds each) runs on the real
     worker; its page, reached from the runs list, plots each finished point's K_fin/K_init
     and tau U / S exactly as GET /sweeps/{id} returns them."""
+    tiny = {"geometry": "array", "nx": 1, "ny": 1, "dx": 1.5625e-5, "g": 20.0, "c": 1.0,
+            "Dc": 0.0, "spinup_time": 2e-3, "t_end": 2e-2, "series_every": 20,
+            "reentrainment": True}   # examples/sph/tiny.toml: deposits within the run
     response = api("staff").post("/sweeps", json={
-        "name": "chart", "base_groups": {"S_over_dx": 12, "nx": 1, "t_end": 1.5, "Re": 0.5},
-        "vary": {"V_cr_over_U": [1.0, 3.0, 6.0]}})
+        "name": "chart", "base": tiny, "vary": {"V_cr": [1e-3, 2e-3, 4e-3]}})
     assert response.status_code == 202, response.text
     sweep_id = response.json()["id"]
     for point in response.json()["points"]:
         _wait_final(api, point["simulation_id"], timeout_s=300)
     sweep = api("viewer").get(f"/sweeps/{sweep_id}").json()
     fitted = [p for p in sweep["points"] if p["k_fin_over_k_init"] is not None]
+    assert len(fitted) >= 2, sweep["points"]      # the chart has something to draw
 
     bp = open_page("viewer", WIDE)
     page = bp.page
@@ -481,8 +484,8 @@ def test_sweep_page_draws_the_design_chart_from_the_api(open_page, api, live_wor
     assert page.locator("h2").first.inner_text() == f"Sweep #{sweep_id}: chart"
     page.wait_for_function(f"document.getElementById('chart-k').dataset.points === '{len(fitted)}'")
     k_trace = bp.plot_data("chart-k")[0]
-    expected = sorted(fitted, key=lambda p: p["values"]["V_cr_over_U"])
-    assert k_trace["x"] == [p["values"]["V_cr_over_U"] for p in expected]
+    expected = sorted(fitted, key=lambda p: p["values"]["V_cr"])
+    assert k_trace["x"] == [p["values"]["V_cr"] for p in expected]
     assert _close(k_trace["y"], [p["k_fin_over_k_init"] for p in expected])
     tau_trace = bp.plot_data("chart-tau")[0]
     with_tau = [p for p in expected if p["tau_dimensionless"] is not None]

@@ -16,13 +16,15 @@ tells the measured superficial velocity ``u`` after each step.
   ``K_fin``), and ``g`` stays positive. ``k_p = 4``: the proportional part takes out the
   flow's fluctuations (the sloshing of a small cell, a burst of captures) within the
   relaxation time ``K / (nu phi)``, where ``k_p = 0.5`` left 1.6 % errors lasting a
-  millisecond on the 150-particle test cell (0.9 % with 4). ``t_c`` (``drive_response_time``) defaults to the
-  larger of 2 viscous relaxation times ``K / (nu phi)`` and 2 acoustic crossings ``L / c``:
+  millisecond on the 150-particle test cell (0.9 % with 4). ``t_c`` (``drive_response_time``)
+  defaults to the larger of 2 viscous relaxation times ``K / (nu phi)`` and 2 acoustic
+  crossings ``L / c``:
   slower than both, so the loop does not excite the acoustic modes, and still hundreds of
   times faster than deposition (``~S / U``). The error fed to the integral is clipped to
   ``|e| <= 1`` and ``g`` to ``[g_min, g_max]`` with ``g_max = h (0.25 / dt)^2``, the
-  body-force stability limit of the step (the applied force can never outrun ``dt``); the
-  integral does not wind up while ``g`` is clipped.
+  body-force stability limit of the step (the applied force can never outrun ``dt``), or
+  the configuration's smaller ``g_max`` (runs made from groups bound it by the density
+  variation the sound speed allows); the integral does not wind up while ``g`` is clipped.
 
 The permeability is ``K = u mu / (rho0 g)`` with the force actually applied during the step
 (spec (13)); the series carries ``g`` and the tracking error ``u / U - 1``. The drive's state

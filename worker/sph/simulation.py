@@ -263,8 +263,9 @@ def run(config: SPHConfig | dict | str | Path, out_dir: str | Path | None = None
                 checkpoint()
         steps_done += steps_chunk
         if not (np.isfinite(state.vx).all() and np.isfinite(state.rho).all()):
-            last = recorder.rows[-1] if recorder.rows else None
-            detail = (f"; last sample: t U/S = {last[10]:.3g}, K/K_init = {last[2]:.3g}, "
+            finite = [r for r in recorder.rows if math.isfinite(r[1])]
+            last = finite[-1] if finite else None
+            detail = (f"; last finite sample: t U/S = {last[10]:.3g}, K/K_init = {last[2]:.3g}, "
                       f"max density variation {last[5]:.3g}, Mach {last[6]:.3g}, "
                       f"deposits {last[3]:.0f}") if last else ""
             raise RunUnstable(
