@@ -37,6 +37,8 @@ POLICY = {
     "list_simulation_snapshots": VIEWER, "get_simulation_snapshot": VIEWER,
     "get_simulation_cell_fit": VIEWER, "get_simulation_prediction": VIEWER,
     "create_sweep": STAFF, "list_sweeps": VIEWER, "get_sweep": VIEWER,
+    "list_simulation_presets": VIEWER, "create_simulation_from_file": STAFF,
+    "get_simulation_config": VIEWER,
 }
 
 
