@@ -94,7 +94,11 @@ def estimate(session: Session, settings: Settings, parameters: dict[str, Any]) -
         lattice = (cfg.channel_length / dx) * (cfg.channel_width / dx + 3 * cfg.h_factor)
     if lattice > 2 * settings.sph_max_particles:  # refuse before laying out a huge lattice
         raise _too_many(math.ceil(lattice), settings)
-    geometry = build_geometry(cfg)
+    try:
+        geometry = build_geometry(cfg)
+    except ValueError as exc:   # e.g. a domain smaller than three kernel supports
+        raise ParameterLimitError("dx", str(exc), "a domain of at least three kernel supports "
+                                  "(h = h_factor dx) across: a finer dx or more cells") from None
     if geometry.n_total > settings.sph_max_particles:
         raise _too_many(geometry.n_total, settings)
     dt = cfg.time_step()

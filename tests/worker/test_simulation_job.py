@@ -52,7 +52,9 @@ def test_a_run_stores_series_snapshots_summary_and_cell_fit(client, fast, tmp_pa
     done = client.get(f"/api/v1/simulations/{sim['id']}").json()
     assert done["status"] == "succeeded", done["error"]
     assert done["steps_done"] == done["n_steps"] and done["progress"] == 1.0
-    assert done["simulated_time_s"] == pytest.approx(SMALL["t_end"], rel=1e-6)
+    # the run takes ceil(t_end / dt) steps: it ends within one step after t_end
+    dt = done["estimate"]["dt_s"]
+    assert SMALL["t_end"] - 1e-12 <= done["simulated_time_s"] < SMALL["t_end"] + dt
     assert done["particle_steps_per_s"] > 0 and done["provenance"]["numpy"]
     assert done["resumed_from_steps"] == [] and done["deliveries"] == 1
 

@@ -32,6 +32,14 @@ def series_columns(n_cells: int) -> tuple[str, ...]:
     return SERIES_COLUMNS + DRIVE_COLUMNS + tuple(f"deposits_cell_{k}" for k in range(n_cells))
 
 
+def ordered_columns(names: set[str] | list[str]) -> list[str]:
+    """Stored column names in the solver's order (cells numerically, unknown ones last)."""
+    names = set(names)
+    n_cells = sum(1 for n in names if n.startswith("deposits_cell_"))
+    known = [c for c in series_columns(n_cells) if c in names]
+    return known + sorted(names - set(known))
+
+
 @njit(cache=True)
 def _moments(vx, vy, rho, mass, kind, rho0):
     sx = 0.0

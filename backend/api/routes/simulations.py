@@ -40,7 +40,7 @@ from backend.settings import Settings
 from worker.models import fit_model
 from worker.models.slim_tube import slim_tube
 from worker.sph.config import SPHConfig, config_toml
-from worker.sph.diagnostics import SERIES_COLUMNS
+from worker.sph.diagnostics import ordered_columns
 from worker.sph.presets import presets
 
 router = APIRouter(prefix="/simulations", tags=["simulations"])
@@ -299,7 +299,9 @@ def rerun_simulation(session: SessionDep, settings: SettingsDep, user: StaffUser
 @router.get("/{simulation_id:int}/series", operation_id="get_simulation_series",
             responses={200: {"content": {"application/json": {}, "text/csv": {}},
                              "description": "Columns t (s), K (m2), K_ratio, deposits, "
-                             "mean_speed (m/s), max_density_error, mach, fluid_mass"}})
+                             "mean_speed (m/s), max_density_error, mach, fluid_mass, g "
+                             "(m/s2, applied), tracking_error, t_dimensionless (t U/S), "
+                             "deposits_cell_k per grain cell"}})
 def get_series(session: SessionDep, _user: CurrentUser, request: Request,
                simulation_id: ResourceId,
                format: Annotated[Literal["json", "csv"] | None,
@@ -307,7 +309,7 @@ def get_series(session: SessionDep, _user: CurrentUser, request: Request,
     """The run's time series so far (written every few seconds while it runs)."""
     sim = get_or_404(session, simulation_id)
     stored = series_store.load_simulation_series(session, sim.id)
-    series = {c: stored[c] for c in (*SERIES_COLUMNS, *sorted(stored)) if c in stored}
+    series = {c: stored[c] for c in ordered_columns(stored)}
     if format == "csv" or (format is None and "text/csv" in request.headers.get("accept", "")):
         return csv_response(to_csv(series), f"simulation-{sim.id}-series.csv")
     body = {"simulation_id": sim.id, "status": sim.job.status, "columns": list(series),

@@ -15,6 +15,7 @@ from datetime import datetime
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, create_model, field_validator, model_validator
+from pydantic.json_schema import SkipJsonSchema
 
 from worker.sph.config import DRIVES, GEOMETRIES, INTEGRATORS, PAIR_VISCOSITIES, SPHConfig
 from worker.sph.similarity import SimilaritySpec
@@ -220,14 +221,14 @@ GROUP_SPECS: dict[str, ParameterSpec] = {
     "C_cr_ratio": ParameterSpec("", "C_cr / C_in", ge=0, le=1),
     "capture_over_h": ParameterSpec("", "capture distance / h", gt=0, le=1),
     "deposit_viscosity_ratio": ParameterSpec("", "deposit mu / mu", ge=1, le=1e4),
-    "D_over_S": ParameterSpec("", "grain diameter / spacing", gt=0, le=0.99),
-    "S_over_dx": ParameterSpec("", "resolution: spacings per cell", ge=8, le=400),
+    "D_over_S": ParameterSpec("", "grain diameter / spacing", ge=0.05, le=0.99),
+    "S_over_dx": ParameterSpec("", "resolution: spacings per cell", ge=12, le=400),
     "V_release_over_V_cr": ParameterSpec("", "release speed / V_cr", ge=1, le=100),
     "capture_time": ParameterSpec("S/U", "attachment time of a qualifying floc", gt=0, le=1e3),
     "Ma_max": ParameterSpec("", "Mach number at the fastest throat speed", gt=0, le=0.3),
     "density_variation_max": ParameterSpec("", "target max |rho/rho0 - 1|", gt=0, le=0.1),
     "K_ratio_floor": ParameterSpec("", "the rate is held down to this K/K_init (sizes c)",
-                                   gt=0, le=1),
+                                   ge=1e-3, le=1),
     "t_end": ParameterSpec("S/U", "injection time", gt=0, le=1e4),
     "spinup": ParameterSpec("S/U", "flow establishment before injection", ge=0, le=1e3),
     "snapshot_times": ParameterSpec("S/U", "snapshot times"),
@@ -289,8 +290,8 @@ class _GroupsBase(BaseModel):
         """The dimensional solver parameters these groups give (service fields removed)."""
         try:
             cfg = self.spec().to_config()
-        except ValueError as exc:
-            raise ValueError(f"groups: {exc}") from None
+        except (ValueError, ArithmeticError) as exc:   # extreme groups overflow or vanish
+            raise ValueError(f"groups: {exc or type(exc).__name__}") from None
         out = cfg.to_dict()
         for k in SERVICE_FIELDS:
             out.pop(k, None)
@@ -321,9 +322,8 @@ class SimulationRequest(BaseModel):
         default=None, description="Instead of parameters: the dimensionless groups")
     new_run: bool = Field(
         default=False, description="Start a new run even if one with identical parameters exists")
-    ignored_fields: list[str] = Field(
-        default_factory=list, description="Set by the service: CLI-only keys that were ignored "
-        "(checkpoint_every, chunk_steps, threads: the service decides them)")
+    # set by the validator below, never by the client (and not in the API document)
+    ignored_fields: SkipJsonSchema[list[str]] = Field(default_factory=list)
 
     @model_validator(mode="before")
     @classmethod

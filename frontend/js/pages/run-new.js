@@ -36,7 +36,13 @@ function isDefaultSpread(times, tEnd) {
   return times.every((t, k) => Math.abs(t - tEnd * k / (DEFAULT_SNAPSHOTS - 1)) <= 1e-12 * Math.max(tEnd, 1e-300));
 }
 
-const same = (a, b) => JSON.stringify(a) === JSON.stringify(b);
+/** Equal values; lists of numbers (snapshot times) to the 12 digits the form shows. */
+function same(a, b) {
+  if (Array.isArray(a) && Array.isArray(b)) {
+    return a.length === b.length && a.every((v, k) => Math.abs(v - b[k]) <= 1e-11 * Math.max(Math.abs(v), Math.abs(b[k]), 1e-300));
+  }
+  return JSON.stringify(a) === JSON.stringify(b);
+}
 
 export async function render(view, ctx) {
   const signal = ctx.signal;
