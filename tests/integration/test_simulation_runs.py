@@ -88,9 +88,11 @@ def test_submit_poll_to_completion_and_read_results(client, queue) -> None:
     if seen_running:  # live progress: speed, simulated time and ETA while it ran
         live = seen_running[-1]
         assert live["particle_steps_per_s"] > 0 and live["eta_s"] is not None
-        assert 0 < live["simulated_time_s"] <= 1e-2 * (1 + 1e-9)
+        assert 0 < live["simulated_time_s"] < 1e-2 + live["estimate"]["dt_s"]
     series = client.get(f"/api/v1/simulations/{sim['id']}/series").json()
-    assert series["n_samples"] > 10 and series["data"]["t"][-1] == pytest.approx(1e-2, rel=1e-3)
+    # ceil(t_end / dt) steps: the last sample is at t_end or less than one step after it
+    dt = client.get(f"/api/v1/simulations/{sim['id']}").json()["estimate"]["dt_s"]
+    assert series["n_samples"] > 10 and 1e-2 - 1e-12 <= series["data"]["t"][-1] < 1e-2 + dt
     snapshots = client.get(f"/api/v1/simulations/{sim['id']}/snapshots").json()
     assert len(snapshots) == 11
     last = client.get(snapshots[-1]["url"]).json()

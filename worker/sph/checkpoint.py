@@ -23,7 +23,13 @@ from worker.sph.integrator import OPTIONAL_ARRAYS, STATE_ARRAYS, State
 RUN_CONTROL_FIELDS = {"t_end", "checkpoint_every", "chunk_steps", "threads", "snapshot_times",
                       "series_every"}
 # Values of fields added later, for checkpoints written before they existed.
-LEGACY_DEFAULTS = {"integrator": "midpoint", "deposit_min_age": 0.0, "recapture_delay": 0.0}
+# The deposit treatment of 2026-12-16 (pair viscosity, capture relaxation, enclosed pockets)
+# changed the physics: a checkpoint from before it is refused by a run with the new defaults,
+# naming those fields, rather than continued with other physics.
+LEGACY_DEFAULTS = {"integrator": "midpoint", "deposit_min_age": 0.0, "recapture_delay": 0.0,
+                   "drive": "force", "U": None, "Re": None, "drive_response_time": None,
+                   "g_max": None, "capture_time": None, "capture_relax_time": 0.0,
+                   "enclosed_share": 0.0, "deposit_pair_viscosity": "arithmetic"}
 
 
 def save_checkpoint(path: Path, state: State, extra: dict[str, Any], config: dict) -> None:

@@ -106,8 +106,14 @@ def create_sweep(session: SessionDep, settings: SettingsDep, user: StaffUser,
                                   f"accepts at most {settings.sweep_max_points}", "field": "vary",
                                   "expected": f"at most {settings.sweep_max_points} points"})
     base_groups = request.base_groups.model_dump() if by_groups else None
-    base = (validated_parameters(request.base_groups.parameters(), ("body", "base_groups"))
-            if by_groups else request.base.normalised())
+    if by_groups:
+        try:
+            base = validated_parameters(request.base_groups.parameters(), ("body", "base_groups"))
+        except ValueError as exc:
+            raise HTTPException(422, {"message": str(exc), "field": "base_groups",
+                                      "expected": "groups that give a valid run"}) from None
+    else:
+        base = request.base.normalised()
     points = []
     for k, point in enumerate(grid):
         values = {n: int(v) if allowed[n] is int else v for n, v in point.items()}
