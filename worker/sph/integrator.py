@@ -334,6 +334,7 @@ class Solver:
         self.vwx, self.vwy, self.base, self.den = z(), z(), z(), z()
         self.fluid_share, self.vbx, self.vby, self.Ptmp = z(), z(), z(), z()
         self.flag = np.zeros(n, np.bool_)
+        self.pocket = np.zeros(n, np.bool_)
         self.grads = np.zeros((n, 8))
         self.nlist = NeighbourList(self.Lx, self.Ly, self.h, cfg.skin_factor * self.h)
         self.nlist.build(state.x, state.y)
@@ -502,19 +503,13 @@ class Solver:
         deposition_candidates(s.kind, s.vx, s.vy, s.C, self.dmin, cfg.C_cr, cfg.V_cr,
                               cfg.capture_factor * self.h, s.changed_at, s.step,
                               self.recapture_steps, self.flag, self.p_capture)
-        new = np.flatnonzero(self.flag)
         if self.deposits_made and cfg.enclosed_share > 0.0:
             enclosed_fluid(s.x, s.y, self.vol, s.kind, ptr, idx, self.Lx, self.Ly, self.h,
-                           cfg.enclosed_share, self.flag)
-            pocket = np.setdiff1d(np.flatnonzero(self.flag), new, assume_unique=True)
-            if pocket.size:
-                self.deposits_enclosed += int(pocket.size)
-                new = np.union1d(new, pocket)
-                self.flag[:] = False
-                self.flag[new] = True
-            else:
-                self.flag[:] = False
-                self.flag[new] = True
+                           cfg.enclosed_share, self.pocket)
+            self.pocket &= ~self.flag
+            self.deposits_enclosed += int(self.pocket.sum())
+            self.flag |= self.pocket          # the mask of new deposits, for their normals
+        new = np.flatnonzero(self.flag)
         if new.size:
             s.kind[new] = KIND_DEPOSIT
             s.changed_at[new] = s.step

@@ -87,16 +87,21 @@ def get_or_404(session: SessionDep, simulation_id: ResourceId) -> Simulation:
     return sim
 
 
+def relocated(exc: ValidationError, loc: tuple[str | int, ...]) -> RequestValidationError:
+    """A model's validation errors as the request's, reported under ``loc``."""
+    errors = [{**e, "loc": (*loc, *e["loc"])} for e in exc.errors(include_url=False)]
+    for e in errors:  # the ctx of a ValueError holds the exception object itself
+        if "ctx" in e:
+            e["ctx"] = {k: str(v) for k, v in e["ctx"].items()}
+    return RequestValidationError(errors)
+
+
 def validated_parameters(data: dict[str, Any], loc: tuple[str | int, ...]) -> dict[str, Any]:
     """Parameters from a merged dict, with pydantic's errors reported at ``loc``."""
     try:
         return SPHParameters.model_validate(data).normalised()
     except ValidationError as exc:
-        errors = [{**e, "loc": (*loc, *e["loc"])} for e in exc.errors(include_url=False)]
-        for e in errors:  # the ctx of a ValueError holds the exception object itself
-            if "ctx" in e:
-                e["ctx"] = {k: str(v) for k, v in e["ctx"].items()}
-        raise RequestValidationError(errors) from None
+        raise relocated(exc, loc) from None
 
 
 def costed(session: SessionDep, settings: Settings, parameters: dict[str, Any],
@@ -212,11 +217,7 @@ def create_simulation_from_file(
         request = SimulationRequest.model_validate({**body, "name": name, "notes": notes,
                                                     "new_run": new_run})
     except ValidationError as exc:
-        errors = [{**e, "loc": ("file", *e["loc"])} for e in exc.errors(include_url=False)]
-        for e in errors:
-            if "ctx" in e:
-                e["ctx"] = {k: str(v) for k, v in e["ctx"].items()}
-        raise RequestValidationError(errors) from None
+        raise relocated(exc, ("file",)) from None
     return create_simulation(session, settings, user, request, response)
 
 
