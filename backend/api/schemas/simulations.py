@@ -60,14 +60,18 @@ SPECS: dict[str, ParameterSpec] = {
     "Re": ParameterSpec("", "target Reynolds number U D / nu, instead of U (drive rate)", gt=0,
                         le=100),
     "drive_response_time": ParameterSpec("s", "time constant of the rate controller (default: "
-                                         "5 viscous relaxation times or 2 acoustic crossings)",
+                                         "2 viscous relaxation times or 2 acoustic crossings)",
                                          gt=0),
+    "g_max": ParameterSpec("m/s2", "largest force the rate drive applies (default: the "
+                           "step's body-force limit)", gt=0),
     "deposit_pair_viscosity": ParameterSpec("", "viscosity of a fluid-deposit pair: harmonic "
                                             "(2 k / (1 + k) mu) or arithmetic ((1 + k) / 2 mu) mean"),
     "capture_time": ParameterSpec("s", "a floc meeting the capture conditions attaches at the "
                                   "rate 1 / capture_time (unset: at once)", gt=0),
     "capture_relax_time": ParameterSpec("s", "a new deposit's velocity ramps to zero over this "
                                         "time (default 10 h / c)", ge=0),
+    "enclosed_share": ParameterSpec("", "fluid next to a deposit with less than this fluid "
+                                    "share of its kernel joins it (0: off)", ge=0, le=0.49),
     "c": ParameterSpec("m/s", "artificial sound speed", gt=0, le=1e3),
     "Cr": ParameterSpec("", "Courant number of the acoustic time step", gt=0, le=1),
     "dt": ParameterSpec("s", "time step override (must not exceed the stability limits)", gt=0),
