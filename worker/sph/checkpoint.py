@@ -21,7 +21,8 @@ from worker.sph.integrator import OPTIONAL_ARRAYS, STATE_ARRAYS, State
 
 # Fields that may differ between the checkpointed run and its continuation.
 RUN_CONTROL_FIELDS = {"t_end", "checkpoint_every", "chunk_steps", "threads", "snapshot_times",
-                      "series_every"}
+                      "series_every", "stop_when_steady", "steady_tolerance", "steady_window",
+                      "steady_min_time"}
 # Values of fields added later, for checkpoints written before they existed.
 # The deposit treatment of 2026-12-16 (pair viscosity, capture relaxation, enclosed pockets)
 # changed the physics: a checkpoint from before it is refused by a run with the new defaults,

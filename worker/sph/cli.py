@@ -6,7 +6,8 @@
 ``examples/sph/paper_figure7.toml``). A run downloaded from the API
 (``GET /api/v1/simulations/{id}/config.toml``) is such a file. Writes ``summary.json``, ``series.csv``/``.npz``,
 snapshots and checkpoints to ``OUT`` (default: ``CONFIG``'s name without suffix, beside it)
-and draws a progress bar on stderr. ``python -m worker.sph fit OUT`` fits (15) to a run.
+and draws a progress bar on stderr; ``--steady`` stops the run once K has levelled off
+(:mod:`~worker.sph.steady`, ``t_end`` the ceiling). ``python -m worker.sph fit OUT`` fits (15) to a run.
 """
 
 from __future__ import annotations
@@ -38,6 +39,10 @@ def main(argv: list[str] | None = None) -> int:
     p_run.add_argument("--threads", type=int, default=None)
     p_run.add_argument("--no-progress", action="store_true")
     p_run.add_argument("--fit", action="store_true", help="fit (15) to K/K_init at the end")
+    p_run.add_argument("--steady", nargs="?", type=float, const=-1.0, default=None,
+                       metavar="TOL", help="stop once K has levelled off (steady mode; TOL: "
+                       "the spread over the trailing window, default the file's or 0.01); "
+                       "t_end is the ceiling")
     p_fit = sub.add_parser("fit", help="fit the single-cell model (15) to a run folder")
     p_fit.add_argument("out", type=Path)
     args = parser.parse_args(argv)
@@ -52,6 +57,11 @@ def main(argv: list[str] | None = None) -> int:
     cfg = config_from_file(args.config)
     if args.threads is not None:
         cfg.threads = args.threads
+    if args.steady is not None:
+        cfg.stop_when_steady = True
+        if args.steady > 0:
+            cfg.steady_tolerance = args.steady
+        cfg.validate()
     out = args.out if args.out is not None else args.config.with_suffix("")
     result = run(cfg, out, restart_from=args.restart,
                  progress=None if args.no_progress else _bar)
@@ -61,6 +71,11 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{result.status}: {s['steps']} steps, dt = {s['dt']:.4g} s, "
           f"{s['geometry']['n_total']} particles, K_final = {s['K_final']:.5g} m2, "
           f"deposits = {s['deposits']}; outputs in {out}")
+    if s["steady"] is not None:
+        st = s["steady"]
+        print(f"steady at t = {st['t_stop']:.4g} s (K spread {st['K_spread']:.3g} over the last "
+              f"{st['window']:g} of the run)" if st["reached"] else
+              f"not levelled off by t_end (K spread {st['K_spread']:.3g} > {st['tolerance']:g})")
     for w in s["warnings"]:
         print("warning:", w)
     if args.fit:

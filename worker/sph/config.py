@@ -79,7 +79,11 @@ class SPHConfig:
     deposit_min_age: float | None = None  # s before a deposit may be released (default h/V_release)
     recapture_delay: float | None = None  # s before a released particle may deposit (default h/V_release)
     # --- run control ----------------------------------------------------------------------
-    t_end: float = 1.0e-2            # simulated time after the spin-up (injection time)
+    t_end: float = 1.0e-2            # simulated time after the spin-up (the ceiling in steady mode)
+    stop_when_steady: bool = False   # stop once K (and the deposit count) levelled off (steady.py)
+    steady_tolerance: float = 0.01   # largest spread (max - min) / mean over the trailing window
+    steady_window: float = 0.25      # the trailing window, as a fraction of the run time so far
+    steady_min_time: float = 0.0     # s: never stop before this injection time
     spinup_time: float = 0.0         # flow establishment before injection starts (no C, no deposits)
     inject: bool = True              # inflow concentration rule on
     series_every: int = 20           # steps between time-series samples
@@ -135,6 +139,12 @@ class SPHConfig:
             raise ValueError("drive_response_time must be > 0")
         if not 0 <= self.enclosed_share < 0.5:
             raise ValueError("enclosed_share must be in [0, 0.5) (0: off)")
+        if not 0 < self.steady_tolerance < 1:
+            raise ValueError("steady_tolerance must be in (0, 1)")
+        if not 0 < self.steady_window <= 0.5:
+            raise ValueError("steady_window must be in (0, 0.5] (a fraction of the run so far)")
+        if not self.steady_min_time >= 0:
+            raise ValueError("steady_min_time must be >= 0")
         if self.capture_time is not None and not self.capture_time > 0:
             raise ValueError("capture_time must be > 0 (or unset: capture at once)")
         if self.capture_relax_time is not None and self.capture_relax_time < 0:

@@ -42,7 +42,8 @@ from worker.sph.config import SPHConfig, gebart_square
 PASS_THROUGH = ("nx", "ny", "h_factor", "Cr", "integrator", "delta", "shift_A", "threads",
                 "series_every", "checkpoint_every", "chunk_steps", "sort_every",
                 "deposition", "reentrainment", "inject", "wall_iterations",
-                "drive_response_time", "capture_relax_time", "viscous_coefficient")
+                "drive_response_time", "capture_relax_time", "viscous_coefficient",
+                "deposition_every", "stop_when_steady", "steady_tolerance", "steady_window")
 
 
 @dataclass

@@ -31,6 +31,7 @@ from worker.sph.integrator import Solver, State
 from worker.sph.kernel import KIND_DEPOSIT, KIND_FLUID
 from worker.sph.similarity import config_from_file
 from worker.sph.snapshots import write_series, write_snapshot
+from worker.sph.steady import SteadyCriterion, SteadyVerdict
 
 ProgressCallback = Callable[[float, float, float], None]
 CancelCheck = Callable[[], bool]
@@ -220,16 +221,18 @@ def run(config: SPHConfig | dict | str | Path, out_dir: str | Path | None = None
         u_ref = recorder.U_ref
         return t * u_ref / recorder.cell_length if u_ref else float("nan")
 
-    def maybe_snapshots() -> None:
+    def maybe_snapshots(final: bool = False) -> None:
+        """Snapshots due by now; ``final``: the run stopped early, so one more of the last
+        state stands for those it will not reach."""
         nonlocal next_snap
-        while next_snap < len(snap_times) and \
-                solver.injection_time >= snap_times[next_snap] - 1e-12 * max(1.0, solver.dt):
+        while next_snap < len(snap_times) and (final or solver.injection_time >=
+                                               snap_times[next_snap] - 1e-12 * max(1.0, solver.dt)):
             if out is not None:
                 p = out / "snapshots" / f"snap_{next_snap:04d}.npz"
                 write_snapshot(p, solver.injection_time, state, cfg.C_in, geom.Lx, geom.Ly,
                                t_dimensionless=dimensionless(solver.injection_time))
                 snapshots.append(p)
-            next_snap += 1
+            next_snap = len(snap_times) if final else next_snap + 1
 
     def maybe_k_init() -> None:
         if recorder.K_init is None and state.step >= solver.n_spinup_steps:
@@ -241,26 +244,42 @@ def run(config: SPHConfig | dict | str | Path, out_dir: str | Path | None = None
         recorder.sample(solver.injection_time, state, solver.drive.g,
                         solver.drive.tracking_error(u))
 
+    steady = SteadyCriterion(cfg.steady_tolerance, cfg.steady_window, cfg.steady_min_time,
+                             with_deposits=cfg.deposition) if cfg.stop_when_steady else None
+    columns = recorder.columns
+    verdict: SteadyVerdict | None = None
+
+    def levelled() -> bool:
+        nonlocal verdict
+        verdict = steady.judge_rows(recorder.rows, columns.index("t"), columns.index("K"),
+                                    columns.index("deposits"))
+        return verdict.levelled
+
     if restart_from is None:
         sample()
         maybe_snapshots()
 
     status = "finished"
+    stopped_steady = False
     t_wall = time.perf_counter()
     steps_done = 0
     n = geom.n_total
-    while state.step < solver.n_steps:
+    while state.step < solver.n_steps and not stopped_steady:
         chunk_end = min(state.step + cfg.chunk_steps, solver.n_steps)
         t_chunk = time.perf_counter()
-        steps_chunk = chunk_end - state.step
+        step_before = state.step
         while state.step < chunk_end:
             maybe_k_init()
             solver.step()
             if state.step % cfg.series_every == 0 or state.step == solver.n_steps:
                 sample()
-            maybe_snapshots()
+                stopped_steady = steady is not None and solver.injection_time > 0 and levelled()
+            maybe_snapshots(final=stopped_steady)
             if cfg.checkpoint_every and state.step % cfg.checkpoint_every == 0:
                 checkpoint()
+            if stopped_steady:
+                break
+        steps_chunk = state.step - step_before
         steps_done += steps_chunk
         if not (np.isfinite(state.vx).all() and np.isfinite(state.rho).all()):
             finite = [r for r in recorder.rows if math.isfinite(r[1])]
@@ -275,7 +294,10 @@ def run(config: SPHConfig | dict | str | Path, out_dir: str | Path | None = None
         elapsed = time.perf_counter() - t_chunk
         rate = steps_chunk * n / elapsed if elapsed > 0 else float("inf")
         if progress is not None:
-            progress(state.step / solver.n_steps, solver.injection_time, rate)
+            progress(1.0 if stopped_steady else state.step / solver.n_steps,
+                     solver.injection_time, rate)
+        if stopped_steady:
+            break
         if on_chunk is not None and on_chunk(recorder) and state.step < solver.n_steps:
             checkpoint()
         if should_cancel is not None and state.step < solver.n_steps and should_cancel():
@@ -290,6 +312,13 @@ def run(config: SPHConfig | dict | str | Path, out_dir: str | Path | None = None
     summary = run_summary(cfg, geom, solver, recorder, series)
     summary.update({
         "status": status,
+        "steady": None if steady is None else {
+            "reached": stopped_steady, "tolerance": cfg.steady_tolerance,
+            "window": cfg.steady_window,
+            "t_stop": solver.injection_time if stopped_steady else None,
+            "K_spread": verdict.K_spread if verdict else None,
+            "deposit_spread": verdict.deposit_spread if verdict else None,
+            "window_samples": verdict.samples if verdict else 0},
         "wall_time_s": wall,
         "particle_steps_per_second": steps_done * n / wall if wall > 0 else None,
     })

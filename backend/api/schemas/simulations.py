@@ -99,7 +99,14 @@ SPECS: dict[str, ParameterSpec] = {
                                 "pass per step, first order in viscous transients"),
     "sort_every": ParameterSpec("steps", "steps between re-orderings of the particles by cell "
                                 "(speed only; 0: never)", ge=0, le=1_000_000),
-    "t_end": ParameterSpec("s", "simulated injection time", gt=0),
+    "t_end": ParameterSpec("s", "simulated injection time (the ceiling in steady mode)", gt=0),
+    "stop_when_steady": ParameterSpec("", "stop once K (and the deposit count) has levelled "
+                                      "off over the trailing window; t_end is the ceiling"),
+    "steady_tolerance": ParameterSpec("", "levelled: spread (max - min) / mean over the window "
+                                      "at most this", gt=0, le=0.5),
+    "steady_window": ParameterSpec("", "the trailing window, as a fraction of the run time so "
+                                   "far", gt=0, le=0.5),
+    "steady_min_time": ParameterSpec("s", "never stop before this injection time", ge=0),
     "spinup_time": ParameterSpec("s", "flow establishment before injection", ge=0),
     "inject": ParameterSpec("", "inflow concentration rule on"),
     "series_every": ParameterSpec("steps", "steps between time-series samples", ge=1, le=100000),

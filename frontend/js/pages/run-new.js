@@ -14,7 +14,7 @@ const GROUPS = [
   ["Asphaltene", ["C_in", "C_cr_ratio", "V_cr", "Dc"]],
   ["Deposition", ["deposition", "capture_factor", "capture_time", "deposit_viscosity_factor", "deposition_every"]],
   ["Re-entrainment", ["reentrainment", "V_release", "release_exposure", "deposit_min_age", "recapture_delay"]],
-  ["Time", ["t_end", "spinup_time", "snapshot_times"]],
+  ["Time", ["t_end", "spinup_time", "snapshot_times", "stop_when_steady", "steady_tolerance", "steady_window", "steady_min_time"]],
 ];
 const ARRAY_ONLY = new Set(["D", "S", "nx", "ny"]);
 const RATE_ONLY = new Set(["U", "Re"]);

@@ -168,8 +168,19 @@ export async function render(view, ctx) {
       yaxis: { title: { text: "K/K_init" }, rangemode: "tozero" },
       annotations: anyK ? [] : [{ text: t.length ? "K/K_init starts at injection (t = 0)" : "No samples yet", showarrow: false, xref: "paper", yref: "paper", x: 0.5, y: 0.5 }],
     });
-    kStatus.set(`${state.series?.n_samples ?? 0} samples${FINAL.has(sim.status) ? "" : " so far (updated while the run goes)"}.`);
+    kStatus.set(`${state.series?.n_samples ?? 0} samples${FINAL.has(sim.status) ? "" : " so far (updated while the run goes)"}.${steadyNote(ts)}`);
     await drawCells(t, ts);
+  }
+
+  /** Steady mode's outcome: where the run stopped, or that it reached t_end still moving. */
+  function steadyNote(ts) {
+    const st = sim.summary?.steady;
+    if (!st) return "";
+    if (st.reached) {
+      const at = timeAxis.value === "dimensionless" ? fmt(st.t_stop * ts.f, 3) : ms(st.t_stop);
+      return ` Steady mode: levelled off at ${at} (K spread ${fmt(100 * st.K_spread, 2)} % over the last ${fmt(100 * st.window, 2)} % of the run), before t_end.`;
+    }
+    return ` Steady mode: not levelled off by t_end (K spread ${fmt(100 * st.K_spread, 2)} % > ${fmt(100 * st.tolerance, 2)} %).`;
   }
 
   /** Deposit count of each grain cell: the cell-by-cell onset of the paper's Figure 5. */

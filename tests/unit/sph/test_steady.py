@@ -1,0 +1,116 @@
+"""Steady mode: the levelled-off criterion on synthetic series and on a real start-up flow."""
+
+import json
+
+import numpy as np
+import pytest
+
+from worker.sph import SPHConfig, run
+from worker.sph.steady import SteadyCriterion, spread
+
+T = np.linspace(0.0, 10.0, 401)
+
+
+def test_spread_is_range_over_mean():
+    assert spread(np.array([0.98, 1.0, 1.02])) == pytest.approx(0.04)
+    assert spread(np.array([])) == float("inf")
+    assert spread(np.zeros(3)) == float("inf")
+
+
+def test_exponential_approach_stops_only_when_what_is_left_is_below_the_tolerance():
+    """K = 1 - exp(-t/tau): the verdict turns at the first t where the last quarter's spread
+    is <= tol, and the remaining distance to the limit there is below tol (module docstring)."""
+    crit = SteadyCriterion(tolerance=0.01)
+    tau = 0.8
+    K = 1.0 - np.exp(-T / tau)
+    first = next(k for k in range(10, T.size)
+                 if crit.judge(T[:k + 1], K[:k + 1], np.zeros(k + 1)).levelled)
+    assert not crit.judge(T[:first], K[:first], np.zeros(first)).levelled
+    remaining = 1.0 - K[first]
+    assert remaining < 0.01, remaining
+    assert T[first] < 6 * tau           # and it does not wait much longer than it must
+
+
+@pytest.mark.parametrize("slope", [1e-6, 1e-2, 1e3])
+def test_a_rise_from_rest_never_levels_whatever_its_slope(slope):
+    K = slope * T
+    verdict = SteadyCriterion(tolerance=0.01).judge(T, K, np.zeros(T.size))
+    assert not verdict.levelled
+    assert verdict.K_spread == pytest.approx(0.25 / 0.875, rel=0.02)
+
+
+def test_a_drift_counts_by_its_change_over_the_window():
+    """1 + a t changes by 0.25 a t_end / (1 + 0.875 a t_end) over the last quarter."""
+    crit = SteadyCriterion(tolerance=0.01)
+    assert not crit.judge(T, 1.0 + 0.1 * T, np.zeros(T.size)).levelled     # 13 %
+    assert crit.judge(T, 1.0 + 1e-4 * T, np.zeros(T.size)).levelled        # 0.025 %
+
+
+def test_an_oscillation_levels_once_its_amplitude_is_inside_the_tolerance():
+    crit = SteadyCriterion(tolerance=0.01)
+    big = 1.0 + 0.02 * np.sin(40 * T)            # peak to peak 4 %
+    small = 1.0 + 0.004 * np.sin(40 * T)         # 0.8 %
+    assert not crit.judge(T, big, np.zeros(T.size)).levelled
+    assert crit.judge(T, small, np.zeros(T.size)).levelled
+
+
+def test_deposition_runs_need_deposits_and_a_levelled_count():
+    crit = SteadyCriterion(tolerance=0.02, with_deposits=True)
+    flat_K = np.ones(T.size)
+    assert not crit.judge(T, flat_K, np.zeros(T.size)).levelled          # region I
+    growing = 100.0 * T
+    assert not crit.judge(T, flat_K, growing).levelled                  # still depositing
+    plateau = np.full(T.size, 500.0)
+    verdict = crit.judge(T, flat_K, plateau)
+    assert verdict.levelled and verdict.deposit_spread == 0.0
+
+
+def test_min_time_and_min_samples_hold_it_back():
+    K = np.ones(T.size)
+    assert not SteadyCriterion(min_time=20.0).judge(T, K, K).levelled
+    assert not SteadyCriterion().judge(T[:6], K[:6], K[:6]).levelled    # 2 samples in window
+
+
+def _channel(t_end_viscous: float, **kw) -> SPHConfig:
+    H = 1.0e-4
+    return SPHConfig(geometry="channel", channel_width=H, channel_length=1e-4, dx=H / 10,
+                     deposition=False, inject=False, t_end=t_end_viscous * H * H / 1e-6,
+                     series_every=20, integrator="verlet", **kw)
+
+
+def test_steady_mode_stops_a_start_up_flow_early_at_the_converged_permeability():
+    """Plane Poiseuille from rest: K(t) levels off on the time scale H^2 / (pi^2 nu). With a
+    ceiling of 1.5 H^2/nu, steady mode at 0.5 % stops well before it, and K there is within
+    0.5 % of the ceiling run's K (the criterion's guarantee for an exponential approach)."""
+    full = run(_channel(1.5))
+    stopped = run(_channel(1.5, stop_when_steady=True, steady_tolerance=0.005))
+    steady = stopped.summary["steady"]
+    assert steady["reached"] is True
+    assert steady["t_stop"] < 0.7 * full.series["t"][-1]
+    assert steady["K_spread"] <= 0.005 and steady["window_samples"] >= 8
+    assert stopped.summary["K_final"] == pytest.approx(full.summary["K_final"], rel=0.005)
+    assert full.summary["steady"] is None
+
+
+def test_steady_mode_runs_to_the_ceiling_on_a_rising_series():
+    """A ceiling of 0.05 H^2/nu ends while the flow is still accelerating: not levelled."""
+    res = run(_channel(0.05, stop_when_steady=True, steady_tolerance=0.005))
+    assert res.summary["steady"]["reached"] is False
+    assert res.summary["steady"]["t_stop"] is None
+    assert res.state.step == res.summary["n_steps"]
+
+
+def test_cli_steady_flag_stops_the_run_and_says_so(tmp_path, capsys):
+    from worker.sph.cli import main
+    cfg = _channel(1.5)
+    lines = ["[sph]"] + [f"{k} = {json.dumps(v)}" for k, v in cfg.to_dict().items()
+                         if v is not None and k != "snapshot_times"]
+    path = tmp_path / "channel.toml"
+    path.write_text("\n".join(lines) + "\n")
+    assert main(["run", str(path), "-o", str(tmp_path / "out"), "--no-progress",
+                 "--steady", "0.005"]) == 0
+    out = capsys.readouterr().out
+    assert "steady at t = " in out
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["steady"]["reached"] and summary["steady"]["tolerance"] == 0.005
+    assert summary["steps"] < summary["n_steps"]
