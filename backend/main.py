@@ -28,6 +28,7 @@ from backend.api.routes import (
     health,
     jobs,
     joint_fits,
+    literature,
     models,
     simulations,
     sweeps,
@@ -81,7 +82,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         generate_unique_id_function=_operation_id,
     )
     for module in (auth, users, tokens, experiments, fits, models, comparisons, joint_fits,
-                   simulations, sweeps, jobs, health):
+                   literature, simulations, sweeps, jobs, health):
         app.include_router(module.router, prefix=API_PREFIX, responses=ERROR_RESPONSES)
 
     @app.exception_handler(IngestError)

@@ -20,7 +20,6 @@ import pytest
 from tests.services import create_postgres_database, delete_redis_keys, drop_postgres_database
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
-SHARED = REPO_ROOT.parent / "shared"
 EXAMPLES = REPO_ROOT / "examples"
 
 _session_tag = uuid.uuid4().hex[:10]
@@ -171,8 +170,3 @@ def idle_queue(settings, monkeypatch) -> None:
 @pytest.fixture(scope="session")
 def examples_dir() -> Path:
     return EXAMPLES
-
-
-@pytest.fixture(scope="session")
-def shared_dir() -> Path:
-    return SHARED

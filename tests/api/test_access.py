@@ -39,6 +39,7 @@ POLICY = {
     "create_sweep": STAFF, "list_sweeps": VIEWER, "get_sweep": VIEWER,
     "list_simulation_presets": VIEWER, "create_simulation_from_file": STAFF,
     "get_simulation_config": VIEWER,
+    "list_literature_runs": VIEWER, "get_literature_run": VIEWER,
 }
 
 

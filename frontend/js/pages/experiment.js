@@ -1,6 +1,7 @@
 // Page 3: one experiment. K/K0 (or K in mD) against time or pore volumes injected, flagged
 // points marked, fitted models overlaid with their parameters, residuals, fits and a model
-// comparison run on the job queue, CSV downloads.
+// comparison run on the job queue, CSV downloads, and published curves (GET /literature)
+// overlaid for comparison.
 import { api, apiUrl } from "../api.js";
 import { field, fmt, h, statusLine, table } from "../dom.js";
 import { follow } from "../jobs.js";
@@ -13,15 +14,18 @@ const DEFAULT_COMPARISON = ["slim_tube", "long_tube", "single_cell", "civan_powe
 export async function render(view, ctx) {
   const id = Number(ctx.params[0]);
   const signal = ctx.signal;
-  const [experiment, series, fits, comparisons, models] = await Promise.all([
+  const [experiment, series, fits, comparisons, models, literature] = await Promise.all([
     api(`/experiments/${id}`, { signal }),
     api(`/experiments/${id}/permeability?columns=${SERIES_COLUMNS}`, { signal }),
     api(`/experiments/${id}/fits`, { signal }),
     api(`/experiments/${id}/comparisons`, { signal }),
     api("/models", { signal }),
+    api("/literature", { signal }),
   ]);
   const state = { x: ctx.query.get("x") === "pvi" ? "pvi" : "time", y: ctx.query.get("y") === "k" ? "k" : "ratio",
-                  fits, shown: new Set(fits.filter((f) => f.success).slice(-3).map((f) => f.id)), comparisons };
+                  fits, shown: new Set(fits.filter((f) => f.success).slice(-3).map((f) => f.id)), comparisons,
+                  overlay: ctx.query.get("overlay") ?? "" };
+  const publishedRuns = new Map(literature.runs.map((r) => [r.id, r]));
   const d = series.data;
   const n = d.time_s.length;
   const flagged = [];
@@ -57,6 +61,7 @@ export async function render(view, ctx) {
         radio("x", "time", "time (h)", state.x === "time"), radio("x", "pvi", "pore volumes injected", state.x === "pvi")),
       h("fieldset", { class: "toggle" }, h("legend", {}, "Show"),
         radio("y", "ratio", "K/K0", state.y === "ratio"), radio("y", "k", "K (mD)", state.y === "k")),
+      literatureSelect(),
       h("div", { class: "downloads" }, "Download: ",
         h("a", { id: "series-csv", href: apiUrl(`/experiments/${id}/permeability`, { format: "csv", columns: "all" }), download: "" }, "series CSV"),
         " · ", h("a", { href: apiUrl(`/experiments/${id}/raw`), download: "" }, "raw file"))),
@@ -87,6 +92,14 @@ export async function render(view, ctx) {
         x: flagged.map((i) => xs[i]), y: flagged.map((i) => ys[i]),
         text: flagged.map((i) => flagText(d.flags[i])),
         marker: { size: 7, symbol: "x", color: "#e8590c" }, hovertemplate: "%{text}<extra>flagged</extra>" });
+    }
+    const published = publishedRuns.get(state.overlay);
+    if (published) {
+      // Published curves are K/K0 against PVI; on the time axis they follow this log's PVI.
+      const px = state.x === "pvi" ? published.pvi : interp(published.pvi, pv, tS).map((v) => (v === null ? null : v / 3600));
+      traces.push({ type: "scatter", mode: "lines+markers", name: `published: ${published.label}`, x: px,
+        y: published.k_over_k0.map((v) => v * scale), line: { color: "#7f7f7f", dash: "dot", width: 1.5 },
+        marker: { size: 4, color: "#7f7f7f" }, hovertemplate: `%{x:.4g}, %{y:.4g}<extra>${published.first_author} ${published.year}</extra>` });
     }
     const residualTraces = [];
     state.fits.forEach((fit, k) => {
@@ -154,6 +167,22 @@ export async function render(view, ctx) {
   }
 
   function fitLabel(fit) { return `#${fit.id} ${fit.model}`; }
+
+  // A published curve to compare with (digitized literature, shipped with the service).
+  function literatureSelect() {
+    const select = h("select", { id: "literature-overlay", name: "overlay", onChange: () => {
+      state.overlay = select.value;
+      const run = publishedRuns.get(state.overlay);
+      source.replaceChildren(run ? h("a", { href: `https://${run.source}`, rel: "noopener", target: "_blank" }, run.source) : "");
+      sourceNote.textContent = run ? ` ${run.conditions.rock_type}, ${fmt(run.conditions.rate_cm3_h, 3)} cm³/h, `
+        + `${fmt(run.conditions.permeability_md, 3)} mD, ${fmt(run.conditions.temperature_c, 3)} °C; digitized from the published figure` : "";
+      redraw();
+    } }, h("option", { value: "" }, "none"),
+    literature.runs.map((r) => h("option", { value: r.id, selected: r.id === state.overlay }, r.label)));
+    const source = h("span", { id: "literature-source" });
+    const sourceNote = h("span", { class: "hint" });
+    return h("div", { class: "overlay-pick" }, field("Published curve", select), source, sourceNote);
+  }
 
   // A profile-likelihood interval may be open on a side the data do not bound (that end null).
   function intervalText(p) {

@@ -4,16 +4,15 @@ recovers. The report with the per-run winners is ``validation/literature_fits.py
 
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from worker.models import MODELS, compare_models
+from worker.models.data import LITERATURE_CSV
 from worker.models.literature import load_runs
 
-REPO_ROOT = Path(__file__).resolve().parents[3]
-CSV = REPO_ROOT.parent / "shared" / "data" / "literature" / "kk0_vs_pvi_digitized.csv"
+CSV = LITERATURE_CSV
 SPECS = [{"model": name, "free": ["t_onset"]} for name in sorted(MODELS)]
 # Wald intervals for the sweep over all runs (profile intervals of the PDE models cost ~5 s a
 # fit); the profile intervals get their own termination test on a subset below.

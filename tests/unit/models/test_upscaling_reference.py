@@ -1,18 +1,16 @@
-"""(21), (22) and (16) against the project's reference table (``shared/data/reference``).
+"""(21), (22) and (16) against the project's reference table (``worker/models/data/reference``, shipped).
 
 The table holds 8 decimals, so agreement to 5e-9 is exact; the tolerances below say why each
 comparison can be only as close as it is.
 """
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from worker.models import cells_in_series, long_tube, slim_tube
+from worker.models.data import UPSCALING_REFERENCE_CSV
 
-REPO_ROOT = Path(__file__).resolve().parents[3]
-REFERENCE_CSV = REPO_ROOT.parent / "shared" / "data" / "reference" / "upscaling_reference.csv"
+REFERENCE_CSV = UPSCALING_REFERENCE_CSV
 
 
 @pytest.fixture(scope="module")
