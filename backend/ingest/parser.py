@@ -25,7 +25,7 @@ from datetime import datetime
 
 import numpy as np
 
-from backend.ingest.columns import PRESSURE_ROLES, HeaderCell, Role, detect_role, split_header_cell
+from backend.ingest.columns import PRESSURE_ROLES, QUANTITY_OF_ROLE, ColumnHeader, Role, read_header
 from backend.ingest.encoding import decode
 from backend.ingest.errors import IngestError
 from backend.ingest.timestamps import is_time_of_day, looks_like_clock, parse_clock
@@ -39,7 +39,6 @@ _DOT_NUMBER_RE = re.compile(r"^[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?$")
 _COMMA_DECIMAL_RE = re.compile(r"^[+-]?\d*,\d+([eE][+-]?\d+)?$")
 _DOT_DECIMAL_RE = re.compile(r"^[+-]?\d*\.\d+([eE][+-]?\d+)?$")
 _COMMENT_PREFIXES = ("#", "//")
-_QUANTITY = {Role.TIME: "time", Role.P_IN: "pressure", Role.P_OUT: "pressure", Role.DP: "pressure", Role.RATE: "rate"}
 _FILE_UNIT_KEYS = {
     "time": ("timeunit", "timeunits", "unittime", "unitstime"),
     "pressure": ("pressureunit", "pressureunits", "unitpressure", "unitspressure"),
@@ -53,8 +52,8 @@ class DetectedColumn:
     """A header column: its text as written, 0-based index, role, unit token and SI factor.
 
     ``unit_source`` says where the unit came from: ``header`` (the column), ``user`` (unit
-    hints passed in), ``file`` (the metadata block); ``reference`` is ``gauge``/``absolute``
-    when the unit says so (psig, psia, barg, bara).
+    hints passed in), ``file`` (the metadata block); ``reference`` is ``gauge``/``absolute``/
+    ``differential`` when the header or unit says so (psig, psi (a), bar abs, Pressure gauge).
     """
 
     name: str
@@ -177,8 +176,8 @@ def _decimal_separator(rows: list[list[str]], delimiter: str) -> str:
     return "," if n_comma > n_dot else "."
 
 
-def _assign_roles(cells: list[HeaderCell], first_row: list[str]) -> list[Role]:
-    roles = [detect_role(c.name, c.unit) for c in cells]
+def _assign_roles(cells: list[ColumnHeader], first_row: list[str]) -> list[Role]:
+    roles = [c.role for c in cells]
     time_idx = [i for i, r in enumerate(roles) if r == Role.TIME]
     if len(time_idx) > 1:
         numeric = [i for i in time_idx if i < len(first_row) and _NUMBER_RE.match(first_row[i].strip())]
@@ -197,13 +196,13 @@ def _assign_roles(cells: list[HeaderCell], first_row: list[str]) -> list[Role]:
 
 
 def _resolve_unit(
-    cell: HeaderCell,
+    cell: ColumnHeader,
     role: Role,
     units: Mapping[str, str],
     header: dict[str, str],
     header_line: int,
 ) -> tuple[str, float, str]:
-    quantity = _QUANTITY[role]
+    quantity = QUANTITY_OF_ROLE[role]
     hint_field = f"{quantity}_unit"
     if cell.unit:
         token, source = cell.unit, "header"
@@ -373,7 +372,7 @@ def parse_log(raw: bytes, *, units: Mapping[str, str] | None = None) -> ParsedLo
     raw_cells = _split(_strip_line(lines[header_pos], delimiter), delimiter)
     while raw_cells and not raw_cells[-1].strip():
         raw_cells.pop()
-    cells = [split_header_cell(c) for c in raw_cells]
+    cells = [read_header(c) for c in raw_cells]
 
     body_pos = [i for i in range(header_pos + 1, len(lines)) if _is_content(lines[i], delimiter)]
     rows = [_strip_line(lines[i], delimiter) for i in body_pos]
@@ -414,7 +413,9 @@ def parse_log(raw: bytes, *, units: Mapping[str, str] | None = None) -> ParsedLo
     for i, (cell, role) in enumerate(zip(cells, roles)):
         if i in used:
             token, factor, source = _resolve_unit(cell, role, units, header, header_line)
-            ref = pressure_reference(token) if role in PRESSURE_ROLES else None
+            ref = None
+            if role in PRESSURE_ROLES:
+                ref = cell.reference if source == "header" else (pressure_reference(token) or cell.reference)
             columns.append(DetectedColumn(cell.text, i, role.value, token, factor, source, ref))
         else:
             columns.append(DetectedColumn(cell.text, i, role.value))

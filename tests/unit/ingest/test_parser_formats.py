@@ -33,7 +33,7 @@ def test_plain_csv_minutes_psi_with_metadata_block():
     assert log.header_line == 4
     assert (log.delimiter, log.decimal_separator, log.encoding) == (",", ".", "utf-8")
     assert [c.role for c in log.columns] == ["time", "p_in", "p_out"]
-    assert log.columns[1].unit == "psi" and log.columns[1].si_factor == PSI_PA
+    assert log.columns[1].unit == "psi" and log.columns[1].si_factor == pytest.approx(PSI_PA, rel=1e-15)
     assert log.n_rows == 3 and log.start_time is None
 
 

@@ -109,9 +109,11 @@ def test_missing_unit_names_the_hint_field():
     assert err.field == "time_unit" and err.column == "Time" and err.line == 1
 
 
-def test_unknown_unit_in_header():
-    err = raises_ingest(parse_log, csv_bytes("Time (fortnights),dP (kPa)", "0,1", "1,1", "2,1"))
-    assert err.column == "Time (fortnights)" and "min" in err.expected
+@pytest.mark.parametrize("header", ["Time (blinks)", "Time (furlongs)", "Time (psi)"])
+def test_unknown_unit_in_header(header):
+    # 'furlongs' and 'psi' are units, but not of time: the dimension is checked too.
+    err = raises_ingest(parse_log, csv_bytes(f"{header},dP (kPa)", "0,1", "1,1", "2,1"))
+    assert err.column == header and err.line == 1 and "min" in err.expected
 
 
 def test_unknown_unit_hint_names_the_field():
