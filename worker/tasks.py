@@ -10,6 +10,8 @@ from __future__ import annotations
 import numpy as np
 from sqlalchemy.orm import Session
 
+from backend.ingest.darcy import SPIKE
+
 from backend.api.schemas.fits import ComparisonRequest, FitRequest, JointFitRequest
 from backend.crud import experiments as experiments_crud
 from backend.db import series_store
@@ -46,16 +48,23 @@ def run_simulation(self, job_id: int) -> None:  # noqa: ANN001
 
 
 class Curve:
-    """One experiment's K/K0 curve as a fit sees it: usable points, conditions, T."""
+    """One experiment's K/K0 curve as a fit sees it: usable points, conditions, T.
 
-    def __init__(self, session: Session, experiment_id: int, x_variable: str) -> None:
+    Usable: finite x and K/K0 > 0 (so never a point with a missing value), and not a spike
+    unless ``include_spikes``.
+    """
+
+    def __init__(self, session: Session, experiment_id: int, x_variable: str,
+                 include_spikes: bool = False) -> None:
         experiment = session.get(Experiment, experiment_id)
         if experiment is None:
             raise LookupError(f"experiment {experiment_id} no longer exists")
-        series = series_store.load(session, experiment.id, ["time_s", "pvi", "k_over_k0"])
+        series = series_store.load(session, experiment.id, ["time_s", "pvi", "k_over_k0", "flags"])
         x = series["time_s"] if x_variable == "time" else series["pvi"]
         y = series["k_over_k0"]
         usable = np.isfinite(x) & np.isfinite(y) & (y > 0)
+        if not include_spikes and "flags" in series:
+            usable &= (series["flags"] & SPIKE) == 0
         self.experiment = experiment
         self.x, self.y = x[usable], y[usable]
         self.excluded_points = int((~usable).sum())
@@ -68,13 +77,14 @@ def _fit_body(ctx: JobContext) -> None:
     job, session = ctx.job, ctx.session
     request = FitRequest.model_validate(job.parameters)
     ctx.progress(0.05, "loading series")
-    curve = Curve(session, job.experiment_id, request.x)
+    curve = Curve(session, job.experiment_id, request.x, request.include_spikes)
     ctx.progress(0.1, f"fitting {request.model} to {curve.x.size} points")
     result = fit_model(request.model, curve.x, curve.y, conditions=curve.conditions,
                        **request.fit_kwargs(curve.transit_time))
     report = result.to_dict()
     report["T_mode"] = request.T
     report["excluded_points"] = curve.excluded_points
+    report["include_spikes"] = request.include_spikes
     ctx.progress(0.95, "storing result")
     session.add(FitResult(
         job_id=job.id, experiment_id=curve.experiment.id, owner_id=job.owner_id,
@@ -88,7 +98,7 @@ def _comparison_body(ctx: JobContext) -> None:
     job, session = ctx.job, ctx.session
     request = ComparisonRequest.model_validate(job.parameters)
     ctx.progress(0.05, "loading series")
-    curve = Curve(session, job.experiment_id, request.x)
+    curve = Curve(session, job.experiment_id, request.x, request.include_spikes)
     specs = [{"model": spec.model, "label": spec.label or spec.model,
               **spec.options(request.T, curve.transit_time)} for spec in request.specs]
     ctx.progress(0.1, f"fitting {len(specs)} models to {curve.x.size} points")
@@ -97,6 +107,7 @@ def _comparison_body(ctx: JobContext) -> None:
     report = result.to_dict()
     report["T_mode"] = request.T
     report["excluded_points"] = curve.excluded_points
+    report["include_spikes"] = request.include_spikes
     ctx.progress(0.95, "storing result")
     session.add(ModelComparison(job_id=job.id, experiment_id=curve.experiment.id,
                                 owner_id=job.owner_id, best_model=report.get("best"),
@@ -108,7 +119,7 @@ def _joint_fit_body(ctx: JobContext) -> None:
     job, session = ctx.job, ctx.session
     request = JointFitRequest.model_validate(job.parameters)
     ctx.progress(0.05, "loading series")
-    curves = [Curve(session, eid, request.x) for eid in request.experiment_ids]
+    curves = [Curve(session, eid, request.x, request.include_spikes) for eid in request.experiment_ids]
     # T differs between experiments; with x = pvi it is 1 PV for all, else it is fitted.
     options = request.options(request.T, 1.0 if request.x == "pvi" else None)
     datasets = [{"x": c.x, "y": c.y, "conditions": c.conditions,

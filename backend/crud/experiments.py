@@ -139,7 +139,8 @@ def summary_of(result: IngestResult) -> dict[str, Any]:
 
 
 def parse_info_of(result: IngestResult) -> dict[str, Any]:
-    """How the file was read: encoding, delimiter, decimal separator, header, columns."""
+    """How the file was read: encoding, delimiter, decimal separator, header, columns, and
+    the count of missing-value cells per column."""
     parsed = result.parsed
     return _jsonable({
         "encoding": parsed.encoding,
@@ -148,6 +149,7 @@ def parse_info_of(result: IngestResult) -> dict[str, Any]:
         "start_time": parsed.start_time.isoformat() if parsed.start_time else None,
         "header": parsed.header,
         "columns": [_jsonable(c) for c in parsed.columns],
+        "missing_cells": parsed.missing_cells,
     })
 
 

@@ -5,14 +5,17 @@ differential transducer beats the difference of two gauges at small dP), else
 ``p_in - p_out``, else ``p_in - back_pressure_pa``. K is NaN where dP <= 0.
 
 K0 is ``k0_m2`` when given, else the median K of the valid points (finite K, not over the
-pressure limit) in the baseline window ``[baseline_start_s, baseline_end_s]`` (either bound
-may be left out), else the median of the first 3 valid points.
+pressure limit, not a spike) in the baseline window ``[baseline_start_s, baseline_end_s]``
+(either bound may be left out), else the median of the first 3 valid points.
 
 Flags (bitmask): PRESSURE_OVER_LIMIT when any pressure of the point, as logged and converted
 (gauge or absolute alike: 1 atm is far inside the tolerance of a 28 MPa limit), exceeds
 ``pressure_limit_pa``; NONPOSITIVE_DP; RATE_CHANGE when the rate differs from the previous
 point's by more than 1 %; LOGGING_GAP when the step to this point exceeds 3 times the median
-step.
+step; MISSING_VALUE when a used cell of the row was a missing-value marker
+(:mod:`backend.ingest.missing`): K is NaN there, so K0 and fits leave it out, and a missing
+rate is held at the last logged one for pore volumes; SPIKE by the rule of
+:mod:`backend.ingest.spikes` (kept and shown, left out of K0 and, unless asked, of fits).
 """
 
 from __future__ import annotations
@@ -24,18 +27,24 @@ import numpy as np
 
 from backend.ingest.errors import IngestError
 from backend.ingest.metadata import ExperimentMetadata
+from backend.ingest.missing import hold_rate
 from backend.ingest.parser import ParsedLog
+from backend.ingest.spikes import find_spikes
 from backend.ingest.units import DARCY_M2
 
 PRESSURE_OVER_LIMIT = 1
 NONPOSITIVE_DP = 2
 RATE_CHANGE = 4
 LOGGING_GAP = 8
+MISSING_VALUE = 16
+SPIKE = 32
 FLAG_NAMES: dict[int, str] = {
     PRESSURE_OVER_LIMIT: "pressure_over_limit",
     NONPOSITIVE_DP: "nonpositive_dp",
     RATE_CHANGE: "rate_change",
     LOGGING_GAP: "logging_gap",
+    MISSING_VALUE: "missing_value",
+    SPIKE: "spike",
 }
 #: name -> bit, for the API (JSON keys must be strings).
 FLAG_BITS: dict[str, int] = {name: bit for bit, name in FLAG_NAMES.items()}
@@ -114,14 +123,18 @@ def flag_points(
     rate_m3_s: np.ndarray,
     pressures: list[np.ndarray],
     limit_pa: float,
+    missing: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Bitmask per point (see module docstring)."""
+    """Bitmask per point (see module docstring); ``rate_m3_s`` without gaps (held)."""
     flags = np.zeros(time_s.shape, dtype=np.int64)
+    missing = np.zeros(time_s.shape, dtype=bool) if missing is None else missing
     over = np.zeros(time_s.shape, dtype=bool)
     for p in pressures:
         over |= p > limit_pa
     flags[over] |= PRESSURE_OVER_LIMIT
-    flags[~(dp_pa > 0)] |= NONPOSITIVE_DP
+    flags[~(dp_pa > 0) & ~missing] |= NONPOSITIVE_DP
+    flags[missing] |= MISSING_VALUE
+    flags[find_spikes(np.where(missing, np.nan, dp_pa))] |= SPIKE
     if rate_m3_s.size > 1:
         prev = rate_m3_s[:-1]
         changed = np.abs(rate_m3_s[1:] - prev) > RATE_TOLERANCE * np.abs(prev)
@@ -139,6 +152,9 @@ def derive(parsed: ParsedLog, meta: ExperimentMetadata) -> DerivedSeries:
     t = parsed.time_s
     dp, dp_source = _pressure_drop(parsed, meta)
     if parsed.rate_m3_s is not None:
+        if np.isnan(parsed.rate_m3_s).all():
+            raise IngestError("the rate column holds no value", field="rate_m3_s",
+                              expected="logged rates, or rate_m3_s in the metadata without the column")
         q, rate_source = parsed.rate_m3_s, "column"
     elif meta.rate_m3_s is not None:
         q, rate_source = np.full(t.shape, meta.rate_m3_s), "metadata"
@@ -152,12 +168,14 @@ def derive(parsed: ParsedLog, meta: ExperimentMetadata) -> DerivedSeries:
     length, area = meta.tube_length_m, meta.area_m2
     pore_volume = float(meta.pore_volume_m3)  # type: ignore[arg-type]
 
+    missing = parsed.missing if parsed.missing is not None else np.zeros(t.shape, dtype=bool)
+    q_held = hold_rate(q)
     with np.errstate(divide="ignore", invalid="ignore"):
-        k = np.where(dp > 0, q * mu * length / (area * dp), np.nan)
+        k = np.where((dp > 0) & ~missing, q * mu * length / (area * dp), np.nan)
     pressures = [p for p in (parsed.p_in_pa, parsed.p_out_pa, parsed.dp_pa) if p is not None]
-    flags = flag_points(t, dp, q, pressures, meta.pressure_limit_pa)
+    flags = flag_points(t, dp, q_held, pressures, meta.pressure_limit_pa, missing)
 
-    valid = np.isfinite(k) & (flags & PRESSURE_OVER_LIMIT == 0)
+    valid = np.isfinite(k) & (flags & (PRESSURE_OVER_LIMIT | SPIKE) == 0)
     if meta.k0_m2 is not None:
         k0, k0_source, n_base = meta.k0_m2, "given (k0_m2)", 0
     else:
@@ -185,7 +203,7 @@ def derive(parsed: ParsedLog, meta: ExperimentMetadata) -> DerivedSeries:
         k0 = float(np.median(k[window]))
         n_base = int(window.sum())
 
-    pvi = np.concatenate([[0.0], np.cumsum(0.5 * (q[1:] + q[:-1]) * np.diff(t))]) / pore_volume
+    pvi = np.concatenate([[0.0], np.cumsum(0.5 * (q_held[1:] + q_held[:-1]) * np.diff(t))]) / pore_volume
     k_over_k0 = k / k0
     finite = np.flatnonzero(np.isfinite(k_over_k0))
     summary = DerivedSummary(

@@ -9,6 +9,8 @@ header is the line just before the first row whose cells are mostly numbers or t
 
 Rows may carry trailing empty cells, or omit trailing cells of columns that are not used; a
 row with non-empty cells beyond the header, or too short to reach a used column, is ragged.
+A missing-value marker (:mod:`backend.ingest.missing`) in a numeric column is NaN in the
+arrays and marks the row in ``missing``; any other non-number is refused.
 Elapsed-time columns are kept as logged (not shifted to zero); clock times become seconds from
 the first row. When both a differential-pressure column and inlet/outlet columns exist, all are
 returned; :mod:`backend.ingest.darcy` prefers the measured dP.
@@ -28,6 +30,7 @@ import numpy as np
 from backend.ingest.columns import PRESSURE_ROLES, QUANTITY_OF_ROLE, ColumnHeader, Role, read_header
 from backend.ingest.encoding import decode
 from backend.ingest.errors import IngestError
+from backend.ingest.missing import MARKERS_TEXT, fill_time, is_missing
 from backend.ingest.timestamps import is_time_of_day, looks_like_clock, parse_clock
 from backend.ingest.units import ACCEPTED, ATM_PA, pressure_reference, unit_factor
 
@@ -87,6 +90,12 @@ class ParsedLog:
     time_kind: str = "elapsed"
     date_order: str | None = None
     warnings: list[str] = field(default_factory=list)
+    missing: np.ndarray | None = None
+    missing_cells: dict[str, int] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.missing is None:
+            self.missing = np.zeros(self.time_s.shape, dtype=bool)
 
 
 def _is_content(line: str, delimiter: str | None = None) -> bool:
@@ -133,11 +142,13 @@ def _strip_line(line: str, delimiter: str) -> str:
 
 
 def _is_data_row(cells: list[str]) -> bool:
-    filled = [c.strip() for c in cells if c.strip()]
-    if len(filled) < 2:
+    # Missing-value markers count for the row's length but not as text ('0,n/a,n/a' is data).
+    written = [c.strip() for c in cells if c.strip()]
+    if len(written) < 2:
         return False
+    filled = [c for c in written if not is_missing(c)]
     good = sum(1 for c in filled if _NUMBER_RE.match(c) or looks_like_clock(c))
-    return good * 2 > len(filled)
+    return good >= 1 and good * 2 > len(filled)
 
 
 def _split_metadata(line: str, delimiter: str) -> tuple[str, str]:
@@ -230,16 +241,18 @@ def _numeric_slow(
     rows: list[str], lines: np.ndarray, delimiter: str, idx: list[int], names: list[str], decimal: str
 ) -> np.ndarray:
     out = np.empty((len(rows), len(idx)))
-    expected = "a number" + (" with a decimal comma" if decimal == "," else "")
+    expected = "a number" + (" with a decimal comma" if decimal == "," else "") + f", or a missing value ({MARKERS_TEXT})"
     for r, line in enumerate(rows):
         cells = _split(line, delimiter)
         for k, i in enumerate(idx):
             cell = cells[i].strip().strip('"').strip() if i < len(cells) else ""
             text = cell.replace(",", ".") if decimal == "," else cell
-            if not _DOT_NUMBER_RE.match(text):
-                what = "empty cell" if not cell else f"not a number: {cell!r}"
-                raise IngestError(what, line=int(lines[r]), column=names[k], expected=expected)
-            out[r, k] = float(text)
+            if _DOT_NUMBER_RE.match(text):
+                out[r, k] = float(text)
+            elif is_missing(cell):
+                out[r, k] = np.nan
+            else:
+                raise IngestError(f"not a number: {cell!r}", line=int(lines[r]), column=names[k], expected=expected)
     return out
 
 
@@ -271,11 +284,11 @@ def _numeric_columns(
                 )
             except (ValueError, IndexError):
                 values = None
-            if values is not None and values.shape != (len(rows), len(idx)):
-                values = None
+            if values is not None and (values.shape != (len(rows), len(idx)) or not np.isfinite(values).all()):
+                values = None  # the slow path tells missing markers from infinities
     if values is None:
         values = _numeric_slow(rows, lines, delimiter, idx, names, decimal)
-    bad = ~np.isfinite(values)
+    bad = np.isinf(values)
     if bad.any():
         r, k = np.argwhere(bad)[0]
         raise IngestError(
@@ -405,7 +418,10 @@ def parse_log(raw: bytes, *, units: Mapping[str, str] | None = None) -> ParsedLo
         )
 
     t_idx = roles.index(Role.TIME)
-    clock = bool(first_row) and t_idx < len(first_row) and not _NUMBER_RE.match(first_row[t_idx].strip())
+    # Judge the time column by its first written cell (a missing first time says nothing).
+    time_cells = (_split(r, delimiter) for r in rows[:_SAMPLE_LINES])
+    first_time = next((c[t_idx] for c in time_cells if t_idx < len(c) and not is_missing(c[t_idx])), "")
+    clock = bool(first_time) and not _NUMBER_RE.match(first_time.strip())
     used = [i for i, r in enumerate(roles) if r in (*PRESSURE_ROLES, Role.RATE) or (r == Role.TIME and not clock)]
     date_idx = roles.index(Role.DATE) if clock and Role.DATE in roles else None
 
@@ -434,6 +450,9 @@ def parse_log(raw: bytes, *, units: Mapping[str, str] | None = None) -> ParsedLo
 
     values = _numeric_columns(rows, source_line, delimiter, used, [names[i] for i in used], decimal, uniform)
     by_role = {roles[i]: values[:, k] * columns[i].si_factor for k, i in enumerate(used)}  # type: ignore[operator]
+    gaps = np.isnan(values)
+    missing = gaps.any(axis=1)
+    missing_cells = {names[i]: int(gaps[:, k].sum()) for k, i in enumerate(used) if gaps[:, k].any()}
 
     warnings: list[str] = []
     start_time = None
@@ -441,14 +460,29 @@ def parse_log(raw: bytes, *, units: Mapping[str, str] | None = None) -> ParsedLo
     time_kind = "elapsed"
     if clock:
         split_rows = [_split(r, delimiter) for r in rows]
-        stamps = [c[t_idx] for c in split_rows]
-        if date_idx is not None and is_time_of_day(first_row[t_idx]):
+        stamps = [c[t_idx] if t_idx < len(c) else "" for c in split_rows]
+        if date_idx is not None and is_time_of_day(first_time):
             stamps = [f"{c[date_idx].strip()} {s.strip()}" for c, s in zip(split_rows, stamps)]
-        ct = parse_clock(stamps, source_line, names[t_idx], units.get("date_order"))
-        time_s, start_time, time_kind, date_order = ct.elapsed_s, ct.start_time, ct.kind, ct.date_order
+        written = np.array([not is_missing(s) for s in stamps])
+        if written.sum() < 2:
+            raise IngestError("fewer than two logged times", column=names[t_idx], line=header_line,
+                              expected="a timestamp on most rows (a missing one is filled between its neighbours)")
+        ct = parse_clock([s for s, w in zip(stamps, written) if w], source_line[written], names[t_idx],
+                         units.get("date_order"))
+        start_time, time_kind, date_order = ct.start_time, ct.kind, ct.date_order
+        time_s = np.full(len(rows), np.nan)
+        time_s[written] = ct.elapsed_s
+        if not written.all():
+            time_s = fill_time(time_s)
+            missing = missing | ~written
+            missing_cells[names[t_idx]] = int((~written).sum())
         warnings += ct.warnings
     else:
         time_s = by_role[Role.TIME]
+        if np.count_nonzero(~np.isnan(time_s)) < 2:
+            raise IngestError("fewer than two logged times", column=names[t_idx], line=header_line,
+                              expected="a time on most rows (a missing time is filled between its neighbours)")
+        time_s = fill_time(time_s)
 
     back = np.flatnonzero(np.diff(time_s) < 0)
     if back.size:
@@ -490,4 +524,6 @@ def parse_log(raw: bytes, *, units: Mapping[str, str] | None = None) -> ParsedLo
         time_kind=time_kind,
         date_order=date_order,
         warnings=warnings,
+        missing=missing,
+        missing_cells=missing_cells,
     )

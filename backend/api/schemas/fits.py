@@ -81,6 +81,11 @@ class FitSettings(BaseModel):
         description="'relative' fits ln(K/K0) (noise proportional to K/K0, as pressure-drop noise "
         "gives, since K/K0 = dP0/dP); 'absolute' fits K/K0 itself (e.g. digitized curves)")
 
+    include_spikes: bool = Field(
+        default=False,
+        description="Fit the points flagged 'spike' too (by default they are kept and shown "
+        "but left out of fits); points with a missing value are never fitted")
+
     @property
     def x_unit(self) -> str:
         return "s" if self.x == "time" else "PV"

@@ -7,7 +7,7 @@ import { field, fmt, h, statusLine, table } from "../dom.js";
 import { follow } from "../jobs.js";
 import { draw, interp } from "../plot.js";
 
-const SERIES_COLUMNS = "time_s,time_h,pvi,k_md,k_over_k0,flags";
+const SERIES_COLUMNS = "time_s,time_h,pvi,k_md,k_over_k0,flags,source_line";
 const COLORS = ["#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf", "#8c564b", "#e377c2", "#bcbd22"];
 const DEFAULT_COMPARISON = ["slim_tube", "long_tube", "single_cell", "civan_power_law"];
 
@@ -28,8 +28,16 @@ export async function render(view, ctx) {
   const publishedRuns = new Map(literature.runs.map((r) => [r.id, r]));
   const d = series.data;
   const n = d.time_s.length;
-  const flagged = [];
-  for (let i = 0; i < n; i++) if (d.flags[i]) flagged.push(i);
+  // Missing values have no K: they are drawn as ticks on the x axis. Spikes have their own
+  // trace; every other flag is marked with a cross.
+  const MISSING = series.flag_bits.missing_value, SPIKE = series.flag_bits.spike;
+  const flagged = [], missing = [], spikes = [];
+  for (let i = 0; i < n; i++) {
+    if (d.flags[i] & MISSING) missing.push(i);
+    else if (d.flags[i] & SPIKE) spikes.push(i);
+    else if (d.flags[i]) flagged.push(i);
+  }
+  const nFlagged = flagged.length + missing.length + spikes.length;
   // time <-> pvi for fits made against the other variable (both non-decreasing).
   const mapIdx = [];
   for (let i = 0; i < n; i++) if (Number.isFinite(d.time_s[i]) && Number.isFinite(d.pvi[i])) mapIdx.push(i);
@@ -54,7 +62,7 @@ export async function render(view, ctx) {
       dt("Rate (cm³/h)", fmt(s.mean_rate_m3_s * 3.6e9, 4)), dt("Viscosity (cP)", fmt(s.viscosity_pa_s * 1e3, 4)),
       dt("K0 (mD)", fmt(experiment.k0_md, 4)), dt("Final K/K0", fmt(experiment.final_k_over_k0, 3)),
       dt("PVI at the end", fmt(experiment.pvi_end, 3)), dt("Points", experiment.n_points),
-      dt("Flagged", flagged.length), dt("Tube", `${fmt(meta.tube_length_m, 4)} m × ${fmt(meta.tube_inner_diameter_m * 1e3, 3)} mm`),
+      dt("Flagged", nFlagged), dt("Missing values", missing.length), dt("Spikes", spikes.length), dt("Tube", `${fmt(meta.tube_length_m, 4)} m × ${fmt(meta.tube_inner_diameter_m * 1e3, 3)} mm`),
       dt("File", experiment.raw_filename)),
     h("div", { class: "toolbar" },
       h("fieldset", { class: "toggle" }, h("legend", {}, "Against"),
@@ -101,6 +109,17 @@ export async function render(view, ctx) {
         y: published.k_over_k0.map((v) => v * scale), line: { color: "#7f7f7f", dash: "dot", width: 1.5 },
         marker: { size: 4, color: "#7f7f7f" }, hovertemplate: `%{x:.4g}, %{y:.4g}<extra>${published.first_author} ${published.year}</extra>` });
     }
+    if (spikes.length) {
+      traces.push({ type: "scattergl", mode: "markers", name: `spikes (${spikes.length})`,
+        x: spikes.map((i) => xs[i]), y: spikes.map((i) => ys[i]), text: spikes.map((i) => flagText(d.flags[i])),
+        marker: { size: 9, symbol: "diamond-open", color: "#c2255c", line: { width: 2 } }, hovertemplate: "%{text}<extra>spike</extra>" });
+    }
+    if (missing.length) {
+      traces.push({ type: "scatter", mode: "markers", name: `missing values (${missing.length})`,
+        x: missing.map((i) => xs[i]), y: missing.map(() => 0), yaxis: "y", cliponaxis: false,
+        text: missing.map((i) => `line ${d.source_line?.[i] ?? "?"}: ${flagText(d.flags[i])}`),
+        marker: { size: 12, symbol: "line-ns-open", color: "#868e96", line: { width: 2 } }, hovertemplate: "%{text}<extra>missing</extra>" });
+    }
     const residualTraces = [];
     state.fits.forEach((fit, k) => {
       if (!state.shown.has(fit.id) || !fit.success) return;
@@ -111,7 +130,9 @@ export async function render(view, ctx) {
       if (r) residualTraces.push({ type: "scattergl", mode: "markers", name: fitLabel(fit), x: r.x, y: r.y, marker: { size: 3, color } });
     });
     const xTitle = state.x === "time" ? "time (h)" : "pore volumes injected";
-    plotStatus.set(`${n} points${flagged.length ? `, ${flagged.length} flagged (×)` : ""}.`);
+    const parts = [flagged.length ? `${flagged.length} flagged (×)` : "", spikes.length ? `${spikes.length} spikes (◇, not fitted by default)` : "",
+      missing.length ? `${missing.length} missing values (| on the axis, no K)` : ""].filter(Boolean);
+    plotStatus.set(`${n} points${parts.length ? `, ${parts.join(", ")}` : ""}.`);
     await draw(mainPlot, traces, { xaxis: { title: { text: xTitle } },
       yaxis: { title: { text: state.y === "k" ? "K (mD)" : "K/K0" }, rangemode: "tozero" } });
     await draw(residualPlot, residualTraces.length ? residualTraces
@@ -121,7 +142,8 @@ export async function render(view, ctx) {
       annotations: residualTraces.length ? [] : [{ text: "Show a fit to see its residuals", showarrow: false, xref: "paper", yref: "paper", x: 0.5, y: 0.5 }] });
   }
 
-  // The fit used the points with finite x and K/K0 > 0, in order; residuals follow them.
+  // The fit used the points with finite x and K/K0 > 0 (spikes only when it included them),
+  // in order; residuals follow them.
   function residualPoints(fit) {
     const res = fit.report.residuals;
     if (!Array.isArray(res)) return null;
@@ -131,6 +153,7 @@ export async function render(view, ctx) {
     for (let i = 0; i < n; i++) {
       const v = d.k_over_k0[i];
       if (source[i] === null || !Number.isFinite(source[i]) || v === null || !(v > 0)) continue;
+      if (!fit.report.include_spikes && (d.flags[i] & SPIKE)) continue;
       if (j < res.length) { x.push(xs[i]); y.push(res[j]); }
       j++;
     }
@@ -201,6 +224,7 @@ export async function render(view, ctx) {
     const T = h("select", { id: "fit-T", name: "T" }, h("option", { value: "fixed" }, "fixed: front transit time"), h("option", { value: "free" }, "fitted"));
     const loss = h("select", { id: "fit-loss", name: "loss" }, ["linear", "soft_l1", "huber", "cauchy", "arctan"].map((l) => h("option", { value: l }, l)));
     const err = h("select", { id: "fit-error-model", name: "error_model" }, h("option", { value: "relative" }, "relative (ln K/K0)"), h("option", { value: "absolute" }, "absolute (K/K0)"));
+    const withSpikes = h("input", { type: "checkbox", id: "fit-include-spikes", name: "include_spikes" });
     const status = statusLine({ id: "fit-status" });
     const cancel = h("button", { type: "button", class: "secondary", hidden: true, id: "fit-cancel" }, "Cancel fit");
     const button = h("button", { type: "submit", id: "fit-button" }, "Run fit");
@@ -210,7 +234,8 @@ export async function render(view, ctx) {
       status.set("Queueing the fit…");
       try {
         const accepted = await api(`/experiments/${id}/fits`, { method: "POST", signal,
-          json: { model: model.value, x: x.value, T: T.value, loss: loss.value, error_model: err.value } });
+          json: { model: model.value, x: x.value, T: T.value, loss: loss.value, error_model: err.value,
+                  include_spikes: withSpikes.checked } });
         const job = await follow(accepted.job, { status, cancelButton: cancel, signal, label: `fit of ${model.value}` });
         if (job.status !== "succeeded") throw new Error(`fit ${job.status}${job.error ? `: ${job.error}` : ""}`);
         const fit = await api(job.result_url.replace(/^\/api\/v1/, ""), { signal });
@@ -223,6 +248,7 @@ export async function render(view, ctx) {
         if (e.name !== "AbortError") status.set(e.message, "error");
       } finally { button.disabled = false; }
     } }, field("Model", model), field("Against", x), field("Transit time T", T), field("Loss", loss), field("Error model", err),
+    h("label", { class: "check" }, withSpikes, "fit spikes too"),
     h("div", { class: "actions" }, button, cancel), status);
     return h("section", { "aria-labelledby": "run-fit-h" }, h("h3", { id: "run-fit-h" }, "Run a fit"), form);
   }

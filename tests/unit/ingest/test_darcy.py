@@ -8,9 +8,11 @@ import pytest
 from backend.ingest.darcy import (
     FLAG_BITS,
     LOGGING_GAP,
+    MISSING_VALUE,
     NONPOSITIVE_DP,
     PRESSURE_OVER_LIMIT,
     RATE_CHANGE,
+    SPIKE,
     derive,
 )
 from backend.ingest.errors import IngestError
@@ -80,15 +82,17 @@ def test_flags():
     d = derive(log, _meta())
     f = d.flags
     assert f[0] == 0
-    assert f[1] == PRESSURE_OVER_LIMIT
+    assert f[1] == PRESSURE_OVER_LIMIT | SPIKE  # 1 -> 290 -> 0 bar: both jumps far beyond the noise
     assert f[2] == NONPOSITIVE_DP and math.isnan(d.k_m2[2])
     assert f[3] == RATE_CHANGE
     assert f[4] == 0
     assert f[5] == LOGGING_GAP
-    assert d.summary.n_flagged == {"pressure_over_limit": 1, "nonpositive_dp": 1, "rate_change": 1, "logging_gap": 1}
+    assert d.summary.n_flagged == {"pressure_over_limit": 1, "nonpositive_dp": 1, "rate_change": 1,
+                                   "logging_gap": 1, "missing_value": 0, "spike": 1}
     # the over-limit point is left out of K0: median of K at rows 0, 3, 4
     assert d.summary.k0_m2 == pytest.approx(np.median(d.k_m2[[0, 3, 4]]))
-    assert FLAG_BITS == {"pressure_over_limit": 1, "nonpositive_dp": 2, "rate_change": 4, "logging_gap": 8}
+    assert FLAG_BITS == {"pressure_over_limit": 1, "nonpositive_dp": 2, "rate_change": 4, "logging_gap": 8,
+                         "missing_value": 16, "spike": 32}
 
 
 def test_negative_dp_gives_nan_k():

@@ -55,14 +55,17 @@ def test_non_numeric_cell_names_line_and_column():
     }
 
 
-def test_empty_cell_in_used_column():
-    err = raises_ingest(parse_log, csv_bytes("Time (s);dP (bar)", "0;1", "60;", "120;1"))
-    assert (err.line, err.column) == (3, "dP (bar)") and "empty" in err.message
+@pytest.mark.parametrize("token", ["7O1", "1.2.3", "abc", "#VALUE!", "1e", "--1"])
+def test_a_token_that_is_neither_number_nor_missing_marker(token):
+    err = raises_ingest(parse_log, csv_bytes("Time (s);dP (bar)", "0;1", f"60;{token}", "120;1"))
+    assert (err.line, err.column) == (3, "dP (bar)") and repr(token) in err.message
+    assert "n/a" in err.expected and "a number" in err.expected
 
 
-def test_non_finite_value():
-    err = raises_ingest(parse_log, csv_bytes("Time (s),dP (bar)", "0,1", "60,nan", "120,1"))
-    assert (err.line, err.column) == (3, "dP (bar)") and err.expected == "a finite number"
+@pytest.mark.parametrize("token", ["inf", "-inf", "Infinity"])
+def test_non_finite_value(token):
+    err = raises_ingest(parse_log, csv_bytes("Time (s),dP (bar)", "0,1", f"60,{token}", "120,1"))
+    assert (err.line, err.column) == (3, "dP (bar)")
 
 
 def test_time_going_backwards():
