@@ -1,4 +1,5 @@
-"""Experiments: store an ingested upload atomically and idempotently, read it back."""
+"""Experiments: store an ingested upload atomically and idempotently, read it back, correct
+its metadata (the curve derived again from the stored raw file), and keep an audit list."""
 
 from __future__ import annotations
 
@@ -16,7 +17,19 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, defer
 
 from backend.db import series_store
-from backend.db.models import Experiment, FitResult, Job, ModelComparison, RawFile, SeriesArray
+from backend.db.models import (
+    Experiment,
+    ExperimentAudit,
+    FitResult,
+    Job,
+    JointFit,
+    ModelComparison,
+    RawFile,
+    SeriesArray,
+    User,
+    utcnow,
+)
+from backend.ingest.errors import IngestError
 from backend.ingest.pipeline import IngestResult, ingest
 
 # Per-point arrays kept for every experiment, all SI; lab units are derived on read.
@@ -62,6 +75,8 @@ def create_from_upload(
     try:
         session.flush()
         session.add_all(series_store.to_rows(experiment.id, _series_arrays(result)))
+        session.add(_audit_entry(session, experiment.id, owner_id, "upload",
+                                 {"filename": filename[:255], "n_points": experiment.n_points}))
         session.commit()
     except IntegrityError:
         session.rollback()
@@ -242,7 +257,7 @@ def raw_file(session: Session, experiment_id: int) -> RawFile:
 
 def delete_experiment(session: Session, experiment_id: int) -> None:
     """Delete an experiment and everything hanging off it, in one transaction."""
-    for model in (FitResult, ModelComparison, Job, SeriesArray, RawFile):
+    for model in (FitResult, ModelComparison, Job, SeriesArray, RawFile, ExperimentAudit):
         session.execute(delete(model).where(model.experiment_id == experiment_id))
     session.execute(delete(Experiment).where(Experiment.id == experiment_id))
     session.commit()
@@ -261,3 +276,117 @@ def conditions(experiment: Experiment) -> dict[str, float | None]:
         "viscosity_pa_s": summary.get("viscosity_pa_s"),
         "k0_m2": experiment.k0_m2,
     }
+
+
+# --- corrections and the audit list --------------------------------------------------------
+
+#: Results made on one experiment's curve (joint fits are found by their experiment list).
+RESULT_MODELS = (FitResult, ModelComparison)
+
+
+class IdentityConflict(Exception):
+    """The corrected metadata makes this experiment identical to another stored one."""
+
+    def __init__(self, other_id: int) -> None:
+        super().__init__(f"experiment {other_id} holds the same file with the same metadata")
+        self.other_id = other_id
+
+
+def _audit_entry(session: Session, experiment_id: int, user_id: int | None, action: str,
+                 changes: dict[str, Any], reason: str = "") -> ExperimentAudit:
+    user = session.get(User, user_id) if user_id is not None else None
+    return ExperimentAudit(experiment_id=experiment_id, user_id=user_id,
+                           user_email=user.email if user is not None else "", action=action,
+                           changes=_jsonable(changes), reason=reason or "")
+
+
+def audit_of(session: Session, experiment_id: int) -> list[ExperimentAudit]:
+    """The experiment's audit list, oldest first."""
+    return list(session.scalars(select(ExperimentAudit).where(
+        ExperimentAudit.experiment_id == experiment_id).order_by(ExperimentAudit.id)))
+
+
+def _differences(old: Mapping[str, Any], new: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    return {k: {"old": old.get(k), "new": new.get(k)}
+            for k in sorted(set(old) | set(new)) if old.get(k) != new.get(k)}
+
+
+def update_metadata(session: Session, experiment: Experiment, changes: Mapping[str, Any], *,
+                    user_id: int | None, reason: str = "") -> tuple[Experiment, bool]:
+    """Correct an experiment's metadata and derive its curve again from the stored raw file.
+
+    ``changes`` overlays the metadata the user gave at upload (``null`` removes a value, so the
+    file's block or the default applies again). The derivation runs exactly as an upload
+    would and raises the same ``IngestError`` before anything is written. Fits, comparisons
+    and joint fits made on the old curve are marked stale (kept); an audit entry records who,
+    when, each changed field (old and new) and the derived K0 before and after. Returns
+    ``(experiment, changed)``; nothing is written when the metadata as used is unchanged.
+    Raises :class:`IdentityConflict` when another experiment already holds this file with
+    this metadata.
+    """
+    if not isinstance(changes, Mapping) or not changes:
+        raise IngestError("no metadata field to change", field="metadata",
+                          expected='an object of fields, e.g. {"viscosity_pa_s": 0.0012}')
+    user_metadata = dict(experiment.user_metadata_json)
+    for name, value in changes.items():
+        if value is None:
+            user_metadata.pop(name, None)
+        else:
+            user_metadata[name] = value
+    raw = raw_file(session, experiment.id).content
+    result = ingest(raw, user_metadata)
+    new_metadata = _jsonable(result.metadata)
+    metadata_diff = _differences(experiment.metadata_json, new_metadata)
+    if not metadata_diff:
+        return experiment, False
+    key = identity_sha256(experiment.raw_sha256, user_metadata)
+    other = find_by_identity(session, key)
+    if other is not None and other.id != experiment.id:
+        raise IdentityConflict(other.id)
+
+    summary = summary_of(result)
+    now = utcnow()
+    audit_changes: dict[str, Any] = {
+        "requested": dict(changes),
+        "metadata": metadata_diff,
+        "k0_m2": {"old": experiment.k0_m2, "new": float(summary["k0_m2"])},
+        "final_k_over_k0": {"old": experiment.final_k_over_k0,
+                            "new": _finite_or_none(summary.get("final_k_over_k0"))},
+    }
+    stale = 0
+    for model in RESULT_MODELS:
+        rows = session.scalars(select(model).where(model.experiment_id == experiment.id,
+                                                   model.stale.is_(False))).all()
+        for row in rows:
+            row.stale, row.stale_since = True, now
+        stale += len(rows)
+    for joint in session.scalars(select(JointFit).where(JointFit.stale.is_(False))).all():
+        if experiment.id in (joint.experiment_ids or []):
+            joint.stale, joint.stale_since = True, now
+            stale += 1
+    audit_changes["results_marked_stale"] = stale
+
+    experiment.name = result.metadata.name
+    experiment.test_date = result.metadata.test_date
+    experiment.temperature_c = result.metadata.temperature_c
+    experiment.identity_sha256 = key
+    experiment.n_points = int(result.parsed.time_s.size)
+    experiment.k0_m2 = float(summary["k0_m2"])
+    experiment.final_k_over_k0 = _finite_or_none(summary.get("final_k_over_k0"))
+    experiment.pvi_end = _finite_or_none(summary.get("pvi_end"))
+    experiment.metadata_json = new_metadata
+    experiment.user_metadata_json = _jsonable(user_metadata)
+    experiment.parse_json = parse_info_of(result)
+    experiment.summary_json = summary
+    session.execute(delete(SeriesArray).where(SeriesArray.experiment_id == experiment.id))
+    session.add_all(series_store.to_rows(experiment.id, _series_arrays(result)))
+    session.add(_audit_entry(session, experiment.id, user_id, "update_metadata", audit_changes,
+                             reason))
+    try:
+        session.commit()
+    except IntegrityError:
+        session.rollback()
+        other = find_by_identity(session, key)
+        raise IdentityConflict(other.id if other is not None else 0) from None
+    session.refresh(experiment)
+    return experiment, True

@@ -22,6 +22,7 @@ from sqlalchemy import (
     String,
     Text,
     TypeDecorator,
+    false,
 )
 from sqlalchemy.engine import Dialect
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
@@ -144,6 +145,23 @@ class Experiment(Base):
     )
 
 
+class ExperimentAudit(Base):
+    """One recorded change to an experiment: who, when, what (old and new values), and why."""
+
+    __tablename__ = "experiment_audit"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    experiment_id: Mapped[int] = mapped_column(
+        ForeignKey("experiments.id", ondelete="CASCADE"), index=True)
+    at: Mapped[datetime] = mapped_column(default=utcnow)
+    user_id: Mapped[int | None] = mapped_column(ForeignKey("users.id", ondelete="SET NULL"))
+    user_email: Mapped[str] = mapped_column(String(320), default="")
+    action: Mapped[str] = mapped_column(String(32))
+    # {field: {"old": value, "new": value}} for metadata; other actions say what they did
+    changes: Mapped[dict[str, Any]] = mapped_column(JSON)
+    reason: Mapped[str] = mapped_column(Text, default="")
+
+
 class RawFile(Base):
     """The uploaded log kept byte for byte, apart from the experiment row so lists stay light."""
 
@@ -243,6 +261,9 @@ class FitResult(Base):
     report: Mapped[dict[str, Any]] = mapped_column(JSON)
     owner_id: Mapped[int | None] = mapped_column(
         ForeignKey("users.id", ondelete="SET NULL"), index=True)
+    # Set when the experiment's curve was derived again after this result (kept, not deleted).
+    stale: Mapped[bool] = mapped_column(Boolean, default=False, server_default=false())
+    stale_since: Mapped[datetime | None]
 
     job: Mapped[Job] = relationship(back_populates="fit_result")
 
@@ -261,6 +282,9 @@ class ModelComparison(Base):
     report: Mapped[dict[str, Any]] = mapped_column(JSON)
     owner_id: Mapped[int | None] = mapped_column(
         ForeignKey("users.id", ondelete="SET NULL"), index=True)
+    # Set when the experiment's curve was derived again after this result (kept, not deleted).
+    stale: Mapped[bool] = mapped_column(Boolean, default=False, server_default=false())
+    stale_since: Mapped[datetime | None]
 
 
 class JointFit(Base):
@@ -277,6 +301,9 @@ class JointFit(Base):
     report: Mapped[dict[str, Any]] = mapped_column(JSON)
     owner_id: Mapped[int | None] = mapped_column(
         ForeignKey("users.id", ondelete="SET NULL"), index=True)
+    # Set when the experiment's curve was derived again after this result (kept, not deleted).
+    stale: Mapped[bool] = mapped_column(Boolean, default=False, server_default=false())
+    stale_since: Mapped[datetime | None]
 
 
 class Sweep(Base):

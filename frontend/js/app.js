@@ -105,6 +105,7 @@ async function route() {
     user: state.user, query, params: path.match(match.path).slice(1), signal: controller.signal,
     alive: () => generation === state.generation, navigate, canWrite: canWrite(state.user),
     signedIn: async (user) => { state.user = user; rememberSignIn(true); drawHeader(); },
+    reload: () => route(),  // draw the current page again from fresh data
   };
   // The page builds into the document (plots need their size) under the loading line;
   // only finish() marks it ready, or replaces it with the error.

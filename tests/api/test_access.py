@@ -26,7 +26,7 @@ POLICY = {
     "create_experiment": STAFF, "preview_experiment": STAFF,
     "list_experiments": VIEWER, "get_experiment": VIEWER,
     "get_experiment_permeability": VIEWER, "get_experiment_raw_file": VIEWER,
-    "delete_experiment": ADMIN,
+    "delete_experiment": ADMIN, "update_experiment": STAFF,
     "create_fit": STAFF, "list_experiment_fits": VIEWER, "get_fit": VIEWER, "list_models": VIEWER,
     "create_comparison": STAFF, "list_experiment_comparisons": VIEWER, "get_comparison": VIEWER,
     "create_joint_fit": STAFF, "list_joint_fits": VIEWER, "get_joint_fit": VIEWER,

@@ -1,4 +1,5 @@
-"""Experiments: upload a slim-tube log, list, read, read the derived series, delete."""
+"""Experiments: upload a slim-tube log, list, read, correct the metadata, read the derived
+series, delete."""
 
 from __future__ import annotations
 
@@ -19,11 +20,13 @@ from fastapi import (
 )
 
 from backend.api.csv_export import rows_to_csv
-from backend.api.deps import AdminUser, CurrentUser, SessionDep, SettingsDep, StaffUser
+from backend.api.deps import AdminUser, CurrentUser, SessionDep, SettingsDep, StaffUser, may_manage
 from backend.api.schemas.common import MAX_ID, IsoDate, Page, ResourceId
 from backend.api.schemas.experiments import (
+    AuditEntry,
     ExperimentListItem,
     ExperimentOut,
+    ExperimentPatch,
     ExperimentPreview,
     PermeabilitySeries,
     PreviewRows,
@@ -46,8 +49,11 @@ from backend.ingest.units import MILLIDARCY_M2
 router = APIRouter(prefix="/experiments", tags=["experiments"])
 
 
-def to_out(experiment: Experiment) -> ExperimentOut:
+def to_out(experiment: Experiment, session: SessionDep | None = None) -> ExperimentOut:
+    """The API shape of an experiment; its audit list when a session is given."""
+    audit = crud.audit_of(session, experiment.id) if session is not None else []
     return ExperimentOut(
+        audit=[AuditEntry.model_validate(a) for a in audit],
         id=experiment.id,
         name=experiment.name,
         test_date=experiment.test_date,
@@ -143,7 +149,7 @@ def create_experiment(
     if not created:
         response.status_code = status.HTTP_200_OK
     response.headers["Location"] = f"/api/v1/experiments/{experiment.id}"
-    return to_out(experiment)
+    return to_out(experiment, session)
 
 
 PREVIEW_ROWS = 20
@@ -232,7 +238,38 @@ def list_experiments(
 
 @router.get("/{experiment_id:int}", response_model=ExperimentOut, operation_id="get_experiment")
 def get_experiment(session: SessionDep, _user: CurrentUser, experiment_id: ResourceId) -> ExperimentOut:
-    return to_out(get_or_404(session, experiment_id))
+    return to_out(get_or_404(session, experiment_id), session)
+
+
+@router.patch(
+    "/{experiment_id:int}", response_model=ExperimentOut, operation_id="update_experiment",
+    responses={403: {"description": "Another user's experiment (staff correct their own)"},
+               409: {"description": "Another experiment holds the same file with this metadata"},
+               422: {"description": "The corrected metadata cannot be used; detail names the field"}})
+def update_experiment(session: SessionDep, user: StaffUser, experiment_id: ResourceId,
+                      patch: ExperimentPatch) -> ExperimentOut:
+    """Correct metadata without uploading again: the curve is derived again from the stored
+    raw file, fits and comparisons made on the old curve are marked stale (kept), and the
+    change (who, when, each field old and new, why) is added to the experiment's audit list.
+
+    Staff correct their own experiments, admins anyone's. A change that leaves the metadata
+    as used unchanged records nothing.
+    """
+    experiment = get_or_404(session, experiment_id)
+    if not may_manage(user, experiment.owner_id):
+        raise HTTPException(status.HTTP_403_FORBIDDEN,
+                            f"experiment {experiment_id} belongs to another user; only an admin may correct it")
+    try:
+        experiment, _changed = crud.update_metadata(session, experiment, patch.metadata,
+                                                    user_id=user.id, reason=patch.reason)
+    except IngestError:
+        session.rollback()
+        raise
+    except crud.IdentityConflict as exc:
+        raise HTTPException(status.HTTP_409_CONFLICT, {
+            "message": str(exc), "field": "metadata",
+            "expected": f"metadata that differs from experiment {exc.other_id}'s"}) from None
+    return to_out(experiment, session)
 
 
 @router.get(

@@ -8,6 +8,36 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, Field
 
 
+class AuditEntry(BaseModel):
+    """One recorded change: who, when, what (each changed field, old and new), why."""
+
+    model_config = ConfigDict(from_attributes=True)
+
+    id: int
+    at: datetime
+    user_id: int | None
+    user_email: str
+    action: str = Field(description="'upload' or 'update_metadata'")
+    changes: dict[str, Any] = Field(
+        description="For update_metadata: requested (the body), metadata ({field: {old, new}} "
+        "of the metadata as used), k0_m2 and final_k_over_k0 (old, new), results_marked_stale")
+    reason: str
+
+
+class ExperimentPatch(BaseModel):
+    """A correction of an experiment's metadata; the curve is derived again from the stored file."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    metadata: dict[str, Any] = Field(
+        min_length=1, max_length=50,
+        description="Metadata fields to change, as at upload (SI names, e.g. viscosity_pa_s, "
+        "rate_m3_s, tube_length_m, tube_inner_diameter_m, baseline_start_s, baseline_end_s); "
+        "null removes a value given at upload",
+        examples=[{"viscosity_pa_s": 0.0012, "baseline_end_s": 3600}])
+    reason: str = Field("", max_length=2000, description="Why (kept in the audit list)")
+
+
 class ExperimentOut(BaseModel):
     """An experiment's metadata and summary, without its per-point series."""
 
@@ -31,6 +61,8 @@ class ExperimentOut(BaseModel):
     parse: dict[str, Any] = Field(description="How the file was read: delimiter, columns, units")
     permeability_url: str
     owner_id: int | None = Field(description="User who uploaded it")
+    audit: list[AuditEntry] = Field(default_factory=list,
+                                    description="Upload and every correction, oldest first")
 
 
 class ExperimentListItem(BaseModel):

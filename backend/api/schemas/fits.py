@@ -171,6 +171,9 @@ class FitOut(BaseModel):
     created_at: datetime
     report: dict[str, Any]
     owner_id: int | None
+    stale: bool = Field(False, description="The experiment's curve was derived again after this "
+                        "result (metadata corrected); kept for the record")
+    stale_since: datetime | None = None
 
 
 class ComparisonOut(BaseModel):
@@ -183,6 +186,9 @@ class ComparisonOut(BaseModel):
     created_at: datetime
     report: dict[str, Any]
     owner_id: int | None
+    stale: bool = Field(False, description="The experiment's curve was derived again after this "
+                        "result (metadata corrected); kept for the record")
+    stale_since: datetime | None = None
 
 
 class JointFitOut(BaseModel):
@@ -196,3 +202,6 @@ class JointFitOut(BaseModel):
     created_at: datetime
     report: dict[str, Any]
     owner_id: int | None
+    stale: bool = Field(False, description="The experiment's curve was derived again after this "
+                        "result (metadata corrected); kept for the record")
+    stale_since: datetime | None = None

@@ -77,6 +77,8 @@ export async function render(view, ctx) {
     h("h3", {}, "Residuals (measured − model, K/K0)"), residualPlot,
     h("section", { "aria-labelledby": "fits-h" }, h("h3", { id: "fits-h" }, "Fitted models"), fitsBox),
     ctx.canWrite ? fitForm() : "",  // native append would write a null as text
+    ctx.canWrite ? correctionForm() : "",
+    h("section", { "aria-labelledby": "audit-h" }, h("h3", { id: "audit-h" }, "History"), auditTable()),
     h("section", { "aria-labelledby": "cmp-h" }, h("h3", { id: "cmp-h" }, "Model comparison"), compareBox,
       ctx.canWrite ? comparisonForm() : null),
   );
@@ -175,7 +177,8 @@ export async function render(view, ctx) {
         onChange: (ev) => { if (ev.target.checked) state.shown.add(fit.id); else state.shown.delete(fit.id); drawFits(); redraw(); } })),
       h("td", {}, h("span", { class: "swatch", style: `background:${COLORS[k % COLORS.length]}` }), fitLabel(fit)),
       h("td", {}, fit.x_variable === "time" ? "time" : "PVI"),
-      h("td", {}, fit.success ? "converged" : h("span", { class: "error" }, `failed: ${fit.report.message ?? ""}`)),
+      h("td", {}, fit.success ? "converged" : h("span", { class: "error" }, `failed: ${fit.report.message ?? ""}`),
+        fit.stale ? h("span", { class: "stale", title: `made before the metadata was corrected (${fit.stale_since})` }, " stale") : ""),
       h("td", { class: "num" }, fmt(fit.rmse, 3)), h("td", { class: "num" }, fmt(fit.aic, 5)), h("td", { class: "num" }, fmt(fit.bic, 5)),
       h("td", {}, h("a", { href: apiUrl(`/fits/${fit.id}`, { format: "csv" }), download: "" }, "CSV"))));
     const shown = state.fits.filter((f) => state.shown.has(f.id));
@@ -190,6 +193,62 @@ export async function render(view, ctx) {
   }
 
   function fitLabel(fit) { return `#${fit.id} ${fit.model}`; }
+
+  // The audit list: the upload and every correction, with each changed field.
+  function auditTable() {
+    const changed = (a) => Object.entries(a.changes.metadata ?? {}).map(([k, v]) => `${k}: ${fmt(v.old, 5) || v.old} → ${fmt(v.new, 5) || v.new}`).join("; ");
+    return h("div", { class: "table-wrap" }, table(["When", "Who", "What", "Changes", "Why"],
+      experiment.audit.map((a) => [new Date(a.at).toLocaleString(), a.user_email || "—", a.action === "upload" ? "uploaded" : "corrected",
+        a.action === "upload" ? a.changes.filename ?? "" : `${changed(a)}${a.changes.results_marked_stale ? ` (${a.changes.results_marked_stale} results marked stale)` : ""}`,
+        a.reason ?? ""]), { id: "audit-table", class: "compact" }));
+  }
+
+  // Correct metadata without uploading again: the server derives the curve from the stored file.
+  function correctionForm() {
+    const num = (id, value) => h("input", { id, type: "number", step: "any", value: value ?? "" });
+    const base = meta;
+    const inputs = {
+      viscosity: num("fix-viscosity", base.viscosity_pa_s != null ? base.viscosity_pa_s * 1e3 : (s.viscosity_pa_s * 1e3)),
+      rate: num("fix-rate", base.rate_m3_s != null ? base.rate_m3_s * 3.6e9 : ""),
+      length: num("fix-length", base.tube_length_m), diameter: num("fix-diameter", base.tube_inner_diameter_m * 1e3),
+      start: num("fix-baseline-start", base.baseline_start_s != null ? base.baseline_start_s / 3600 : ""),
+      end: num("fix-baseline-end", base.baseline_end_s != null ? base.baseline_end_s / 3600 : ""),
+    };
+    const reason = h("input", { id: "fix-reason", type: "text", maxlength: 2000 });
+    const status = statusLine({ id: "fix-status" });
+    const button = h("button", { type: "submit", id: "fix-button" }, "Save correction");
+    const value = (el, factor) => (el.value === "" ? null : Number(el.value) * factor);
+    const form = h("form", { id: "fix-form", class: "inline-form", onSubmit: async (ev) => {
+      ev.preventDefault();
+      const wanted = { viscosity_pa_s: value(inputs.viscosity, 1e-3), rate_m3_s: value(inputs.rate, 1 / 3.6e9),
+        tube_length_m: value(inputs.length, 1), tube_inner_diameter_m: value(inputs.diameter, 1e-3),
+        baseline_start_s: value(inputs.start, 3600), baseline_end_s: value(inputs.end, 3600) };
+      const current = { viscosity_pa_s: base.viscosity_pa_s ?? s.viscosity_pa_s, rate_m3_s: base.rate_m3_s ?? null,
+        tube_length_m: base.tube_length_m, tube_inner_diameter_m: base.tube_inner_diameter_m,
+        baseline_start_s: base.baseline_start_s ?? null, baseline_end_s: base.baseline_end_s ?? null };
+      const changes = {};
+      for (const [k, v] of Object.entries(wanted)) {
+        const c = current[k];
+        if (v === null && c === null) continue;
+        if (v !== null && c !== null && Math.abs(v - c) <= 1e-9 * Math.abs(c)) continue;
+        changes[k] = v;
+      }
+      if (!Object.keys(changes).length) { status.set("Nothing changed.", "error"); return; }
+      button.disabled = true;
+      status.set("Deriving the curve again from the stored file…");
+      try {
+        await api(`/experiments/${id}`, { method: "PATCH", signal, json: { metadata: changes, reason: reason.value } });
+        status.set("Corrected; fits made before are marked stale.", "ok");
+        ctx.reload();
+      } catch (e) {
+        if (e.name !== "AbortError") status.set(e.message, "error");
+      } finally { button.disabled = false; }
+    } }, field("Viscosity (cP)", inputs.viscosity), field("Rate (cm³/h)", inputs.rate, "empty: the log's rate column"),
+    field("Tube length (m)", inputs.length), field("Tube inner diameter (mm)", inputs.diameter),
+    field("Baseline from (h)", inputs.start), field("Baseline to (h)", inputs.end), field("Reason", reason),
+    h("div", { class: "actions" }, button), status);
+    return h("section", { "aria-labelledby": "fix-h" }, h("h3", { id: "fix-h" }, "Correct metadata"), form);
+  }
 
   // A published curve to compare with (digitized literature, shipped with the service).
   function literatureSelect() {
