@@ -51,33 +51,57 @@ class Curve:
     """One experiment's K/K0 curve as a fit sees it: usable points, conditions, T.
 
     Usable: finite x and K/K0 > 0 (so never a point with a missing value), and not a spike
-    unless ``include_spikes``.
+    unless ``include_spikes``. With ``segment``: only that segment's points, K/K0 against its
+    own K0, x counted from its first point (``x_offset``), its rate and K0 as conditions.
     """
 
     def __init__(self, session: Session, experiment_id: int, x_variable: str,
-                 include_spikes: bool = False) -> None:
+                 include_spikes: bool = False, segment: int | None = None) -> None:
         experiment = session.get(Experiment, experiment_id)
         if experiment is None:
             raise LookupError(f"experiment {experiment_id} no longer exists")
-        series = series_store.load(session, experiment.id, ["time_s", "pvi", "k_over_k0", "flags"])
+        series = series_store.load(session, experiment.id, ["time_s", "pvi", "k_over_k0", "flags",
+                                                            "segment", "k_over_k0_segment"])
         x = series["time_s"] if x_variable == "time" else series["pvi"]
         y = series["k_over_k0"]
-        usable = np.isfinite(x) & np.isfinite(y) & (y > 0)
+        keep = np.ones(x.shape, dtype=bool)
         if not include_spikes and "flags" in series:
-            usable &= (series["flags"] & SPIKE) == 0
-        self.experiment = experiment
-        self.x, self.y = x[usable], y[usable]
-        self.excluded_points = int((~usable).sum())
+            keep &= (series["flags"] & SPIKE) == 0
         self.conditions = experiments_crud.conditions(experiment)
         self.transit_time = (experiment.summary_json.get("front_transit_time_s")
                              if x_variable == "time" else 1.0)
+        self.x_offset = 0.0
+        if segment is not None:
+            info = experiments_crud.segment_of(experiment, segment)
+            if "segment" in series:
+                y = series["k_over_k0_segment"]
+                keep &= series["segment"] == segment
+            self.x_offset = float(info["t_start_s"] if x_variable == "time" else info["pvi_start"])
+            x = x - self.x_offset
+            self.conditions = {**self.conditions, "rate_m3_s": info["rate_m3_s"],
+                               "k0_m2": info["k0_m2"] or self.conditions["k0_m2"]}
+            pore_volume = self.conditions.get("pore_volume_m3")
+            if x_variable == "time" and pore_volume and info["rate_m3_s"]:
+                self.transit_time = pore_volume / info["rate_m3_s"]
+        usable = keep & np.isfinite(x) & np.isfinite(y) & (y > 0)
+        self.experiment = experiment
+        self.x, self.y = x[usable], y[usable]
+        self.excluded_points = int((~usable).sum())
+
+    def annotate(self, report: dict, segment: int | None) -> None:
+        """Record the restriction in a report and put its curve back on the experiment's x."""
+        report["segment"] = segment
+        report["x_offset"] = self.x_offset
+        curve = report.get("curve")
+        if self.x_offset and isinstance(curve, dict) and isinstance(curve.get("x"), list):
+            curve["x"] = [None if v is None else v + self.x_offset for v in curve["x"]]
 
 
 def _fit_body(ctx: JobContext) -> None:
     job, session = ctx.job, ctx.session
     request = FitRequest.model_validate(job.parameters)
     ctx.progress(0.05, "loading series")
-    curve = Curve(session, job.experiment_id, request.x, request.include_spikes)
+    curve = Curve(session, job.experiment_id, request.x, request.include_spikes, request.segment)
     ctx.progress(0.1, f"fitting {request.model} to {curve.x.size} points")
     result = fit_model(request.model, curve.x, curve.y, conditions=curve.conditions,
                        **request.fit_kwargs(curve.transit_time))
@@ -85,6 +109,7 @@ def _fit_body(ctx: JobContext) -> None:
     report["T_mode"] = request.T
     report["excluded_points"] = curve.excluded_points
     report["include_spikes"] = request.include_spikes
+    curve.annotate(report, request.segment)
     ctx.progress(0.95, "storing result")
     session.add(FitResult(
         job_id=job.id, experiment_id=curve.experiment.id, owner_id=job.owner_id,
@@ -98,7 +123,7 @@ def _comparison_body(ctx: JobContext) -> None:
     job, session = ctx.job, ctx.session
     request = ComparisonRequest.model_validate(job.parameters)
     ctx.progress(0.05, "loading series")
-    curve = Curve(session, job.experiment_id, request.x, request.include_spikes)
+    curve = Curve(session, job.experiment_id, request.x, request.include_spikes, request.segment)
     specs = [{"model": spec.model, "label": spec.label or spec.model,
               **spec.options(request.T, curve.transit_time)} for spec in request.specs]
     ctx.progress(0.1, f"fitting {len(specs)} models to {curve.x.size} points")
@@ -108,6 +133,7 @@ def _comparison_body(ctx: JobContext) -> None:
     report["T_mode"] = request.T
     report["excluded_points"] = curve.excluded_points
     report["include_spikes"] = request.include_spikes
+    curve.annotate(report, request.segment)
     ctx.progress(0.95, "storing result")
     session.add(ModelComparison(job_id=job.id, experiment_id=curve.experiment.id,
                                 owner_id=job.owner_id, best_model=report.get("best"),
@@ -119,7 +145,8 @@ def _joint_fit_body(ctx: JobContext) -> None:
     job, session = ctx.job, ctx.session
     request = JointFitRequest.model_validate(job.parameters)
     ctx.progress(0.05, "loading series")
-    curves = [Curve(session, eid, request.x, request.include_spikes) for eid in request.experiment_ids]
+    curves = [Curve(session, eid, request.x, request.include_spikes, request.segment)
+              for eid in request.experiment_ids]
     # T differs between experiments; with x = pvi it is 1 PV for all, else it is fitted.
     options = request.options(request.T, 1.0 if request.x == "pvi" else None)
     datasets = [{"x": c.x, "y": c.y, "conditions": c.conditions,

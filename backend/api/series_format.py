@@ -27,6 +27,8 @@ COLUMNS: dict[str, tuple[str, str, float]] = {
     "k_md": ("mD", "k_m2", MILLIDARCY_M2),
     "k_over_k0": ("1", "k_over_k0", 1.0),
     "flags": ("bitmask", "flags", 1.0),
+    "segment": ("segment index (rate steps)", "segment", 1.0),
+    "k_over_k0_segment": ("1 (K0 of the point's segment)", "k_over_k0_segment", 1.0),
     "source_line": ("line of the uploaded file", "source_line", 1.0),
 }
 

@@ -34,7 +34,7 @@ from backend.ingest.pipeline import IngestResult, ingest
 
 # Per-point arrays kept for every experiment, all SI; lab units are derived on read.
 STORED_SERIES = ("time_s", "source_line", "p_in_pa", "p_out_pa", "dp_pa", "rate_m3_s",
-                 "k_m2", "k_over_k0", "pvi", "flags")
+                 "k_m2", "k_over_k0", "pvi", "flags", "segment", "k_over_k0_segment")
 
 
 def identity_sha256(raw_sha256: str, user_metadata: Mapping[str, Any]) -> str:
@@ -100,6 +100,8 @@ def _series_arrays(result: IngestResult) -> dict[str, np.ndarray]:
         "k_over_k0": derived.k_over_k0,
         "pvi": derived.pvi,
         "flags": derived.flags,
+        "segment": derived.segment,
+        "k_over_k0_segment": derived.k_over_k0_segment,
     }
     return {name: np.asarray(arr) for name, arr in arrays.items() if arr is not None}
 
@@ -261,6 +263,29 @@ def delete_experiment(session: Session, experiment_id: int) -> None:
         session.execute(delete(model).where(model.experiment_id == experiment_id))
     session.execute(delete(Experiment).where(Experiment.id == experiment_id))
     session.commit()
+
+
+def segments_of(experiment: Experiment) -> list[dict[str, Any]]:
+    """The experiment's constant-rate segments (one for a log from before segments existed)."""
+    stored = experiment.summary_json.get("segments")
+    if stored:
+        return list(stored)
+    summary = experiment.summary_json
+    return [{"index": 0, "start": 0, "stop": experiment.n_points, "n_points": experiment.n_points,
+             "t_start_s": 0.0, "t_end_s": summary.get("duration_s"), "pvi_start": 0.0,
+             "pvi_end": experiment.pvi_end, "rate_m3_s": summary.get("mean_rate_m3_s"),
+             "rate_cm3_h": (summary.get("mean_rate_m3_s") or 0) * 3.6e9, "k0_m2": experiment.k0_m2,
+             "k0_md": experiment.k0_m2 / 9.8692e-16, "k0_source": summary.get("k0_source"),
+             "final_k_over_k0": experiment.final_k_over_k0}]
+
+
+def segment_of(experiment: Experiment, index: int) -> dict[str, Any]:
+    """One segment by index; ``ValueError`` naming how many there are."""
+    segments = segments_of(experiment)
+    if not 0 <= index < len(segments):
+        raise ValueError(f"segment: experiment {experiment.id} has {len(segments)} segment"
+                         f"{'s' if len(segments) != 1 else ''} (0 to {len(segments) - 1})")
+    return segments[index]
 
 
 def conditions(experiment: Experiment) -> dict[str, float | None]:

@@ -16,6 +16,9 @@ step; MISSING_VALUE when a used cell of the row was a missing-value marker
 (:mod:`backend.ingest.missing`): K is NaN there, so K0 and fits leave it out, and a missing
 rate is held at the last logged one for pore volumes; SPIKE by the rule of
 :mod:`backend.ingest.spikes` (kept and shown, left out of K0 and, unless asked, of fits).
+
+A rate column with steps is split into segments (:mod:`backend.ingest.segments`), each with
+its own K0; ``k_over_k0`` keeps the experiment's K0, ``k_over_k0_segment`` each segment's.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ from backend.ingest.errors import IngestError
 from backend.ingest.metadata import ExperimentMetadata
 from backend.ingest.missing import hold_rate
 from backend.ingest.parser import ParsedLog
+from backend.ingest.segments import Segment, split_segments
 from backend.ingest.spikes import find_spikes
 from backend.ingest.units import DARCY_M2
 
@@ -73,6 +77,7 @@ class DerivedSummary:
     pore_volume_source: str
     dp_source: str
     rate_source: str
+    segments: list[dict[str, Any]] = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (NaN becomes None)."""
@@ -93,6 +98,9 @@ class DerivedSeries:
     pvi: np.ndarray
     flags: np.ndarray
     summary: DerivedSummary
+    segment: np.ndarray = field(repr=False, default=None)  # type: ignore[assignment]
+    k_over_k0_segment: np.ndarray = field(repr=False, default=None)  # type: ignore[assignment]
+    segments: list[Segment] = field(repr=False, default_factory=list)
     time_h: np.ndarray = field(repr=False, default=None)  # type: ignore[assignment]
     dp_kpa: np.ndarray = field(repr=False, default=None)  # type: ignore[assignment]
     rate_cm3_h: np.ndarray = field(repr=False, default=None)  # type: ignore[assignment]
@@ -205,6 +213,7 @@ def derive(parsed: ParsedLog, meta: ExperimentMetadata) -> DerivedSeries:
 
     pvi = np.concatenate([[0.0], np.cumsum(0.5 * (q_held[1:] + q_held[:-1]) * np.diff(t))]) / pore_volume
     k_over_k0 = k / k0
+    segments, segment_index, k_over_k0_segment = split_segments(t, pvi, q_held, k, valid, (k0, k0_source))
     finite = np.flatnonzero(np.isfinite(k_over_k0))
     summary = DerivedSummary(
         k0_m2=k0,
@@ -222,6 +231,7 @@ def derive(parsed: ParsedLog, meta: ExperimentMetadata) -> DerivedSeries:
         pore_volume_source=meta.pore_volume_source,
         dp_source=dp_source,
         rate_source=rate_source,
+        segments=[seg.to_dict() for seg in segments],
     )
     return DerivedSeries(
         time_s=t,
@@ -233,4 +243,7 @@ def derive(parsed: ParsedLog, meta: ExperimentMetadata) -> DerivedSeries:
         pvi=pvi,
         flags=flags,
         summary=summary,
+        segment=segment_index,
+        k_over_k0_segment=k_over_k0_segment,
+        segments=segments,
     )

@@ -10,7 +10,7 @@ from sqlalchemy import select
 from backend.api.csv_export import rows_to_csv
 from backend.api.deps import CurrentUser, SessionDep, StaffUser
 from backend.api.routes.experiments import get_or_404
-from backend.api.routes.fits import csv_response, queue, require_conditions
+from backend.api.routes.fits import csv_response, queue, require_conditions, require_segment
 from backend.api.schemas.common import ResourceId
 from backend.api.schemas.fits import ComparisonOut, ComparisonRequest
 from backend.api.schemas.jobs import JobAccepted
@@ -30,6 +30,7 @@ def create_comparison(session: SessionDep, user: StaffUser, experiment_id: Resou
     experiment = get_or_404(session, experiment_id)
     for i, spec in enumerate(request.specs):
         require_conditions(experiment, spec.model, request.x_unit, f"models[{i}]")
+    require_segment(experiment, request.segment)
     return queue(session, response, kind="comparison", task="worker.tasks.run_comparison",
                  parameters=request.model_dump(mode="json"), owner_id=user.id,
                  experiment_id=experiment.id)

@@ -54,6 +54,7 @@ def to_out(experiment: Experiment, session: SessionDep | None = None) -> Experim
     audit = crud.audit_of(session, experiment.id) if session is not None else []
     return ExperimentOut(
         audit=[AuditEntry.model_validate(a) for a in audit],
+        segments=crud.segments_of(experiment),
         id=experiment.id,
         name=experiment.name,
         test_date=experiment.test_date,

@@ -37,6 +37,17 @@ def require_conditions(experiment: Experiment, model: str, x_unit: str, field: s
             "expected": "an experiment whose metadata gives these conditions"})
 
 
+def require_segment(experiment: Experiment, segment: int | None) -> None:
+    """422 at submission for a segment index the experiment does not have."""
+    if segment is None:
+        return
+    try:
+        experiments_crud.segment_of(experiment, segment)
+    except ValueError as exc:
+        raise HTTPException(422, {"message": str(exc), "field": "segment",
+                                  "expected": "an index listed in the experiment's segments"}) from None
+
+
 def queue(session: SessionDep, response: Response, *, kind: str, task: str, parameters: dict,
           owner_id: int, experiment_id: int | None = None) -> JobAccepted:
     """Store and publish a job; answer 202 with its URL in the body and ``Location``."""
@@ -70,6 +81,7 @@ def create_fit(session: SessionDep, user: StaffUser, experiment_id: ResourceId,
     """Queue a fit of a model to the experiment's K/K0 curve; poll the job URL for the result."""
     experiment = get_or_404(session, experiment_id)
     require_conditions(experiment, request.model, request.x_unit, "model")
+    require_segment(experiment, request.segment)
     return queue(session, response, kind="fit", task="worker.tasks.run_fit",
                  parameters=request.model_dump(mode="json"), owner_id=user.id,
                  experiment_id=experiment.id)

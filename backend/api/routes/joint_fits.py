@@ -9,7 +9,13 @@ from sqlalchemy import func, select
 
 from backend.api.deps import CurrentUser, SessionDep, StaffUser
 from backend.api.routes.experiments import get_or_404
-from backend.api.routes.fits import csv_response, parameters_csv, queue, require_conditions
+from backend.api.routes.fits import (
+    csv_response,
+    parameters_csv,
+    queue,
+    require_conditions,
+    require_segment,
+)
 from backend.api.schemas.common import MAX_ID, Page, ResourceId
 from backend.api.schemas.fits import JointFitOut, JointFitRequest
 from backend.api.schemas.jobs import JobAccepted
@@ -29,6 +35,7 @@ def create_joint_fit(session: SessionDep, user: StaffUser, request: JointFitRequ
                                       "an experiment id", "field": f"experiment_ids[{i}]"})
         experiment = get_or_404(session, experiment_id)
         require_conditions(experiment, request.model, request.x_unit, f"experiment_ids[{i}]")
+        require_segment(experiment, request.segment)
     return queue(session, response, kind="joint_fit", task="worker.tasks.run_joint_fit",
                  parameters=request.model_dump(mode="json"), owner_id=user.id)
 

@@ -61,6 +61,11 @@ class ExperimentOut(BaseModel):
     parse: dict[str, Any] = Field(description="How the file was read: delimiter, columns, units")
     permeability_url: str
     owner_id: int | None = Field(description="User who uploaded it")
+    segments: list[dict[str, Any]] = Field(
+        default_factory=list,
+        description="Constant-rate segments (rate steps): index, start/stop point index, n_points, "
+        "t_start_s, t_end_s, pvi_start, pvi_end, rate_m3_s, rate_cm3_h, k0_m2, k0_md, k0_source, "
+        "final_k_over_k0; a fit may be restricted to one with 'segment'")
     audit: list[AuditEntry] = Field(default_factory=list,
                                     description="Upload and every correction, oldest first")
 

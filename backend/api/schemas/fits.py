@@ -81,6 +81,10 @@ class FitSettings(BaseModel):
         description="'relative' fits ln(K/K0) (noise proportional to K/K0, as pressure-drop noise "
         "gives, since K/K0 = dP0/dP); 'absolute' fits K/K0 itself (e.g. digitized curves)")
 
+    segment: int | None = Field(
+        default=None, ge=0, le=10000,
+        description="Fit only this constant-rate segment (index in the experiment's segments): "
+        "K/K0 against the segment's own K0, x counted from the segment's start, T from its rate")
     include_spikes: bool = Field(
         default=False,
         description="Fit the points flagged 'spike' too (by default they are kept and shown "

@@ -7,7 +7,7 @@ import { field, fmt, h, statusLine, table } from "../dom.js";
 import { follow } from "../jobs.js";
 import { draw, interp } from "../plot.js";
 
-const SERIES_COLUMNS = "time_s,time_h,pvi,k_md,k_over_k0,flags,source_line";
+const SERIES_COLUMNS = "time_s,time_h,pvi,k_md,k_over_k0,flags,source_line,segment,k_over_k0_segment";
 const COLORS = ["#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf", "#8c564b", "#e377c2", "#bcbd22"];
 const DEFAULT_COMPARISON = ["slim_tube", "long_tube", "single_cell", "civan_power_law"];
 
@@ -74,6 +74,7 @@ export async function render(view, ctx) {
         h("a", { id: "series-csv", href: apiUrl(`/experiments/${id}/permeability`, { format: "csv", columns: "all" }), download: "" }, "series CSV"),
         " · ", h("a", { href: apiUrl(`/experiments/${id}/raw`), download: "" }, "raw file"))),
     mainPlot, plotStatus,
+    experiment.segments.length > 1 ? segmentsSection() : "",
     h("h3", {}, "Residuals (measured − model, K/K0)"), residualPlot,
     h("section", { "aria-labelledby": "fits-h" }, h("h3", { id: "fits-h" }, "Fitted models"), fitsBox),
     ctx.canWrite ? fitForm() : "",  // native append would write a null as text
@@ -127,7 +128,7 @@ export async function render(view, ctx) {
       if (!state.shown.has(fit.id) || !fit.success) return;
       const color = COLORS[k % COLORS.length];
       traces.push({ type: "scatter", mode: "lines", name: fitLabel(fit), x: fitX(fit),
-        y: fit.report.curve.y.map((v) => (v === null ? null : v * scale)), line: { color, width: 2 } });
+        y: fit.report.curve.y.map((v) => (v === null ? null : v * scale * segmentScale(fit))), line: { color, width: 2 } });
       const r = residualPoints(fit);
       if (r) residualTraces.push({ type: "scattergl", mode: "markers", name: fitLabel(fit), x: r.x, y: r.y, marker: { size: 3, color } });
     });
@@ -135,7 +136,15 @@ export async function render(view, ctx) {
     const parts = [flagged.length ? `${flagged.length} flagged (×)` : "", spikes.length ? `${spikes.length} spikes (◇, not fitted by default)` : "",
       missing.length ? `${missing.length} missing values (| on the axis, no K)` : ""].filter(Boolean);
     plotStatus.set(`${n} points${parts.length ? `, ${parts.join(", ")}` : ""}.`);
-    await draw(mainPlot, traces, { xaxis: { title: { text: xTitle } },
+    // Segments (rate steps) as alternating bands with their rate written on top.
+    const segs = experiment.segments.length > 1 ? experiment.segments : [];
+    const band = (seg) => (state.x === "time" ? [seg.t_start_s / 3600, seg.t_end_s / 3600] : [seg.pvi_start, seg.pvi_end]);
+    const shapes = segs.map((seg, k) => ({ type: "rect", xref: "x", yref: "paper", x0: band(seg)[0], x1: band(seg)[1], y0: 0, y1: 1,
+      fillcolor: k % 2 ? "rgba(31,78,156,0.07)" : "rgba(47,158,68,0.07)", line: { width: 0 }, layer: "below" }));
+    const annotations = segs.map((seg) => ({ xref: "x", yref: "paper", x: (band(seg)[0] + band(seg)[1]) / 2, y: 1.02, showarrow: false,
+      text: `segment ${seg.index}: ${fmt(seg.rate_cm3_h, 3)} cm³/h`, font: { size: 11 } }));
+    mainPlot.dataset.segments = String(segs.length);
+    await draw(mainPlot, traces, { shapes, annotations, xaxis: { title: { text: xTitle } },
       yaxis: { title: { text: state.y === "k" ? "K (mD)" : "K/K0" }, rangemode: "tozero" } });
     await draw(residualPlot, residualTraces.length ? residualTraces
       : [{ type: "scattergl", mode: "markers", x: [], y: [], name: "no fit shown" }],
@@ -153,9 +162,10 @@ export async function render(view, ctx) {
     const xs = xMeasured(), x = [], y = [];
     let j = 0;
     for (let i = 0; i < n; i++) {
-      const v = d.k_over_k0[i];
+      const v = fit.report.segment != null ? d.k_over_k0_segment[i] : d.k_over_k0[i];
       if (source[i] === null || !Number.isFinite(source[i]) || v === null || !(v > 0)) continue;
       if (!fit.report.include_spikes && (d.flags[i] & SPIKE)) continue;
+      if (fit.report.segment != null && d.segment && d.segment[i] !== fit.report.segment) continue;
       if (j < res.length) { x.push(xs[i]); y.push(res[j]); }
       j++;
     }
@@ -192,7 +202,21 @@ export async function render(view, ctx) {
             p.unit ?? ""]), { class: "compact params-table" })))));
   }
 
-  function fitLabel(fit) { return `#${fit.id} ${fit.model}`; }
+  function fitLabel(fit) { return fit.report.segment != null ? `#${fit.id} ${fit.model} (segment ${fit.report.segment})` : `#${fit.id} ${fit.model}`; }
+
+  // A segment's fit is K/K0 against the segment's own K0; drawn against the experiment's.
+  function segmentScale(fit) {
+    const seg = fit.report.segment != null ? experiment.segments[fit.report.segment] : null;
+    return seg && seg.k0_m2 ? seg.k0_m2 / experiment.k0_m2 : 1;
+  }
+
+  function segmentsSection() {
+    return h("section", { "aria-labelledby": "segments-h" }, h("h3", { id: "segments-h" }, `Segments (${experiment.segments.length} rates)`),
+      h("div", { class: "table-wrap" }, table(["Segment", "Points", "From (h)", "To (h)", "PVI from", "PVI to", "Rate (cm³/h)", "K0 (mD)", "Final K/K0 (segment K0)"],
+        experiment.segments.map((seg) => [seg.index, seg.n_points, fmt(seg.t_start_s / 3600, 4), fmt(seg.t_end_s / 3600, 4),
+          fmt(seg.pvi_start, 4), fmt(seg.pvi_end, 4), fmt(seg.rate_cm3_h, 4), fmt(seg.k0_md, 4), fmt(seg.final_k_over_k0, 3)]),
+        { id: "segments-table", class: "compact segments-table" })));
+  }
 
   // The audit list: the upload and every correction, with each changed field.
   function auditTable() {
@@ -284,6 +308,8 @@ export async function render(view, ctx) {
     const loss = h("select", { id: "fit-loss", name: "loss" }, ["linear", "soft_l1", "huber", "cauchy", "arctan"].map((l) => h("option", { value: l }, l)));
     const err = h("select", { id: "fit-error-model", name: "error_model" }, h("option", { value: "relative" }, "relative (ln K/K0)"), h("option", { value: "absolute" }, "absolute (K/K0)"));
     const withSpikes = h("input", { type: "checkbox", id: "fit-include-spikes", name: "include_spikes" });
+    const segment = h("select", { id: "fit-segment", name: "segment" }, h("option", { value: "" }, "whole log"),
+      experiment.segments.length > 1 ? experiment.segments.map((seg) => h("option", { value: String(seg.index) }, `segment ${seg.index} (${fmt(seg.rate_cm3_h, 3)} cm³/h)`)) : []);
     const status = statusLine({ id: "fit-status" });
     const cancel = h("button", { type: "button", class: "secondary", hidden: true, id: "fit-cancel" }, "Cancel fit");
     const button = h("button", { type: "submit", id: "fit-button" }, "Run fit");
@@ -294,7 +320,7 @@ export async function render(view, ctx) {
       try {
         const accepted = await api(`/experiments/${id}/fits`, { method: "POST", signal,
           json: { model: model.value, x: x.value, T: T.value, loss: loss.value, error_model: err.value,
-                  include_spikes: withSpikes.checked } });
+                  include_spikes: withSpikes.checked, segment: segment.value === "" ? null : Number(segment.value) } });
         const job = await follow(accepted.job, { status, cancelButton: cancel, signal, label: `fit of ${model.value}` });
         if (job.status !== "succeeded") throw new Error(`fit ${job.status}${job.error ? `: ${job.error}` : ""}`);
         const fit = await api(job.result_url.replace(/^\/api\/v1/, ""), { signal });
@@ -307,7 +333,7 @@ export async function render(view, ctx) {
         if (e.name !== "AbortError") status.set(e.message, "error");
       } finally { button.disabled = false; }
     } }, field("Model", model), field("Against", x), field("Transit time T", T), field("Loss", loss), field("Error model", err),
-    h("label", { class: "check" }, withSpikes, "fit spikes too"),
+    field("Points", segment), h("label", { class: "check" }, withSpikes, "fit spikes too"),
     h("div", { class: "actions" }, button, cancel), status);
     return h("section", { "aria-labelledby": "run-fit-h" }, h("h3", { id: "run-fit-h" }, "Run a fit"), form);
   }
