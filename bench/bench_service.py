@@ -4,9 +4,10 @@
     DATABASE_URL=postgresql+psycopg://postgres@127.0.0.1:5432/test \
     BROKER_URL=redis://127.0.0.1:6379/0 python bench/bench_service.py
 
-Prints: upload-and-derive time of a 100,000-row log (request round trip), read-back time
-of its permeability series as JSON, and queue latency (job created -> job running, from
-the database's own timestamps) with an idle worker. Targets: 1.5 s, 0.3 s, 0.5 s median.
+Prints: upload-and-derive time of a 100,000-row log (request round trip) as CSV and as an
+.xlsx workbook, read-back time of its permeability series as JSON, and queue latency (job
+created -> job running, from the database's own timestamps) with an idle worker. Targets:
+1.5 s (CSV), 3 s (.xlsx), 0.3 s, 0.5 s median.
 """
 
 from __future__ import annotations
@@ -20,7 +21,16 @@ import httpx
 import orjson
 from live_service import live_service
 
+from tests.spreadsheets import xlsx_bytes
 from tests.synthetic import metadata_for, slim_tube_log
+
+
+def as_xlsx(raw: bytes) -> bytes:
+    """The synthetic CSV log as a workbook: header row, then numbers as number cells."""
+    lines = raw.decode().splitlines()
+    rows: list[list[object]] = [[lines[0]], lines[1].split(",")]
+    rows += [[float(c) for c in line.split(",")] for line in lines[2:]]
+    return xlsx_bytes({"Log": rows})
 
 
 def main() -> None:
@@ -45,6 +55,21 @@ def run(base: str, env: dict, token: str) -> None:
     print(f"upload + derive, 100,000 rows ({len(raw) / 1e6:.1f} MB): "
           f"median {statistics.median(upload_times):.3f} s, max {max(upload_times):.3f} s "
           f"(target < 1.5 s)")
+
+    xlsx_times = []
+    for seed in range(5):
+        raw, truth = slim_tube_log(n_points=100_000, step_min=0.1, noise=0.002, seed=10 + seed)
+        book = as_xlsx(raw)
+        meta = json.dumps(metadata_for(truth, f"bench xlsx {seed}"))
+        t0 = time.perf_counter()
+        r = client.post(f"{base}/experiments", files={"file": ("big.xlsx", book)},
+                        data={"metadata": meta})
+        xlsx_times.append(time.perf_counter() - t0)
+        assert r.status_code == 201, r.text
+        assert r.json()["n_points"] == 100_000 and r.json()["parse"]["format"] == "xlsx"
+    print(f"upload + derive, 100,000 rows as .xlsx ({len(book) / 1e6:.1f} MB): "
+          f"median {statistics.median(xlsx_times):.3f} s, max {max(xlsx_times):.3f} s "
+          f"(target < 3 s)")
 
     for columns in (None, "all"):
         fetch_times, parse_times = [], []

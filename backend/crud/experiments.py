@@ -37,9 +37,12 @@ STORED_SERIES = ("time_s", "source_line", "p_in_pa", "p_out_pa", "dp_pa", "rate_
                  "k_m2", "k_over_k0", "pvi", "flags", "segment", "k_over_k0_segment")
 
 
-def identity_sha256(raw_sha256: str, user_metadata: Mapping[str, Any]) -> str:
-    """Same file with the same metadata gives the same key, whatever the JSON key order."""
+def identity_sha256(raw_sha256: str, user_metadata: Mapping[str, Any], sheet: str | None = None) -> str:
+    """Same file with the same metadata (and sheet, for a workbook) gives the same key,
+    whatever the JSON key order."""
     canonical = json.dumps(user_metadata, sort_keys=True, separators=(",", ":"), default=str)
+    if sheet:
+        canonical += f"\nsheet={sheet}"
     return hashlib.sha256(f"{raw_sha256}\n{canonical}".encode()).hexdigest()
 
 
@@ -55,6 +58,7 @@ def create_from_upload(
     content_type: str | None,
     user_metadata: Mapping[str, Any],
     owner_id: int | None = None,
+    sheet: str | None = None,
 ) -> tuple[Experiment, bool]:
     """Parse, derive and store one upload; return ``(experiment, created)``.
 
@@ -62,12 +66,12 @@ def create_from_upload(
     An identical earlier upload (same bytes, same metadata) is returned instead of a copy.
     """
     raw_sha = hashlib.sha256(raw).hexdigest()
-    key = identity_sha256(raw_sha, user_metadata)
+    key = identity_sha256(raw_sha, user_metadata, sheet)
     existing = find_by_identity(session, key)
     if existing is not None:
         return existing, False
 
-    result = ingest(raw, user_metadata)
+    result = ingest(raw, user_metadata, sheet=sheet)
     experiment = _experiment_row(result, raw, raw_sha, key, filename, dict(user_metadata))
     experiment.owner_id = owner_id
     experiment.raw_file = RawFile(content=raw, content_type=content_type)
@@ -160,6 +164,8 @@ def parse_info_of(result: IngestResult) -> dict[str, Any]:
     the count of missing-value cells per column."""
     parsed = result.parsed
     return _jsonable({
+        "format": parsed.source_format,
+        "sheet": parsed.sheet,
         "encoding": parsed.encoding,
         "delimiter": parsed.delimiter,
         "decimal_separator": parsed.decimal_separator,
@@ -205,15 +211,16 @@ class Preview:
     existing_id: int | None
 
 
-def preview_upload(session: Session, raw: bytes, user_metadata: Mapping[str, Any]) -> Preview:
+def preview_upload(session: Session, raw: bytes, user_metadata: Mapping[str, Any],
+                   sheet: str | None = None) -> Preview:
     """Parse and derive exactly as :func:`create_from_upload` would, writing nothing.
 
     Raises the same ``IngestError``. ``existing_id`` names the stored experiment that an
     upload of these bytes with this metadata would return instead of a copy.
     """
-    key = identity_sha256(hashlib.sha256(raw).hexdigest(), user_metadata)
+    key = identity_sha256(hashlib.sha256(raw).hexdigest(), user_metadata, sheet)
     existing = find_by_identity(session, key)
-    result = ingest(raw, user_metadata)
+    result = ingest(raw, user_metadata, sheet=sheet)
     return Preview(result=result, summary=summary_of(result), parse=parse_info_of(result),
                    metadata=_jsonable(result.metadata), arrays=_series_arrays(result),
                    existing_id=existing.id if existing is not None else None)
@@ -359,12 +366,13 @@ def update_metadata(session: Session, experiment: Experiment, changes: Mapping[s
         else:
             user_metadata[name] = value
     raw = raw_file(session, experiment.id).content
-    result = ingest(raw, user_metadata)
+    sheet = experiment.parse_json.get("sheet") if experiment.parse_json.get("format") in ("xlsx", "ods", "xls") else None
+    result = ingest(raw, user_metadata, sheet=sheet)
     new_metadata = _jsonable(result.metadata)
     metadata_diff = _differences(experiment.metadata_json, new_metadata)
     if not metadata_diff:
         return experiment, False
-    key = identity_sha256(experiment.raw_sha256, user_metadata)
+    key = identity_sha256(experiment.raw_sha256, user_metadata, sheet)
     other = find_by_identity(session, key)
     if other is not None and other.id != experiment.id:
         raise IdentityConflict(other.id)

@@ -92,6 +92,8 @@ class ParsedLog:
     warnings: list[str] = field(default_factory=list)
     missing: np.ndarray | None = None
     missing_cells: dict[str, int] = field(default_factory=dict)
+    source_format: str = "text"
+    sheet: str | None = None
 
     def __post_init__(self) -> None:
         if self.missing is None:

@@ -15,6 +15,7 @@ from backend.ingest.metadata import (
     metadata_from_header,
 )
 from backend.ingest.parser import ParsedLog, parse_log
+from backend.ingest.spreadsheet import sheet_as_text, spreadsheet_kind
 
 UNIT_HINTS = ("pressure_unit", "time_unit", "rate_unit", "date_order")
 
@@ -29,16 +30,26 @@ class IngestResult:
     summary: DerivedSummary
 
 
-def ingest(raw: bytes, user_metadata: Mapping[str, Any]) -> IngestResult:
+def ingest(raw: bytes, user_metadata: Mapping[str, Any], *, sheet: str | None = None) -> IngestResult:
     """Parse, validate and derive; raises IngestError only (its ``to_detail()`` is the API body).
 
     Unit hints and ``date_order`` are taken from the user's metadata first, then from the
-    file's metadata block.
+    file's metadata block. A spreadsheet (.xlsx, .ods, recognised from its bytes) is read
+    from ``sheet`` (name or 1-based number; the first by default) with the same rules.
     """
     if not isinstance(user_metadata, Mapping):
         raise IngestError("metadata must be a JSON object", field="metadata", expected="an object of fields")
     hints = {k: str(user_metadata[k]) for k in UNIT_HINTS if user_metadata.get(k) is not None}
-    parsed = parse_log(raw, units=hints)
+    kind = spreadsheet_kind(bytes(raw)) if isinstance(raw, (bytes, bytearray, memoryview)) else None
+    if kind is not None:
+        text, kind, sheet_name = sheet_as_text(bytes(raw), sheet)
+        parsed = parse_log(text, units=hints)
+        parsed.source_format, parsed.sheet, parsed.encoding = kind, sheet_name, kind
+    else:
+        if sheet is not None and str(sheet).strip():
+            raise IngestError("a sheet was named but the file is not a spreadsheet", field="sheet",
+                              expected="no sheet for a text log, or an .xlsx / .ods file")
+        parsed = parse_log(raw, units=hints)
     header_fields = metadata_from_header(parsed.header, parsed.header_lines)
     field_lines: dict[str, int] = {}
     for key, line in parsed.header_lines.items():

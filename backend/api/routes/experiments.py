@@ -136,6 +136,8 @@ def create_experiment(
     metadata: Annotated[
         str | None, Form(description="JSON object of test metadata (name, rate, viscosity...)")
     ] = None,
+    sheet: Annotated[str | None, Form(max_length=200, description="For a workbook (.xlsx, .ods): the "
+                                      "sheet's name or 1-based number; the first sheet by default")] = None,
 ) -> ExperimentOut:
     """Upload a log with its metadata; the permeability curve is derived at once.
 
@@ -145,7 +147,7 @@ def create_experiment(
     raw = file.file.read()  # the size limit was enforced while the body streamed in
     experiment, created = crud.create_from_upload(
         session, raw, filename=file.filename or "upload", content_type=file.content_type,
-        user_metadata=user_metadata, owner_id=user.id,
+        user_metadata=user_metadata, owner_id=user.id, sheet=sheet,
     )
     if not created:
         response.status_code = status.HTTP_200_OK
@@ -171,6 +173,8 @@ def preview_experiment(
     metadata: Annotated[
         str | None, Form(description="JSON object of test metadata, as for create_experiment")
     ] = None,
+    sheet: Annotated[str | None, Form(max_length=200, description="Workbook sheet, as for "
+                                      "create_experiment")] = None,
 ) -> Response:
     """Parse and check an upload exactly as ``create_experiment`` would, storing nothing.
 
@@ -178,7 +182,7 @@ def preview_experiment(
     summary and the first rows, or the same 4xx error the upload would get.
     """
     user_metadata = _parse_metadata_field(metadata)
-    preview = crud.preview_upload(session, file.file.read(), user_metadata)
+    preview = crud.preview_upload(session, file.file.read(), user_metadata, sheet)
     head = {name: values[:PREVIEW_ROWS] for name, values in preview.arrays.items()}
     rows = build_columns(head, PREVIEW_COLUMNS)
     summary = preview.summary
