@@ -1,8 +1,8 @@
 """Segments: the stretches of a log run at one rate, for tests that step the rate.
 
-A new segment starts at a point whose (gap-filled) rate differs from the median rate of the
-current segment by more than ``SEGMENT_TOLERANCE`` (2 %) and whose next ``PERSISTENCE - 1``
-points do too, on the same side: a step the pump holds, not a one-sample blip (that is the
+A new segment starts at a point whose (gap-filled) rate differs from the current segment's
+level (the median of its first ``LEVEL_POINTS`` points, 10) by more than
+``SEGMENT_TOLERANCE`` (2 %) and whose next ``PERSISTENCE - 1`` points do too, on the same side: a step the pump holds, not a one-sample blip (that is the
 ``rate_change`` flag's business). A log with a rate from the metadata, or a steady rate
 column, is one segment.
 
@@ -22,6 +22,7 @@ import numpy as np
 
 SEGMENT_TOLERANCE = 0.02
 PERSISTENCE = 3
+LEVEL_POINTS = 10
 BASELINE_POINTS = 3
 
 
@@ -51,20 +52,25 @@ class Segment:
 
 
 def segment_starts(rate: np.ndarray) -> list[int]:
-    """First index of each segment (always 0) by the module's rule; ``rate`` without gaps."""
+    """First index of each segment (always 0) by the module's rule; ``rate`` without gaps.
+
+    The current segment's level is the median of its first ``LEVEL_POINTS`` points, so the
+    search is linear in the log's length (a 100,000-point log with one rate: one pass).
+    """
     starts = [0]
-    n = rate.size
-    i, begin = 1, 0
-    while i < n:
-        level = float(np.median(rate[begin:i]))
+    window = np.ones(PERSISTENCE)
+    begin = 0
+    while rate.size - begin > PERSISTENCE:
+        level = float(np.median(rate[begin : begin + LEVEL_POINTS]))
         tol = SEGMENT_TOLERANCE * abs(level)
-        ahead = rate[i : i + PERSISTENCE] - level
-        if ahead.size == PERSISTENCE and (np.all(ahead > tol) or np.all(ahead < -tol)):
-            starts.append(i)
-            begin = i
-            i += PERSISTENCE
-            continue
-        i += 1
+        rest = rate[begin + 1 :] - level
+        above = np.convolve(rest > tol, window, mode="valid") == PERSISTENCE
+        below = np.convolve(rest < -tol, window, mode="valid") == PERSISTENCE
+        hits = np.flatnonzero(above | below)
+        if not hits.size:
+            break
+        begin = begin + 1 + int(hits[0])
+        starts.append(begin)
     return starts
 
 
