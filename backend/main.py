@@ -39,6 +39,7 @@ from backend.api.schemas.common import ErrorBody
 from backend.api.upload_limit import UploadSizeLimit
 from backend.crud.jobs import BrokerUnavailable
 from backend.ingest.errors import IngestError
+from backend.ingest.units import registry as units_registry
 from backend.settings import Settings, get_settings
 
 FRONTEND_DIR = Path(__file__).resolve().parent.parent / "frontend"
@@ -63,6 +64,8 @@ def _lifespan(settings: Settings):  # noqa: ANN202
         # Fewer request threads than AnyIO's default 40: with many more runnable threads
         # than cores, each waits its turn for the GIL and the tail latency grows.
         anyio.to_thread.current_default_thread_limiter().total_tokens = settings.api_threads
+        # Build the units registry (about a second) before the first upload needs it.
+        await anyio.to_thread.run_sync(units_registry)
         yield
 
     return lifespan
