@@ -9,6 +9,8 @@ header is the line just before the first row whose cells are mostly numbers or t
 
 Rows may carry trailing empty cells, or omit trailing cells of columns that are not used; a
 row with non-empty cells beyond the header, or too short to reach a used column, is ragged.
+A missing-value marker (:mod:`backend.ingest.missing`) in a numeric column is NaN in the
+arrays and marks the row in ``missing``; any other non-number is refused.
 Elapsed-time columns are kept as logged (not shifted to zero); clock times become seconds from
 the first row. When both a differential-pressure column and inlet/outlet columns exist, all are
 returned; :mod:`backend.ingest.darcy` prefers the measured dP.
@@ -25,9 +27,10 @@ from datetime import datetime
 
 import numpy as np
 
-from backend.ingest.columns import PRESSURE_ROLES, HeaderCell, Role, detect_role, split_header_cell
+from backend.ingest.columns import PRESSURE_ROLES, QUANTITY_OF_ROLE, ColumnHeader, Role, read_header
 from backend.ingest.encoding import decode
 from backend.ingest.errors import IngestError
+from backend.ingest.missing import MARKERS_TEXT, fill_time, is_missing
 from backend.ingest.timestamps import is_time_of_day, looks_like_clock, parse_clock
 from backend.ingest.units import ACCEPTED, ATM_PA, pressure_reference, unit_factor
 
@@ -39,7 +42,6 @@ _DOT_NUMBER_RE = re.compile(r"^[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?$")
 _COMMA_DECIMAL_RE = re.compile(r"^[+-]?\d*,\d+([eE][+-]?\d+)?$")
 _DOT_DECIMAL_RE = re.compile(r"^[+-]?\d*\.\d+([eE][+-]?\d+)?$")
 _COMMENT_PREFIXES = ("#", "//")
-_QUANTITY = {Role.TIME: "time", Role.P_IN: "pressure", Role.P_OUT: "pressure", Role.DP: "pressure", Role.RATE: "rate"}
 _FILE_UNIT_KEYS = {
     "time": ("timeunit", "timeunits", "unittime", "unitstime"),
     "pressure": ("pressureunit", "pressureunits", "unitpressure", "unitspressure"),
@@ -53,8 +55,8 @@ class DetectedColumn:
     """A header column: its text as written, 0-based index, role, unit token and SI factor.
 
     ``unit_source`` says where the unit came from: ``header`` (the column), ``user`` (unit
-    hints passed in), ``file`` (the metadata block); ``reference`` is ``gauge``/``absolute``
-    when the unit says so (psig, psia, barg, bara).
+    hints passed in), ``file`` (the metadata block); ``reference`` is ``gauge``/``absolute``/
+    ``differential`` when the header or unit says so (psig, psi (a), bar abs, Pressure gauge).
     """
 
     name: str
@@ -88,6 +90,14 @@ class ParsedLog:
     time_kind: str = "elapsed"
     date_order: str | None = None
     warnings: list[str] = field(default_factory=list)
+    missing: np.ndarray | None = None
+    missing_cells: dict[str, int] = field(default_factory=dict)
+    source_format: str = "text"
+    sheet: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.missing is None:
+            self.missing = np.zeros(self.time_s.shape, dtype=bool)
 
 
 def _is_content(line: str, delimiter: str | None = None) -> bool:
@@ -134,11 +144,13 @@ def _strip_line(line: str, delimiter: str) -> str:
 
 
 def _is_data_row(cells: list[str]) -> bool:
-    filled = [c.strip() for c in cells if c.strip()]
-    if len(filled) < 2:
+    # Missing-value markers count for the row's length but not as text ('0,n/a,n/a' is data).
+    written = [c.strip() for c in cells if c.strip()]
+    if len(written) < 2:
         return False
+    filled = [c for c in written if not is_missing(c)]
     good = sum(1 for c in filled if _NUMBER_RE.match(c) or looks_like_clock(c))
-    return good * 2 > len(filled)
+    return good >= 1 and good * 2 > len(filled)
 
 
 def _split_metadata(line: str, delimiter: str) -> tuple[str, str]:
@@ -177,8 +189,8 @@ def _decimal_separator(rows: list[list[str]], delimiter: str) -> str:
     return "," if n_comma > n_dot else "."
 
 
-def _assign_roles(cells: list[HeaderCell], first_row: list[str]) -> list[Role]:
-    roles = [detect_role(c.name, c.unit) for c in cells]
+def _assign_roles(cells: list[ColumnHeader], first_row: list[str]) -> list[Role]:
+    roles = [c.role for c in cells]
     time_idx = [i for i, r in enumerate(roles) if r == Role.TIME]
     if len(time_idx) > 1:
         numeric = [i for i in time_idx if i < len(first_row) and _NUMBER_RE.match(first_row[i].strip())]
@@ -197,13 +209,13 @@ def _assign_roles(cells: list[HeaderCell], first_row: list[str]) -> list[Role]:
 
 
 def _resolve_unit(
-    cell: HeaderCell,
+    cell: ColumnHeader,
     role: Role,
     units: Mapping[str, str],
     header: dict[str, str],
     header_line: int,
 ) -> tuple[str, float, str]:
-    quantity = _QUANTITY[role]
+    quantity = QUANTITY_OF_ROLE[role]
     hint_field = f"{quantity}_unit"
     if cell.unit:
         token, source = cell.unit, "header"
@@ -231,16 +243,18 @@ def _numeric_slow(
     rows: list[str], lines: np.ndarray, delimiter: str, idx: list[int], names: list[str], decimal: str
 ) -> np.ndarray:
     out = np.empty((len(rows), len(idx)))
-    expected = "a number" + (" with a decimal comma" if decimal == "," else "")
+    expected = "a number" + (" with a decimal comma" if decimal == "," else "") + f", or a missing value ({MARKERS_TEXT})"
     for r, line in enumerate(rows):
         cells = _split(line, delimiter)
         for k, i in enumerate(idx):
             cell = cells[i].strip().strip('"').strip() if i < len(cells) else ""
             text = cell.replace(",", ".") if decimal == "," else cell
-            if not _DOT_NUMBER_RE.match(text):
-                what = "empty cell" if not cell else f"not a number: {cell!r}"
-                raise IngestError(what, line=int(lines[r]), column=names[k], expected=expected)
-            out[r, k] = float(text)
+            if _DOT_NUMBER_RE.match(text):
+                out[r, k] = float(text)
+            elif is_missing(cell):
+                out[r, k] = np.nan
+            else:
+                raise IngestError(f"not a number: {cell!r}", line=int(lines[r]), column=names[k], expected=expected)
     return out
 
 
@@ -272,11 +286,11 @@ def _numeric_columns(
                 )
             except (ValueError, IndexError):
                 values = None
-            if values is not None and values.shape != (len(rows), len(idx)):
-                values = None
+            if values is not None and (values.shape != (len(rows), len(idx)) or not np.isfinite(values).all()):
+                values = None  # the slow path tells missing markers from infinities
     if values is None:
         values = _numeric_slow(rows, lines, delimiter, idx, names, decimal)
-    bad = ~np.isfinite(values)
+    bad = np.isinf(values)
     if bad.any():
         r, k = np.argwhere(bad)[0]
         raise IngestError(
@@ -373,7 +387,7 @@ def parse_log(raw: bytes, *, units: Mapping[str, str] | None = None) -> ParsedLo
     raw_cells = _split(_strip_line(lines[header_pos], delimiter), delimiter)
     while raw_cells and not raw_cells[-1].strip():
         raw_cells.pop()
-    cells = [split_header_cell(c) for c in raw_cells]
+    cells = [read_header(c) for c in raw_cells]
 
     body_pos = [i for i in range(header_pos + 1, len(lines)) if _is_content(lines[i], delimiter)]
     rows = [_strip_line(lines[i], delimiter) for i in body_pos]
@@ -406,7 +420,10 @@ def parse_log(raw: bytes, *, units: Mapping[str, str] | None = None) -> ParsedLo
         )
 
     t_idx = roles.index(Role.TIME)
-    clock = bool(first_row) and t_idx < len(first_row) and not _NUMBER_RE.match(first_row[t_idx].strip())
+    # Judge the time column by its first written cell (a missing first time says nothing).
+    time_cells = (_split(r, delimiter) for r in rows[:_SAMPLE_LINES])
+    first_time = next((c[t_idx] for c in time_cells if t_idx < len(c) and not is_missing(c[t_idx])), "")
+    clock = bool(first_time) and not _NUMBER_RE.match(first_time.strip())
     used = [i for i, r in enumerate(roles) if r in (*PRESSURE_ROLES, Role.RATE) or (r == Role.TIME and not clock)]
     date_idx = roles.index(Role.DATE) if clock and Role.DATE in roles else None
 
@@ -414,7 +431,9 @@ def parse_log(raw: bytes, *, units: Mapping[str, str] | None = None) -> ParsedLo
     for i, (cell, role) in enumerate(zip(cells, roles)):
         if i in used:
             token, factor, source = _resolve_unit(cell, role, units, header, header_line)
-            ref = pressure_reference(token) if role in PRESSURE_ROLES else None
+            ref = None
+            if role in PRESSURE_ROLES:
+                ref = cell.reference if source == "header" else (pressure_reference(token) or cell.reference)
             columns.append(DetectedColumn(cell.text, i, role.value, token, factor, source, ref))
         else:
             columns.append(DetectedColumn(cell.text, i, role.value))
@@ -433,6 +452,9 @@ def parse_log(raw: bytes, *, units: Mapping[str, str] | None = None) -> ParsedLo
 
     values = _numeric_columns(rows, source_line, delimiter, used, [names[i] for i in used], decimal, uniform)
     by_role = {roles[i]: values[:, k] * columns[i].si_factor for k, i in enumerate(used)}  # type: ignore[operator]
+    gaps = np.isnan(values)
+    missing = gaps.any(axis=1)
+    missing_cells = {names[i]: int(gaps[:, k].sum()) for k, i in enumerate(used) if gaps[:, k].any()}
 
     warnings: list[str] = []
     start_time = None
@@ -440,14 +462,29 @@ def parse_log(raw: bytes, *, units: Mapping[str, str] | None = None) -> ParsedLo
     time_kind = "elapsed"
     if clock:
         split_rows = [_split(r, delimiter) for r in rows]
-        stamps = [c[t_idx] for c in split_rows]
-        if date_idx is not None and is_time_of_day(first_row[t_idx]):
+        stamps = [c[t_idx] if t_idx < len(c) else "" for c in split_rows]
+        if date_idx is not None and is_time_of_day(first_time):
             stamps = [f"{c[date_idx].strip()} {s.strip()}" for c, s in zip(split_rows, stamps)]
-        ct = parse_clock(stamps, source_line, names[t_idx], units.get("date_order"))
-        time_s, start_time, time_kind, date_order = ct.elapsed_s, ct.start_time, ct.kind, ct.date_order
+        written = np.array([not is_missing(s) for s in stamps])
+        if written.sum() < 2:
+            raise IngestError("fewer than two logged times", column=names[t_idx], line=header_line,
+                              expected="a timestamp on most rows (a missing one is filled between its neighbours)")
+        ct = parse_clock([s for s, w in zip(stamps, written) if w], source_line[written], names[t_idx],
+                         units.get("date_order"))
+        start_time, time_kind, date_order = ct.start_time, ct.kind, ct.date_order
+        time_s = np.full(len(rows), np.nan)
+        time_s[written] = ct.elapsed_s
+        if not written.all():
+            time_s = fill_time(time_s)
+            missing = missing | ~written
+            missing_cells[names[t_idx]] = int((~written).sum())
         warnings += ct.warnings
     else:
         time_s = by_role[Role.TIME]
+        if np.count_nonzero(~np.isnan(time_s)) < 2:
+            raise IngestError("fewer than two logged times", column=names[t_idx], line=header_line,
+                              expected="a time on most rows (a missing time is filled between its neighbours)")
+        time_s = fill_time(time_s)
 
     back = np.flatnonzero(np.diff(time_s) < 0)
     if back.size:
@@ -489,4 +526,6 @@ def parse_log(raw: bytes, *, units: Mapping[str, str] | None = None) -> ParsedLo
         time_kind=time_kind,
         date_order=date_order,
         warnings=warnings,
+        missing=missing,
+        missing_cells=missing_cells,
     )

@@ -81,6 +81,15 @@ class FitSettings(BaseModel):
         description="'relative' fits ln(K/K0) (noise proportional to K/K0, as pressure-drop noise "
         "gives, since K/K0 = dP0/dP); 'absolute' fits K/K0 itself (e.g. digitized curves)")
 
+    segment: int | None = Field(
+        default=None, ge=0, le=10000,
+        description="Fit only this constant-rate segment (index in the experiment's segments): "
+        "K/K0 against the segment's own K0, x counted from the segment's start, T from its rate")
+    include_spikes: bool = Field(
+        default=False,
+        description="Fit the points flagged 'spike' too (by default they are kept and shown "
+        "but left out of fits); points with a missing value are never fitted")
+
     @property
     def x_unit(self) -> str:
         return "s" if self.x == "time" else "PV"
@@ -166,6 +175,9 @@ class FitOut(BaseModel):
     created_at: datetime
     report: dict[str, Any]
     owner_id: int | None
+    stale: bool = Field(False, description="The experiment's curve was derived again after this "
+                        "result (metadata corrected); kept for the record")
+    stale_since: datetime | None = None
 
 
 class ComparisonOut(BaseModel):
@@ -178,6 +190,9 @@ class ComparisonOut(BaseModel):
     created_at: datetime
     report: dict[str, Any]
     owner_id: int | None
+    stale: bool = Field(False, description="The experiment's curve was derived again after this "
+                        "result (metadata corrected); kept for the record")
+    stale_since: datetime | None = None
 
 
 class JointFitOut(BaseModel):
@@ -191,3 +206,6 @@ class JointFitOut(BaseModel):
     created_at: datetime
     report: dict[str, Any]
     owner_id: int | None
+    stale: bool = Field(False, description="The experiment's curve was derived again after this "
+                        "result (metadata corrected); kept for the record")
+    stale_since: datetime | None = None

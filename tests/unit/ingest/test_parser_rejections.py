@@ -55,14 +55,17 @@ def test_non_numeric_cell_names_line_and_column():
     }
 
 
-def test_empty_cell_in_used_column():
-    err = raises_ingest(parse_log, csv_bytes("Time (s);dP (bar)", "0;1", "60;", "120;1"))
-    assert (err.line, err.column) == (3, "dP (bar)") and "empty" in err.message
+@pytest.mark.parametrize("token", ["7O1", "1.2.3", "abc", "#VALUE!", "1e", "--1"])
+def test_a_token_that_is_neither_number_nor_missing_marker(token):
+    err = raises_ingest(parse_log, csv_bytes("Time (s);dP (bar)", "0;1", f"60;{token}", "120;1"))
+    assert (err.line, err.column) == (3, "dP (bar)") and repr(token) in err.message
+    assert "n/a" in err.expected and "a number" in err.expected
 
 
-def test_non_finite_value():
-    err = raises_ingest(parse_log, csv_bytes("Time (s),dP (bar)", "0,1", "60,nan", "120,1"))
-    assert (err.line, err.column) == (3, "dP (bar)") and err.expected == "a finite number"
+@pytest.mark.parametrize("token", ["inf", "-inf", "Infinity"])
+def test_non_finite_value(token):
+    err = raises_ingest(parse_log, csv_bytes("Time (s),dP (bar)", "0,1", f"60,{token}", "120,1"))
+    assert (err.line, err.column) == (3, "dP (bar)")
 
 
 def test_time_going_backwards():
@@ -109,9 +112,11 @@ def test_missing_unit_names_the_hint_field():
     assert err.field == "time_unit" and err.column == "Time" and err.line == 1
 
 
-def test_unknown_unit_in_header():
-    err = raises_ingest(parse_log, csv_bytes("Time (fortnights),dP (kPa)", "0,1", "1,1", "2,1"))
-    assert err.column == "Time (fortnights)" and "min" in err.expected
+@pytest.mark.parametrize("header", ["Time (blinks)", "Time (furlongs)", "Time (psi)"])
+def test_unknown_unit_in_header(header):
+    # 'furlongs' and 'psi' are units, but not of time: the dimension is checked too.
+    err = raises_ingest(parse_log, csv_bytes(f"{header},dP (kPa)", "0,1", "1,1", "2,1"))
+    assert err.column == header and err.line == 1 and "min" in err.expected
 
 
 def test_unknown_unit_hint_names_the_field():
