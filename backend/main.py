@@ -111,7 +111,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def _broker_down(_request: Request, exc: BrokerUnavailable) -> JSONResponse:
         return JSONResponse({"detail": str(exc)}, status_code=503, headers={"Retry-After": "30"})
 
-    app.add_middleware(UploadSizeLimit, max_bytes=settings.max_upload_bytes)
+    app.add_middleware(UploadSizeLimit, max_bytes=settings.max_upload_bytes, path_limits={
+        f"{API_PREFIX}/experiments/batch": max(settings.batch_max_bytes, settings.max_upload_bytes)})
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
                            allow_methods=["*"], allow_headers=["*"])

@@ -27,6 +27,11 @@ class Settings(BaseSettings):
     max_upload_bytes: int = Field(
         default=50 * 1024 * 1024, gt=0, description="Largest accepted request body of an upload"
     )
+    batch_max_files: int = Field(
+        default=50, ge=1, description="Most files in one batch upload (POST /experiments/batch)")
+    batch_max_bytes: int = Field(
+        default=256 * 1024 * 1024, gt=0, description="Largest request body of a batch upload; "
+        "each file in it is still held to max_upload_bytes")
     page_size_max: int = Field(default=200, gt=0)
     job_max_deliveries: int = Field(
         default=3, ge=1, description="A job delivered more often than this is marked failed"

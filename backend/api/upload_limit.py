@@ -1,12 +1,14 @@
 """Reject request bodies over the size limit while they stream in, not after.
 
 A declared ``Content-Length`` over the limit is refused before any body is read; a body
-without one (chunked) is counted as it arrives and cut off at the limit.
+without one (chunked) is counted as it arrives and cut off at the limit. A path may have its
+own limit (the batch upload, whose files are each held to the ordinary limit by the route).
 """
 
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 
 from starlette.exceptions import HTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
@@ -20,15 +22,17 @@ class BodyTooLarge(HTTPException):
 
 
 class UploadSizeLimit:
-    def __init__(self, app: ASGIApp, max_bytes: int) -> None:
+    def __init__(self, app: ASGIApp, max_bytes: int,
+                 path_limits: Mapping[str, int] | None = None) -> None:
         self.app = app
         self.max_bytes = max_bytes
+        self.path_limits = dict(path_limits or {})
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http" or scope["method"] not in ("POST", "PUT", "PATCH"):
             await self.app(scope, receive, send)
             return
-        limit = self.max_bytes
+        limit = self.path_limits.get(scope.get("path", ""), self.max_bytes)
         declared = dict(scope["headers"]).get(b"content-length")
         if declared is not None and declared.isdigit() and int(declared) > limit:
             await _send_413(send, BodyTooLarge(limit).detail)

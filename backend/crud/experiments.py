@@ -59,11 +59,16 @@ def create_from_upload(
     user_metadata: Mapping[str, Any],
     owner_id: int | None = None,
     sheet: str | None = None,
+    default_name: str | None = None,
 ) -> tuple[Experiment, bool]:
     """Parse, derive and store one upload; return ``(experiment, created)``.
 
     Raises ``IngestError`` before anything is written, so a rejected upload stores nothing.
     An identical earlier upload (same bytes, same metadata) is returned instead of a copy.
+    ``default_name`` names the test when neither the metadata nor the file does (a batch
+    passes the file name). It is no part of the identity (the same bytes with the same
+    metadata under another file name are still the stored experiment) but is kept with the
+    user's metadata, so that a later correction derives the same name again.
     """
     raw_sha = hashlib.sha256(raw).hexdigest()
     key = identity_sha256(raw_sha, user_metadata, sheet)
@@ -71,7 +76,8 @@ def create_from_upload(
     if existing is not None:
         return existing, False
 
-    result = ingest(raw, user_metadata, sheet=sheet)
+    result = ingest(raw, user_metadata, sheet=sheet, default_name=default_name)
+    user_metadata = {**user_metadata, **result.defaults_used}
     experiment = _experiment_row(result, raw, raw_sha, key, filename, dict(user_metadata))
     experiment.owner_id = owner_id
     experiment.raw_file = RawFile(content=raw, content_type=content_type)

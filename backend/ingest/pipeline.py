@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from backend.ingest.darcy import DerivedSeries, DerivedSummary, derive
@@ -28,14 +28,19 @@ class IngestResult:
     parsed: ParsedLog
     derived: DerivedSeries
     summary: DerivedSummary
+    #: Fields taken from ``ingest``'s defaults because neither the user nor the file gave them.
+    defaults_used: dict[str, Any] = field(default_factory=dict)
 
 
-def ingest(raw: bytes, user_metadata: Mapping[str, Any], *, sheet: str | None = None) -> IngestResult:
+def ingest(raw: bytes, user_metadata: Mapping[str, Any], *, sheet: str | None = None,
+           default_name: str | None = None) -> IngestResult:
     """Parse, validate and derive; raises IngestError only (its ``to_detail()`` is the API body).
 
     Unit hints and ``date_order`` are taken from the user's metadata first, then from the
     file's metadata block. A spreadsheet (.xlsx, .ods, recognised from its bytes) is read
     from ``sheet`` (name or 1-based number; the first by default) with the same rules.
+    ``default_name`` names the test when neither the user's metadata nor the file's block
+    does (a batch upload passes the file name); ``defaults_used`` then says so.
     """
     if not isinstance(user_metadata, Mapping):
         raise IngestError("metadata must be a JSON object", field="metadata", expected="an object of fields")
@@ -56,6 +61,10 @@ def ingest(raw: bytes, user_metadata: Mapping[str, Any], *, sheet: str | None = 
         name = match_header_key(key)
         if name is not None:
             field_lines[name] = line
-    meta = build_metadata(header_fields, user_metadata, field_lines=field_lines)
+    defaults_used: dict[str, Any] = {}
+    if default_name and user_metadata.get("name") is None and "name" not in header_fields:
+        defaults_used["name"] = default_name
+    meta = build_metadata(header_fields, {**user_metadata, **defaults_used}, field_lines=field_lines)
     derived = derive(parsed, meta)
-    return IngestResult(metadata=meta, parsed=parsed, derived=derived, summary=derived.summary)
+    return IngestResult(metadata=meta, parsed=parsed, derived=derived, summary=derived.summary,
+                        defaults_used=defaults_used)

@@ -24,6 +24,7 @@ POLICY = {
     "create_token": VIEWER, "list_tokens": VIEWER, "revoke_token": VIEWER,
     "list_users": ADMIN, "create_user": ADMIN, "update_user": ADMIN,
     "create_experiment": STAFF, "preview_experiment": STAFF,
+    "create_experiments_batch": STAFF,
     "list_experiments": VIEWER, "get_experiment": VIEWER,
     "get_experiment_permeability": VIEWER, "get_experiment_raw_file": VIEWER,
     "delete_experiment": ADMIN, "update_experiment": STAFF,

@@ -1,5 +1,5 @@
-"""Experiments: upload a slim-tube log, list, read, correct the metadata, read the derived
-series, delete."""
+"""Experiments: upload a slim-tube log (or several in one batch), list, read, correct the
+metadata, read the derived series, delete."""
 
 from __future__ import annotations
 
@@ -19,8 +19,10 @@ from fastapi import (
     status,
 )
 
+from backend.api import batch_upload
 from backend.api.csv_export import rows_to_csv
 from backend.api.deps import AdminUser, CurrentUser, SessionDep, SettingsDep, StaffUser, may_manage
+from backend.api.schemas.batch import BatchResult
 from backend.api.schemas.common import MAX_ID, IsoDate, Page, ResourceId
 from backend.api.schemas.experiments import (
     AuditEntry,
@@ -153,6 +155,49 @@ def create_experiment(
         response.status_code = status.HTTP_200_OK
     response.headers["Location"] = f"/api/v1/experiments/{experiment.id}"
     return to_out(experiment, session)
+
+
+@router.post(
+    "/batch",
+    response_model=BatchResult,
+    operation_id="create_experiments_batch",
+    responses={
+        200: {"description": "Every file's outcome in order (201, 409, 413, 415, 422...); the "
+                             "request succeeded even when some files did not"},
+        413: {"description": "Request body over the batch limit (BATCH_MAX_BYTES); nothing stored"},
+        422: {"description": "Too many files, or the shared metadata is not a JSON object; "
+                             "nothing stored"},
+    },
+)
+def create_experiments_batch(
+    session: SessionDep,
+    user: StaffUser,
+    settings: SettingsDep,
+    files: Annotated[list[UploadFile], File(description="The pressure logs (text or workbooks), "
+                                            "each stored as its own experiment")],
+    metadata: Annotated[
+        str | None, Form(description="JSON object of test metadata applied to every file, as "
+                         "for create_experiment; without a name, each test is named by its "
+                         "file's block, else by its file name")
+    ] = None,
+    sheet: Annotated[str | None, Form(max_length=200, description="For the workbooks in the "
+                                      "batch: the sheet's name or 1-based number; text files "
+                                      "ignore it")] = None,
+) -> BatchResult:
+    """Upload several logs with shared metadata; each good file becomes its own experiment
+    (its own transaction) and each file's outcome is reported on its own, in order.
+
+    Answers 200 with one entry per file (``status`` 201 stored, 409 already stored, 413 /
+    415 / 422 refused with the single upload's detail plus the file name); a failing file
+    stores nothing and never stops the others. More than ``BATCH_MAX_FILES`` files, or shared
+    metadata that is not a JSON object, refuses the whole request (422) before any file.
+    """
+    refused = batch_upload.too_many_files(len(files), settings.batch_max_files)
+    if refused is not None:
+        raise refused
+    shared = _parse_metadata_field(metadata)
+    return batch_upload.store_batch(session, files, shared_metadata=shared, sheet=sheet,
+                                    owner_id=user.id, max_bytes=settings.max_upload_bytes)
 
 
 PREVIEW_ROWS = 20
