@@ -1,7 +1,8 @@
 // Page 2: choose a log, fill the metadata (defaults: the paper's tube), preview how it was
 // read, then save. Every error the API returns is shown next to its field, or with the
-// offending line of the file.
-import { api, ApiError } from "../api.js";
+// offending line of the file. Or choose several logs that share the metadata: they go to the
+// batch endpoint in one request, and a table shows each file's outcome with its link.
+import { api, ApiError, describe } from "../api.js";
 import { field, fmt, h, setFieldError, statusLine, table } from "../dom.js";
 
 // name, label, SI key, factor (form value * factor = SI), input attributes, hint.
@@ -60,7 +61,15 @@ export async function render(view, ctx) {
     inputs.set(spec[2], input);
     return field(spec[1], input, spec[5]);
   });
-  const fileInput = h("input", { id: "up-file", name: "file", type: "file", required: true, accept: ".csv,.txt,.tsv,.dat,text/*" });
+  const fileInput = h("input", { id: "up-file", name: "file", type: "file", required: true, accept: ".csv,.txt,.tsv,.dat,.xlsx,.ods,.xls,text/*" });
+  const modeSingle = h("input", { type: "radio", name: "up-mode", id: "up-mode-single", value: "single", checked: true });
+  const modeBatch = h("input", { type: "radio", name: "up-mode", id: "up-mode-batch", value: "batch" });
+  const modeChoice = h("div", { class: "mode-choice", role: "radiogroup", "aria-label": "How many files" },
+    h("label", {}, modeSingle, " One file, previewed before saving"),
+    h("label", {}, modeBatch, " Several files with the same metadata (batch)"));
+  const batch = () => modeBatch.checked;
+  const fileHint = h("small", { id: "up-file-mode-hint", class: "hint" });
+  const resultsBox = h("section", { id: "batch-results", "aria-labelledby": "batch-results-h", hidden: true });
   inputs.set("file", fileInput);
   const fileError = h("div", { id: "file-problem", class: "file-problem", role: "alert" });
   const generalError = h("div", { id: "general-problem", class: "file-problem", role: "alert" });
@@ -72,7 +81,8 @@ export async function render(view, ctx) {
   let fileText = null;
 
   const form = h("form", { id: "upload-form", class: "upload", novalidate: true },
-    h("fieldset", {}, h("legend", {}, "Log file"), field("Pressure log", fileInput, "CSV or text as exported by the lab"), fileError),
+    h("fieldset", {}, h("legend", {}, "Log file"), modeChoice,
+      field("Pressure log", fileInput, "CSV, text or a workbook (.xlsx, .ods) as exported by the lab"), fileHint, fileError),
     h("fieldset", {}, h("legend", {}, "Test"), build(FIELDS)),
     h("fieldset", {}, h("legend", {}, "Tube (defaults: the paper's tube)"), build(TUBE),
       h("p", { class: "hint" }, "Only values you change here are sent; otherwise the file's header block, then the paper's tube, apply.")),
@@ -121,7 +131,7 @@ export async function render(view, ctx) {
       const text = p.message + (p.expected ? `; expected ${p.expected}` : "");
       const input = p.field && p.field !== "file" ? inputs.get(p.field) : null;
       if (input) setFieldError(input, text);
-      if (p.line != null || p.field === "file" || [413, 415].includes(err.status)) {
+      if (p.line != null || p.field === "file" || p.field === "files" || [413, 415].includes(err.status)) {
         fileError.append(lineProblem(p, text));
       } else if (!input) {
         generalError.append(h("p", { class: "error" }, text));
@@ -207,9 +217,77 @@ export async function render(view, ctx) {
     delete previewBox.dataset.stale;
   }
 
+  function setMode() {
+    const many = batch();
+    fileInput.multiple = many;
+    inputs.get("name").required = !many;
+    previewButton.hidden = many;
+    previewBox.hidden = true;
+    previewed = null;
+    clearErrors();
+    fileHint.textContent = many
+      ? "Choose several files. Every value below applies to each of them; an empty name means each file's own block names it, else its file name."
+      : "";
+    saveButton.textContent = many ? "Upload the files" : "Save experiment";
+    saveButton.disabled = many ? fileInput.files.length === 0 : true;
+    status.set(many && fileInput.files.length ? `${fileInput.files.length} files chosen.` : "");
+  }
+  modeSingle.addEventListener("change", setMode);
+  modeBatch.addEventListener("change", setMode);
+
+  function batchBody() {
+    const data = new FormData();
+    for (const file of fileInput.files) data.append("files", file);
+    data.append("metadata", JSON.stringify(metadata()));
+    return data;
+  }
+
+  async function saveBatch() {
+    const n = fileInput.files.length;
+    if (!n) { setFieldError(fileInput, "Choose the log files first."); return; }
+    saveButton.disabled = true;
+    resultsBox.hidden = true;
+    status.set(`Uploading ${n} file${n === 1 ? "" : "s"}…`);
+    try {
+      const result = await api("/experiments/batch", { method: "POST", form: batchBody(), signal: ctx.signal });
+      drawBatch(result);
+      const parts = [`${result.n_created} stored`];
+      if (result.n_duplicates) parts.push(`${result.n_duplicates} already stored`);
+      if (result.n_failed) parts.push(`${result.n_failed} refused`);
+      status.set(`${result.n_files} files: ${parts.join(", ")}.`, result.n_failed ? "error" : "ok");
+    } catch (err) {
+      if (err.name === "AbortError") return;
+      showError(err);
+    } finally { saveButton.disabled = fileInput.files.length === 0; }
+  }
+
+  function drawBatch(result) {
+    const OUTCOME = { 201: "stored", 409: "already stored", 413: "too large", 415: "unreadable", 422: "refused" };
+    const rows = result.items.map((item) => {
+      const e = item.experiment;
+      let what;
+      if (e) {
+        what = [h("a", { href: `#/experiments/${e.id}` }, e.name),
+                ` — ${e.n_points} points, K0 ${fmt(e.k0_md, 4)} mD, final K/K0 ${fmt(e.final_k_over_k0, 3)}`];
+      } else if (item.detail?.existing_experiment_id != null) {
+        const id = item.detail.existing_experiment_id;
+        what = ["same file and metadata as ", h("a", { href: `#/experiments/${id}` }, `experiment ${id}`)];
+      } else {
+        what = h("span", { class: "error" }, describe(item.detail, item.status));
+      }
+      return h("tr", { dataset: { status: String(item.status) }, class: e ? "ok" : "bad" },
+        h("td", { class: "num" }, String(item.index + 1)), h("td", {}, item.filename),
+        h("td", {}, `${OUTCOME[item.status] ?? "not stored"} (${item.status})`), h("td", {}, what));
+    });
+    resultsBox.replaceChildren(h("h3", { id: "batch-results-h" }, "Files uploaded"),
+      h("div", { class: "table-wrap" }, table(["#", "File", "Result", "Experiment or problem"], rows, { id: "batch-table" })));
+    resultsBox.hidden = false;
+  }
+
   form.addEventListener("submit", async (ev) => {
     ev.preventDefault();
     if (saveButton.disabled) return;
+    if (batch()) { clearErrors(); await saveBatch(); return; }
     clearErrors();
     saveButton.disabled = true;
     status.set("Saving…");
@@ -224,6 +302,7 @@ export async function render(view, ctx) {
   });
   previewButton.addEventListener("click", doPreview);
   fileInput.addEventListener("change", () => {
+    if (batch()) { setMode(); return; }
     const name = inputs.get("name");
     if (!name.value.trim() && fileInput.files[0]) name.value = fileInput.files[0].name.replace(/\.[^.]+$/, "");
     doPreview();
@@ -231,7 +310,7 @@ export async function render(view, ctx) {
 
   view.append(h("h2", {}, "Upload a pressure log"),
     h("p", { class: "lead" }, "Choose the file, fill what the file does not say, check the preview, then save."),
-    form, previewBox);
+    form, previewBox, resultsBox);
 }
 
 const ROW_LABELS = { source_line: "Line", time_s: "t (s)", time_h: "t (h)", pvi: "PVI", p_in_pa: "P in (Pa)",
