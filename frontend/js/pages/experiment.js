@@ -229,7 +229,9 @@ export async function render(view, ctx) {
 
   // Correct metadata without uploading again: the server derives the curve from the stored file.
   function correctionForm() {
-    const num = (id, value) => h("input", { id, type: "number", step: "any", value: value ?? "" });
+    // 12 significant digits: a unit conversion shows 60, not 59.99999999999999.
+    const num = (id, value) => h("input", { id, type: "number", step: "any",
+      value: value == null || value === "" ? "" : String(Number(Number(value).toPrecision(12))) });
     const base = meta;
     const inputs = {
       viscosity: num("fix-viscosity", base.viscosity_pa_s != null ? base.viscosity_pa_s * 1e3 : (s.viscosity_pa_s * 1e3)),
