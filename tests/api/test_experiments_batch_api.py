@@ -8,8 +8,10 @@ import json
 import pytest
 from fastapi.testclient import TestClient
 from sqlalchemy import func, select
+from sqlalchemy.exc import OperationalError
 
 from backend.api import deps
+from backend.api.batch_upload import name_from_filename
 from backend.db.models import Experiment, ExperimentAudit, RawFile, SeriesArray
 from backend.settings import Settings, get_settings
 from tests.spreadsheets import xlsx_bytes
@@ -134,8 +136,11 @@ def test_shared_sheet_applies_to_workbooks_only(client) -> None:
     assert "Notes" in wrong["detail"]["message"] + wrong["detail"].get("expected", "")
 
 
-def test_a_file_failing_while_stored_leaves_nothing_and_the_rest_go_on(client, db_session,
-                                                                       monkeypatch) -> None:
+@pytest.mark.parametrize(("failure", "status"), [
+    (RuntimeError("disk full (simulated)"), 500),
+    (OperationalError("INSERT", {}, Exception("server closed the connection (simulated)")), 503)])
+def test_a_file_failing_while_stored_leaves_nothing_and_the_rest_go_on(
+        client, db_session, monkeypatch, failure, status) -> None:
     from backend.crud import experiments as crud_module
 
     real = crud_module.series_store.to_rows
@@ -144,16 +149,16 @@ def test_a_file_failing_while_stored_leaves_nothing_and_the_rest_go_on(client, d
     def failing_second(experiment_id, arrays):
         calls.append(experiment_id)
         if len(calls) == 2:
-            raise RuntimeError("disk full (simulated)")
+            raise failure
         return real(experiment_id, arrays)
 
     monkeypatch.setattr(crud_module.series_store, "to_rows", failing_second)
     logs = [slim_tube_log(n_points=20 + k) for k in range(3)]
     body = batch(client, [(f"f{k}.csv", raw) for k, (raw, _) in enumerate(logs)],
                  shared(logs[0][1])).json()
-    assert [i["status"] for i in body["items"]] == [201, 500, 201]
+    assert [i["status"] for i in body["items"]] == [201, status, 201]
     assert "not stored" in body["items"][1]["detail"]["message"]
-    assert "disk full" not in json.dumps(body)  # internals stay in the log
+    assert "simulated" not in json.dumps(body)  # internals stay in the log
     assert body["n_failed"] == 1
     # Two experiments, each with its raw file, all its series and its upload audit entry;
     # nothing at all of the failed one (its experiment row had been flushed, then rolled back).
@@ -284,3 +289,10 @@ def test_admin_may_batch_upload_and_owns_the_results(admin_client, accounts) -> 
     item = batch(admin_client, [("a.csv", raw)], shared(truth)).json()["items"][0]
     assert item["status"] == 201
     assert admin_client.get(item["experiment"]["url"]).json()["owner_id"] == accounts["admin"].id
+
+
+@pytest.mark.parametrize(("filename", "name"), [
+    ("run 7.csv", "run 7"), ("C:\\lab\\run.8.xlsx", "run.8"), ("/tmp/log", "log"),
+    (".hidden", ".hidden"), ("", "upload"), (" .csv", "upload"), ("x" * 300 + ".csv", "x" * 200)])
+def test_the_name_a_file_name_gives(filename, name) -> None:
+    assert name_from_filename(filename) == name
