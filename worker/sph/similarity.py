@@ -43,7 +43,8 @@ PASS_THROUGH = ("nx", "ny", "h_factor", "Cr", "integrator", "delta", "shift_A", 
                 "series_every", "checkpoint_every", "chunk_steps", "sort_every",
                 "deposition", "reentrainment", "inject", "wall_iterations",
                 "drive_response_time", "capture_relax_time", "viscous_coefficient",
-                "deposition_every", "stop_when_steady", "steady_tolerance", "steady_window")
+                "deposition_every", "stop_when_steady", "steady_tolerance", "steady_window",
+                "wall_extrapolation_cap")
 
 
 @dataclass
