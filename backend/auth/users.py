@@ -5,12 +5,16 @@ from __future__ import annotations
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
+from backend.api.schemas.text import control_character_problem
 from backend.auth.passwords import hash_password
 from backend.db.models import Role, User
 
 
 def normalise_email(email: str) -> str:
     email = email.strip().lower()
+    problem = control_character_problem(email)
+    if problem:
+        raise ValueError(f"email: {problem}")
     if "@" not in email or len(email) > 320 or email.startswith("@") or email.endswith("@"):
         raise ValueError(f"email: {email!r} is not an e-mail address")
     return email

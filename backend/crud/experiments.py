@@ -217,7 +217,9 @@ def list_experiments(
     values last either way) then by id in the same direction, so pages never overlap."""
     query = select(Experiment)
     if name:
-        query = query.where(Experiment.name.ilike(f"%{name}%"))
+        # % and _ are the user's characters, not wildcards: escaped for LIKE.
+        pattern = name.replace("\\", "\\\\").replace("%", "\\%").replace("_", "\\_")
+        query = query.where(Experiment.name.ilike(f"%{pattern}%", escape="\\"))
     if date_from:
         query = query.where(Experiment.test_date >= date_from)
     if date_to:

@@ -28,6 +28,7 @@ from backend.api.schemas.experiments import (
     PermeabilitySeries,
     PreviewRows,
 )
+from backend.api.schemas.text import Line, control_character_problem, first_control_character
 from backend.api.series_format import (
     COLUMNS,
     DEFAULT_COLUMNS,
@@ -100,7 +101,28 @@ def _parse_metadata_field(text: str | None) -> dict[str, Any]:
     if not isinstance(value, dict):
         raise IngestError("metadata must be a JSON object", field="metadata",
                           expected='a JSON object such as {"name": "Run 7"}')
+    found = first_control_character(value)
+    if found is not None:
+        path, problem = found
+        raise IngestError(f"metadata.{path}: {problem}", field=f"metadata.{path}",
+                          expected="text without control characters")
     return value
+
+
+def _upload_filename(file: UploadFile) -> str:
+    """The uploaded file's name, refused (422) when it holds control characters."""
+    name = file.filename or "upload"
+    problem = control_character_problem(name)
+    if problem:
+        raise IngestError(f"file: the file name has a {problem}", field="file.filename",
+                          expected="a file name without control characters")
+    return name
+
+
+def _content_type(file: UploadFile) -> str | None:
+    """The declared content type, dropped when it is not plain printable text."""
+    value = file.content_type
+    return None if value is None or control_character_problem(value) else value[:200]
 
 
 # What an upload (stored or only previewed) can be refused for.
@@ -135,9 +157,10 @@ def create_experiment(
     The same file with the same metadata returns the stored record (200) instead of a copy.
     """
     user_metadata = _parse_metadata_field(metadata)
+    filename = _upload_filename(file)
     raw = file.file.read()  # the size limit was enforced while the body streamed in
     experiment, created = crud.create_from_upload(
-        session, raw, filename=file.filename or "upload", content_type=file.content_type,
+        session, raw, filename=filename, content_type=_content_type(file),
         user_metadata=user_metadata, owner_id=user.id,
     )
     if not created:
@@ -171,6 +194,7 @@ def preview_experiment(
     summary and the first rows, or the same 4xx error the upload would get.
     """
     user_metadata = _parse_metadata_field(metadata)
+    _upload_filename(file)
     preview = crud.preview_upload(session, file.file.read(), user_metadata)
     head = {name: values[:PREVIEW_ROWS] for name, values in preview.arrays.items()}
     rows = build_columns(head, PREVIEW_COLUMNS)
@@ -209,7 +233,8 @@ def list_experiments(
     settings: SettingsDep,
     limit: Annotated[int, Query(ge=1, le=1000)] = 50,
     offset: Annotated[int, Query(ge=0, le=MAX_ID)] = 0,
-    name: Annotated[str | None, Query(max_length=200, description="Substring of the name")] = None,
+    name: Annotated[Line | None, Query(max_length=200, description="Substring of the name "
+                                       "(% and _ match themselves)")] = None,
     date_from: Annotated[IsoDate | None, Query(description="Test date on or after")] = None,
     date_to: Annotated[IsoDate | None, Query(description="Test date on or before")] = None,
     sort: Annotated[SortKey, Query(description="Column to sort by (k0: baseline K0)")] = "created_at",

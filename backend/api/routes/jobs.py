@@ -10,6 +10,7 @@ from sqlalchemy import select
 from backend.api.deps import CurrentUser, SessionDep, SettingsDep, StaffUser, may_manage
 from backend.api.schemas.common import MAX_ID, Page, ResourceId
 from backend.api.schemas.jobs import JobOut
+from backend.api.schemas.text import Line
 from backend.crud import jobs as crud
 from backend.db.models import FitResult, Job, JobStatus, JointFit, ModelComparison, Simulation
 
@@ -48,7 +49,7 @@ def list_jobs(
     limit: Annotated[int, Query(ge=1, le=1000)] = 50,
     offset: Annotated[int, Query(ge=0, le=MAX_ID)] = 0,
     status_: Annotated[JobStatus | None, Query(alias="status")] = None,
-    kind: Annotated[str | None, Query(max_length=32)] = None,
+    kind: Annotated[Line | None, Query(max_length=32)] = None,
     experiment_id: Annotated[int | None, Query(ge=1, le=MAX_ID)] = None,
 ) -> Page[JobOut]:
     limit = min(limit, settings.page_size_max)

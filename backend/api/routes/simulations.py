@@ -30,6 +30,7 @@ from backend.api.schemas.simulations import (
     SPHParameters,
     parameter_table,
 )
+from backend.api.schemas.text import Line, Text
 from backend.api.series_format import to_csv
 from backend.crud import jobs as jobs_crud
 from backend.crud import simulations as crud
@@ -184,8 +185,8 @@ def create_simulation_from_file(
     session: SessionDep, settings: SettingsDep, user: StaffUser, response: Response,
     file: Annotated[UploadFile, File(description="A run file of the CLI (TOML or JSON): "
                                      "[sph] solver fields or [similarity] groups")],
-    name: Annotated[str, Form(max_length=200)] = "",
-    notes: Annotated[str, Form(max_length=10_000)] = "",
+    name: Annotated[Line, Form(max_length=200)] = "",
+    notes: Annotated[Text, Form(max_length=10_000)] = "",
     new_run: Annotated[bool, Form()] = False,
 ) -> SimulationAccepted:
     """Queue the run a CLI configuration file describes, as it is: its CLI-only keys

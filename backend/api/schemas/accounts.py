@@ -6,6 +6,7 @@ from datetime import datetime
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from backend.api.schemas.text import Line
 from backend.db.models import Role
 
 
@@ -23,10 +24,10 @@ class UserOut(BaseModel):
 class UserCreate(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    email: str = Field(min_length=3, max_length=320)
+    email: Line = Field(min_length=3, max_length=320)
     password: str = Field(min_length=12, max_length=1024)
     role: Role = Role.viewer
-    full_name: str = Field(default="", max_length=200)
+    full_name: Line = Field(default="", max_length=200)
 
 
 class UserUpdate(BaseModel):
@@ -34,13 +35,13 @@ class UserUpdate(BaseModel):
 
     role: Role | None = None
     is_active: bool | None = None
-    full_name: str | None = Field(default=None, max_length=200)
+    full_name: Line | None = Field(default=None, max_length=200)
 
 
 class LoginRequest(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    email: str = Field(min_length=1, max_length=320)
+    email: Line = Field(min_length=1, max_length=320)
     password: str = Field(min_length=1, max_length=1024)
 
 
@@ -52,7 +53,7 @@ class SessionOut(BaseModel):
 class TokenCreate(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    name: str = Field(min_length=1, max_length=100, description="What the token is for")
+    name: Line = Field(min_length=1, max_length=100, description="What the token is for")
     expires_in_days: int = Field(default=90, ge=1, le=3650)
 
 

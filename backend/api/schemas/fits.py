@@ -12,6 +12,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from backend.api.schemas.text import Line
 from worker.models import MODELS, check_fit_options, get_model
 
 XVariable = Literal["time", "pvi"]
@@ -103,7 +104,7 @@ class FitRequest(FitSettings, ModelOptions):
 
 
 class ModelSpec(ModelOptions):
-    label: str | None = Field(default=None, max_length=100,
+    label: Line | None = Field(default=None, max_length=100,
                               description="Name of this row (default: the model name)")
 
 

@@ -17,6 +17,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, create_model, field_validator, model_validator
 from pydantic.json_schema import SkipJsonSchema
 
+from backend.api.schemas.text import Line, Text
 from worker.sph.config import DRIVES, GEOMETRIES, INTEGRATORS, PAIR_VISCOSITIES, SPHConfig
 from worker.sph.similarity import SimilaritySpec
 
@@ -319,8 +320,8 @@ class SimulationRequest(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    name: str = Field(default="", max_length=200, description="A name to tell the run apart")
-    notes: str = Field(default="", max_length=10_000, description="Free-text notes")
+    name: Line = Field(default="", max_length=200, description="A name to tell the run apart")
+    notes: Text = Field(default="", max_length=10_000, description="Free-text notes")
     parameters: SPHParameters = Field(default_factory=SPHParameters)  # type: ignore[valid-type]
     groups: SimilarityGroups | None = Field(
         default=None, description="Instead of parameters: the dimensionless groups")
@@ -366,7 +367,7 @@ class SweepRequest(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    name: str = Field(default="", max_length=200)
+    name: Line = Field(default="", max_length=200)
     base: SPHParameters = Field(default_factory=SPHParameters)  # type: ignore[valid-type]
     base_groups: SimilarityGroups | None = Field(
         default=None, description="Instead of base: the groups every point starts from")
