@@ -38,8 +38,14 @@ class Settings(BaseSettings):
     session_ttl_s: int = Field(default=12 * 3600, gt=0, description="Browser session lifetime")
     session_cookie_secure: bool = Field(
         default=True, description="Send the session cookie over HTTPS only (localhost counts)")
-    login_max_failures: int = Field(default=5, ge=1, description="Failed sign-ins per window")
+    login_max_failures: int = Field(
+        default=5, ge=1, description="Failed sign-ins to one account (from anywhere) per window")
+    login_max_failures_per_address: int = Field(
+        default=30, ge=1, description="Failed sign-ins from one client address (any account) "
+        "per window; a browser that signed in to the account before is let through")
     login_window_s: int = Field(default=300, gt=0)
+    login_device_ttl_days: int = Field(
+        default=180, gt=0, description="Lifetime of the known-device cookie a sign-in sets")
     personal_token_max_days: int = Field(default=365, gt=0)
     cors_origins: list[str] = Field(default_factory=list)
     api_threads: int = Field(

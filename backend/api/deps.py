@@ -8,6 +8,7 @@ request, so revocation and deactivation take effect at once.
 from __future__ import annotations
 
 from collections.abc import Awaitable, Callable
+from dataclasses import dataclass
 from typing import Annotated
 
 from fastapi import Depends, HTTPException, status
@@ -15,7 +16,7 @@ from fastapi.security import APIKeyCookie, HTTPAuthorizationCredentials, HTTPBea
 from sqlalchemy.orm import Session
 
 from backend.auth import tokens
-from backend.db.models import Role, User
+from backend.db.models import ApiToken, Role, User
 from backend.db.session import get_session
 from backend.settings import Settings, get_settings
 
@@ -42,11 +43,19 @@ def _unauthorized(message: str) -> HTTPException:
                          headers={"WWW-Authenticate": "Bearer"})
 
 
-def get_current_user(
+@dataclass(frozen=True)
+class SignedIn:
+    """Who is calling and with which credential (a browser session or a personal token)."""
+
+    user: User
+    token: ApiToken
+
+
+def get_signed_in(
     session: SessionDep,
     credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(bearer_scheme)],
     cookie_secret: Annotated[str | None, Depends(cookie_scheme)],
-) -> User:
+) -> SignedIn:
     secret = credentials.credentials if credentials is not None else cookie_secret
     if not secret:
         raise _unauthorized("not signed in: send a bearer token or sign in")
@@ -55,7 +64,14 @@ def get_current_user(
         raise _unauthorized("the token or session is invalid, expired or revoked")
     user, token = found
     tokens.touch(session, token)
-    return user
+    return SignedIn(user, token)
+
+
+SignedInDep = Annotated[SignedIn, Depends(get_signed_in)]
+
+
+async def get_current_user(signed_in: SignedInDep) -> User:
+    return signed_in.user
 
 
 CurrentUser = Annotated[User, Depends(get_current_user)]

@@ -92,7 +92,16 @@ def test_ownership_of_jobs(app, accounts, client, admin_client, idle_queue) -> N
     assert admin_client.post(f"/api/v1/jobs/{job['id']}/cancel").json()["status"] == "cancelled"
 
 
-def test_personal_token_shown_once_and_revoked_at_once(app, accounts, viewer_client) -> None:
+def _signed_in_browser(app, account) -> TestClient:
+    browser = TestClient(app, base_url="https://testserver")
+    response = browser.post("/api/v1/auth/login",
+                            json={"email": account.email, "password": account.password})
+    assert response.status_code == 200, response.text
+    return browser
+
+
+def test_personal_token_shown_once_and_revoked_at_once(app, accounts) -> None:
+    viewer_client = _signed_in_browser(app, accounts["viewer"])
     made = viewer_client.post("/api/v1/tokens", json={"name": "my script"})
     assert made.status_code == 201
     secret = made.json()["token"]
@@ -107,6 +116,19 @@ def test_personal_token_shown_once_and_revoked_at_once(app, accounts, viewer_cli
         assert gone.status_code == 401 and gone.headers["www-authenticate"] == "Bearer"
     with TestClient(app, headers=accounts["staff2"].headers) as stranger:
         assert stranger.delete(f"/api/v1/tokens/{accounts['viewer'].id}").status_code == 404
+
+
+def test_personal_tokens_are_made_only_from_a_session(app, accounts, viewer_client,
+                                                      db_session) -> None:
+    """A token made with a token would outlive its parent's revocation: refused (item 7)."""
+    from sqlalchemy import func, select
+
+    from backend.db.models import ApiToken
+
+    before = db_session.scalar(select(func.count()).select_from(ApiToken))
+    refused = viewer_client.post("/api/v1/tokens", json={"name": "child"})
+    assert refused.status_code == 403 and "browser session" in refused.json()["detail"]
+    assert db_session.scalar(select(func.count()).select_from(ApiToken)) == before
 
 
 def test_garbage_and_unknown_tokens_are_401(anon_client) -> None:

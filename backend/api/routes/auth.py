@@ -9,7 +9,7 @@ from fastapi import APIRouter, Cookie, HTTPException, Request, Response, status
 
 from backend.api.deps import SESSION_COOKIE, CurrentUser, SessionDep, SettingsDep
 from backend.api.schemas.accounts import LoginRequest, SessionOut, UserOut
-from backend.auth import rate_limit, tokens
+from backend.auth import devices, rate_limit, tokens
 from backend.auth.passwords import verify_password
 from backend.auth.users import find_by_email
 
@@ -20,29 +20,44 @@ router = APIRouter(prefix="/auth", tags=["auth"])
              responses={401: {"description": "Wrong e-mail or password"},
                         429: {"description": "Too many failed sign-ins; see Retry-After"}})
 def login(body: LoginRequest, request: Request, response: Response, session: SessionDep,
-          settings: SettingsDep) -> SessionOut:
-    """Check the password and set an HttpOnly session cookie."""
+          settings: SettingsDep,
+          slimtube_device: Annotated[str | None, Cookie(include_in_schema=False)] = None
+          ) -> SessionOut:
+    """Check the password and set an HttpOnly session cookie (and a known-device cookie)."""
     email = body.email.strip().lower()
     client = request.client.host if request.client else "unknown"
-    wait = rate_limit.seconds_until_allowed(session, email=email, client=client,
-                                            max_failures=settings.login_max_failures,
-                                            window_s=settings.login_window_s)
-    if wait:
-        raise HTTPException(status.HTTP_429_TOO_MANY_REQUESTS,
-                            f"too many failed sign-ins; try again in {wait} s",
-                            headers={"Retry-After": str(wait)})
     user = find_by_email(session, email)
+    wait = rate_limit.account_wait(session, email, max_failures=settings.login_max_failures,
+                                   window_s=settings.login_window_s)
+    if wait:
+        raise _too_many(f"too many failed sign-ins to this account; try again in {wait} s", wait)
+    wait = rate_limit.address_wait(session, client,
+                                   max_failures=settings.login_max_failures_per_address,
+                                   window_s=settings.login_window_s)
+    if wait and not devices.vouches_for(slimtube_device, user):
+        raise _too_many(f"too many failed sign-ins from this address; try again in {wait} s "
+                        "(a browser that has signed in to this account before may still sign "
+                        "in)", wait)
     if not verify_password(user.password_hash if user else None, body.password) or (
             user is not None and not user.is_active):
         rate_limit.record_failure(session, email=email, client=client,
                                   window_s=settings.login_window_s)
         raise HTTPException(status.HTTP_401_UNAUTHORIZED, "e-mail or password is wrong")
-    rate_limit.clear(session, email=email, client=client)
+    rate_limit.clear_account(session, email)
     secret, token = tokens.issue(session, user, kind="session", name="browser",
                                  ttl=timedelta(seconds=settings.session_ttl_s))
     response.set_cookie(SESSION_COOKIE, secret, max_age=settings.session_ttl_s, httponly=True,
                         secure=settings.session_cookie_secure, samesite="strict", path="/")
+    device_ttl = settings.login_device_ttl_days * 86400
+    response.set_cookie(devices.DEVICE_COOKIE, devices.issue(user, device_ttl),
+                        max_age=device_ttl, httponly=True, secure=settings.session_cookie_secure,
+                        samesite="strict", path="/api/v1/auth/login")
     return SessionOut(user=UserOut.model_validate(user), expires_at=token.expires_at)
+
+
+def _too_many(message: str, wait: int) -> HTTPException:
+    return HTTPException(status.HTTP_429_TOO_MANY_REQUESTS, message,
+                         headers={"Retry-After": str(wait)})
 
 
 @router.post("/logout", status_code=status.HTTP_204_NO_CONTENT, operation_id="logout")

@@ -18,6 +18,7 @@ from fastapi import (
     status,
 )
 
+from backend.api.content_disposition import attachment
 from backend.api.csv_export import rows_to_csv
 from backend.api.deps import AdminUser, CurrentUser, SessionDep, SettingsDep, StaffUser
 from backend.api.schemas.common import MAX_ID, IsoDate, Page, ResourceId
@@ -251,7 +252,7 @@ def list_experiments(
         table = [[getattr(e, c) for c in LIST_CSV_COLUMNS] + [r.metadata_json.get("notes")]
                  for e, r in zip(items, rows)]
         return Response(rows_to_csv((*LIST_CSV_COLUMNS, "notes"), table), media_type="text/csv",
-                        headers={"Content-Disposition": 'attachment; filename="experiments.csv"'})
+                        headers={"Content-Disposition": attachment("experiments.csv")})
     return Page(items=items, total=total, limit=limit, offset=offset)
 
 
@@ -291,7 +292,7 @@ def get_permeability(
     if wants_csv:
         filename = f"experiment-{experiment.id}-permeability.csv"
         return Response(to_csv(columns_data), media_type="text/csv",
-                        headers={"Content-Disposition": f'attachment; filename="{filename}"'})
+                        headers={"Content-Disposition": attachment(filename)})
     body = {
         "experiment_id": experiment.id,
         "n_points": experiment.n_points,
@@ -320,6 +321,6 @@ def get_raw_file(session: SessionDep, _user: CurrentUser, experiment_id: Resourc
     experiment = get_or_404(session, experiment_id)
     raw = crud.raw_file(session, experiment.id)
     return Response(raw.content, media_type="application/octet-stream", headers={
-        "Content-Disposition": f'attachment; filename="{experiment.raw_filename}"',
+        "Content-Disposition": attachment(experiment.raw_filename),
         "X-Content-SHA256": experiment.raw_sha256,
     })

@@ -7,6 +7,7 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, HTTPException, Query, Response, status
 from sqlalchemy import select
 
+from backend.api.content_disposition import attachment
 from backend.api.csv_export import rows_to_csv
 from backend.api.deps import CurrentUser, SessionDep, StaffUser
 from backend.api.routes.experiments import get_or_404
@@ -56,7 +57,7 @@ def parameters_csv(parameters: list[dict], extra: dict[str, object] | None = Non
 
 def csv_response(text: str, filename: str) -> Response:
     return Response(text, media_type="text/csv",
-                    headers={"Content-Disposition": f'attachment; filename="{filename}"'})
+                    headers={"Content-Disposition": attachment(filename)})
 
 
 @router.post(

@@ -12,6 +12,7 @@ from fastapi import Path as PathParam
 from fastapi.exceptions import RequestValidationError
 from pydantic import ValidationError
 
+from backend.api.content_disposition import attachment
 from backend.api.deps import CurrentUser, SessionDep, SettingsDep, StaffUser, may_manage
 from backend.api.routes.experiments import get_or_404 as get_experiment_or_404
 from backend.api.routes.fits import csv_response
@@ -260,7 +261,7 @@ def get_config_file(session: SessionDep, _user: CurrentUser,
             f"{k} = {v}" for k, v in sim.groups.items() if not isinstance(v, list)))
     text = config_toml(sim.parameters, header)
     return Response(text, media_type="application/toml", headers={
-        "Content-Disposition": f'attachment; filename="simulation-{sim.id}.toml"'})
+        "Content-Disposition": attachment(f"simulation-{sim.id}.toml")})
 
 
 @router.post("/{simulation_id:int}/cancel", response_model=SimulationOut,

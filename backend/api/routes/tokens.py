@@ -7,7 +7,7 @@ from datetime import timedelta
 from fastapi import APIRouter, HTTPException, Response, status
 from sqlalchemy import select
 
-from backend.api.deps import CurrentUser, SessionDep, SettingsDep, may_manage
+from backend.api.deps import CurrentUser, SessionDep, SettingsDep, SignedInDep, may_manage
 from backend.api.schemas.accounts import TokenCreate, TokenCreated, TokenOut
 from backend.api.schemas.common import ResourceId
 from backend.auth import tokens
@@ -17,10 +17,19 @@ router = APIRouter(prefix="/tokens", tags=["tokens"])
 
 
 @router.post("", status_code=status.HTTP_201_CREATED, response_model=TokenCreated,
-             operation_id="create_token")
-def create_token(body: TokenCreate, user: CurrentUser, session: SessionDep,
+             operation_id="create_token",
+             responses={403: {"description": "Called with a personal token, not a session"}})
+def create_token(body: TokenCreate, signed_in: SignedInDep, session: SessionDep,
                  settings: SettingsDep) -> TokenCreated:
-    """Make a personal token with the caller's own rights; its secret is in this answer only."""
+    """Make a personal token with the caller's own rights; its secret is in this answer only.
+
+    Only a signed-in browser session may make one (or ``python -m backend tokens create``): a
+    token made with another token would outlive that token's revocation."""
+    if signed_in.token.kind != "session":
+        raise HTTPException(status.HTTP_403_FORBIDDEN, "personal tokens are made from a "
+                            "signed-in browser session (or the tokens create command), not "
+                            "with another personal token")
+    user = signed_in.user
     days = min(body.expires_in_days, settings.personal_token_max_days)
     secret, row = tokens.issue(session, user, kind="personal", name=body.name,
                                ttl=timedelta(days=days))
