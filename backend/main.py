@@ -10,6 +10,7 @@ from pathlib import Path
 import anyio
 from fastapi import FastAPI, Request
 from fastapi.exception_handlers import http_exception_handler
+from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import JSONResponse, Response
 from fastapi.routing import APIRoute
@@ -34,6 +35,7 @@ from backend.api.routes import (
     tokens,
     users,
 )
+from backend.api.last_resort import LastResort, validation_error
 from backend.api.schemas.common import ErrorBody
 from backend.api.upload_limit import UploadSizeLimit
 from backend.crud.jobs import BrokerUnavailable
@@ -107,10 +109,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def _broker_down(_request: Request, exc: BrokerUnavailable) -> JSONResponse:
         return JSONResponse({"detail": str(exc)}, status_code=503, headers={"Retry-After": "30"})
 
+    app.add_exception_handler(RequestValidationError, validation_error)
     app.add_middleware(UploadSizeLimit, max_bytes=settings.max_upload_bytes)
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
                            allow_methods=["*"], allow_headers=["*"])
+    app.add_middleware(LastResort)  # outermost of ours: sees every error the others let by
     _mount_frontend(app)
     return app
 

@@ -40,8 +40,8 @@ class ParameterLimitError(ValueError):
         self.field, self.expected = field, expected
 
     def detail(self, prefix: tuple[str, ...] = ("body", "parameters")) -> dict[str, Any]:
-        return {"message": str(self), "field": ".".join((*prefix[1:], self.field)),
-                "expected": self.expected}
+        path = (*prefix[1:], self.field) if self.field else prefix[1:]
+        return {"message": str(self), "field": ".".join(path), "expected": self.expected}
 
 
 @dataclass(frozen=True)
@@ -82,7 +82,22 @@ def measured_throughput(session: Session) -> float | None:
 
 
 def estimate(session: Session, settings: Settings, parameters: dict[str, Any]) -> Cost:
-    """Particles, steps and expected wall time; :class:`ParameterLimitError` past the limits."""
+    """Particles, steps and expected wall time; :class:`ParameterLimitError` past the limits,
+    or when the values are so extreme that the cost or the groups cannot be computed."""
+    try:
+        cost = _estimate(session, settings, parameters)
+        estimate_report(cost, parameters)  # the groups must be computable too
+    except (ArithmeticError, ValueError) as exc:
+        if isinstance(exc, ParameterLimitError):
+            raise
+        raise ParameterLimitError(
+            "", f"these parameters cannot be costed: {exc or type(exc).__name__} (values "
+            "too extreme for floating point)", "values whose time step, particle count and "
+            "dimensionless groups are finite and non-zero") from None
+    return cost
+
+
+def _estimate(session: Session, settings: Settings, parameters: dict[str, Any]) -> Cost:
     cfg = config_from(parameters)
     if parameters["t_end"] > settings.sph_max_t_end_s:
         raise ParameterLimitError("t_end", f"t_end = {parameters['t_end']} s is longer than "

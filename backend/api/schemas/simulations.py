@@ -14,7 +14,15 @@ from dataclasses import dataclass
 from datetime import datetime
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, create_model, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    create_model,
+    field_validator,
+    model_validator,
+)
 from pydantic.json_schema import SkipJsonSchema
 
 from backend.api.schemas.text import Line, Text
@@ -27,6 +35,8 @@ SERVICE_FIELDS = frozenset({"checkpoint_every", "chunk_steps", "threads"})
 #: Snapshots taken when a request names none: this many, evenly spaced over [0, t_end].
 DEFAULT_SNAPSHOTS = 11
 MAX_SNAPSHOTS = 200
+#: Smallest grain diameter / spacing of an array run (as the D_over_S group's range).
+MIN_D_OVER_S = 0.05
 
 
 @dataclass(frozen=True)
@@ -161,7 +171,15 @@ class _ParametersBase(BaseModel):
         limits, ...), then the snapshot range."""
         config = self.solver_config()
         config.validate()  # ValueError -> 422 naming the fields
-        config.time_step()  # a given dt must not exceed the stability limits
+        if config.geometry == "array" and not config.D >= MIN_D_OVER_S * config.S:
+            raise ValueError(f"need D >= {MIN_D_OVER_S} S (a grain this small is not resolved; "
+                             f"the D_over_S group's range), got D={config.D}, S={config.S}")
+        try:
+            config.time_step()  # a given dt must not exceed the stability limits
+        except ArithmeticError as exc:  # e.g. mu / rho0 underflowing to a zero viscosity
+            raise ValueError(f"the time step cannot be computed from mu, rho0, c, dx, h_factor "
+                             f"and Cr ({exc or type(exc).__name__}): values too extreme for "
+                             f"floating point") from None
         times = getattr(self, "snapshot_times")
         if times and times[-1] > self.t_end * (1 + 1e-12):  # type: ignore[attr-defined]
             raise ValueError(f"snapshot_times: {times[-1]} is after t_end = "
@@ -347,6 +365,13 @@ class SimulationRequest(BaseModel):
             groups = SimilarityGroups.model_validate(data["groups"])
             data["groups"] = groups
             data["parameters"] = groups.parameters()
+            try:
+                SPHParameters.model_validate(data["parameters"])
+            except ValidationError as exc:
+                first = exc.errors(include_url=False)[0]
+                where = ".".join(str(p) for p in first["loc"]) or "parameters"
+                raise ValueError(f"groups: these groups give the solver {where} = "
+                                 f"{first.get('input')!r}, refused: {first['msg']}") from None
         return data
 
     def normalised(self) -> dict[str, Any]:
