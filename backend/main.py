@@ -35,8 +35,10 @@ from backend.api.routes import (
     tokens,
     users,
 )
+from backend.api import docs_page
 from backend.api.last_resort import LastResort, validation_error
 from backend.api.schemas.common import ErrorBody
+from backend.api.security_headers import SecurityHeaders
 from backend.api.upload_limit import UploadSizeLimit
 from backend.crud.jobs import BrokerUnavailable
 from backend.ingest.errors import IngestError
@@ -78,7 +80,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         description="Upload slim-tube pressure logs, derive permeability-impairment curves, "
         "fit deposition models on a job queue.",
         openapi_url=f"{API_PREFIX}/openapi.json",
-        docs_url=f"{API_PREFIX}/docs",
+        docs_url=None,  # served by backend.api.docs_page from local assets
         redoc_url=None,
         generate_unique_id_function=_operation_id,
     )
@@ -114,7 +116,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
                            allow_methods=["*"], allow_headers=["*"])
-    app.add_middleware(LastResort)  # outermost of ours: sees every error the others let by
+    app.add_middleware(LastResort)  # sees every error the others let by
+    app.add_middleware(SecurityHeaders)  # outermost: on every answer, a last-resort 500 too
+    docs_page.install(app, f"{API_PREFIX}/docs")
     _mount_frontend(app)
     return app
 
