@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-import io
-
 import numpy as np
+import orjson
 
 from backend.ingest.units import MILLIDARCY_M2, PSI_PA
 
@@ -65,24 +64,35 @@ def units_of(columns: dict[str, np.ndarray]) -> dict[str, str]:
     return {name: COLUMNS[name][0] for name in columns}
 
 
+def _segment_lines(table: np.ndarray) -> list[bytes]:
+    """``table`` (rows x columns, one dtype) as CSV lines without their line ends."""
+    text = orjson.dumps(table, option=orjson.OPT_SERIALIZE_NUMPY)  # [[a,b],[c,d]]
+    if table.dtype.kind == "f" and not np.isfinite(table).all():
+        text = text.replace(b"null", b"")  # orjson writes NaN and inf as null
+    return text[2:-2].split(b"],[")
+
+
+def csv_rows(columns: dict[str, np.ndarray]) -> bytes:
+    """CSV lines (no header) for equal-length columns: NaN cells empty, integer columns as
+    integers, floats as the shortest text that reads back to the same double."""
+    values = list(columns.values())
+    if not values or values[0].size == 0:
+        return b""
+    # Runs of neighbouring integer or float columns, each written as one 2-D array.
+    segments: list[list[np.ndarray]] = []
+    for v in values:
+        integer = np.issubdtype(v.dtype, np.integer)
+        if segments and np.issubdtype(segments[-1][0].dtype, np.integer) == integer:
+            segments[-1].append(v)
+        else:
+            segments.append([v])
+    lines = [_segment_lines(np.column_stack(
+        [np.asarray(v, dtype=np.int64 if np.issubdtype(v.dtype, np.integer) else np.float64)
+         for v in seg])) for seg in segments]
+    rows = lines[0] if len(lines) == 1 else map(b",".join, zip(*lines))
+    return b"\n".join(rows) + b"\n"
+
+
 def to_csv(columns: dict[str, np.ndarray]) -> str:
     """CSV with a header row; NaN cells are left empty; integers written as integers."""
-    names = list(columns)
-    text_columns = []
-    for name in names:
-        values = columns[name]
-        if np.issubdtype(values.dtype, np.integer):
-            text = values.astype(str)
-        else:
-            text = np.char.mod("%.10g", values.astype(np.float64))
-            text[~np.isfinite(values)] = ""
-        text_columns.append(text)
-    buffer = io.StringIO()
-    buffer.write(",".join(names) + "\n")
-    if text_columns and text_columns[0].size:
-        rows = text_columns[0].astype(object)
-        for text in text_columns[1:]:
-            rows = rows + "," + text.astype(object)
-        buffer.write("\n".join(rows.tolist()))
-        buffer.write("\n")
-    return buffer.getvalue()
+    return ",".join(columns) + "\n" + csv_rows(columns).decode()

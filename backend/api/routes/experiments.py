@@ -17,6 +17,7 @@ from fastapi import (
     UploadFile,
     status,
 )
+from fastapi.responses import StreamingResponse
 
 from backend.api.content_disposition import attachment
 from backend.api.csv_export import rows_to_csv
@@ -35,11 +36,11 @@ from backend.api.series_format import (
     DEFAULT_COLUMNS,
     build_columns,
     select_columns,
-    to_csv,
     units_of,
 )
+from backend.api.series_stream import SeriesReader
 from backend.crud import experiments as crud
-from backend.db import series_store
+from backend.db.session import session_factory
 from backend.db.models import Experiment
 from backend.ingest.darcy import FLAG_BITS
 from backend.ingest.errors import IngestError
@@ -277,33 +278,31 @@ def get_permeability(
         description=f"Comma-separated subset of {', '.join(COLUMNS)}, or 'all'; "
         f"default {', '.join(DEFAULT_COLUMNS)}", max_length=1000)] = None,
 ) -> Response:
-    """Per-point series: time, pore volumes injected, dP, rate, K (m2, mD), K/K0, flags."""
+    """Per-point series: time, pore volumes injected, dP, rate, K (m2, mD), K/K0, flags.
+
+    Streamed in chunks (bounded memory, whatever the length of the log)."""
     experiment = get_or_404(session, experiment_id)
     try:
         names = select_columns(columns)
     except ValueError as exc:
         raise HTTPException(422,
                             {"message": str(exc), "field": "columns"}) from None
-    sources = {COLUMNS[n][1] for n in names}
-    columns_data = build_columns(series_store.load(session, experiment.id, sources), names)
+    reader = SeriesReader(session_factory(), experiment.id, names)
     wants_csv = format == "csv" or (
         format is None and "text/csv" in request.headers.get("accept", "")
     )
     if wants_csv:
         filename = f"experiment-{experiment.id}-permeability.csv"
-        return Response(to_csv(columns_data), media_type="text/csv",
-                        headers={"Content-Disposition": attachment(filename)})
-    body = {
+        return StreamingResponse(reader.csv(), media_type="text/csv",
+                                 headers={"Content-Disposition": attachment(filename)})
+    head = {
         "experiment_id": experiment.id,
         "n_points": experiment.n_points,
-        "columns": list(columns_data),
-        "units": units_of(columns_data),
+        "columns": list(reader.names),
+        "units": {name: COLUMNS[name][0] for name in reader.names},
         "flag_bits": FLAG_BITS,
-        "data": columns_data,
     }
-    # orjson writes numpy arrays natively and NaN as null: fast for 100,000 points.
-    return Response(orjson.dumps(body, option=orjson.OPT_SERIALIZE_NUMPY),
-                    media_type="application/json")
+    return StreamingResponse(reader.json(head), media_type="application/json")
 
 
 @router.delete("/{experiment_id:int}", status_code=status.HTTP_204_NO_CONTENT,
