@@ -41,6 +41,7 @@ from backend.api.schemas.common import ErrorBody
 from backend.api.security_headers import SecurityHeaders
 from backend.api.upload_limit import UploadSizeLimit
 from backend.crud.jobs import BrokerUnavailable
+from backend.crud.quotas import QuotaExceeded
 from backend.ingest.errors import IngestError
 from backend.settings import Settings, get_settings
 
@@ -106,6 +107,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return JSONResponse(
             {"detail": "the database is unavailable; nothing from this request was stored, "
                        "try again shortly"}, status_code=503, headers={"Retry-After": "5"})
+
+    @app.exception_handler(QuotaExceeded)
+    async def _over_quota(_request: Request, exc: QuotaExceeded) -> JSONResponse:
+        return JSONResponse({"detail": exc.detail()}, status_code=429)
 
     @app.exception_handler(BrokerUnavailable)
     async def _broker_down(_request: Request, exc: BrokerUnavailable) -> JSONResponse:

@@ -80,6 +80,15 @@ class Settings(BaseSettings):
     sph_time_limit_min_s: float = Field(
         default=600.0, gt=0, description="Soft time limit floor (compilation, slow machines)")
     sweep_max_points: int = Field(default=64, ge=1, description="Largest accepted sweep")
+    # --- per-user limits on queued + running work (admins may set other ones per user) ----
+    user_max_active_runs: int = Field(
+        default=16, ge=0, description="Pore-scale runs one user may have queued or running")
+    user_max_active_run_hours: float = Field(
+        default=200.0, ge=0, description="Estimated CPU-hours of one user's queued and "
+        "running pore-scale runs (the largest accepted run is about 52 h)")
+    user_max_active_jobs: int = Field(
+        default=50, ge=0, description="Fits, comparisons and joint fits one user may have "
+        "queued or running")
 
     @computed_field  # type: ignore[prop-decorator]
     @property

@@ -7,7 +7,9 @@ from typing import Any
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
+from backend.crud import quotas
 from backend.db.models import Job, JobStatus, utcnow
+from backend.settings import Settings, get_settings
 
 
 class BrokerUnavailable(RuntimeError):
@@ -15,8 +17,13 @@ class BrokerUnavailable(RuntimeError):
 
 
 def submit(session: Session, *, kind: str, task_name: str, parameters: dict[str, Any],
-           experiment_id: int | None = None, owner_id: int | None = None) -> Job:
-    """Store a queued job, then publish its id; if publishing fails, leave no orphan job."""
+           experiment_id: int | None = None, owner_id: int | None = None,
+           settings: Settings | None = None) -> Job:
+    """Store a queued job, then publish its id; if publishing fails, leave no orphan job.
+
+    :class:`~backend.crud.quotas.QuotaExceeded` when the owner has too many jobs queued or
+    running."""
+    quotas.check_jobs(session, settings or get_settings(), owner_id)
     job = new_job(session, kind=kind, task_name=task_name, parameters=parameters,
                   experiment_id=experiment_id, owner_id=owner_id)
     session.commit()

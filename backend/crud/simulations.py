@@ -20,6 +20,7 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from backend.crud import jobs as jobs_crud
+from backend.crud import quotas
 from backend.db.models import Job, JobStatus, Simulation, SimulationSnapshot, Sweep
 from backend.settings import Settings
 from worker.sph.config import SPHConfig, dimensionless_groups, warnings_for
@@ -143,6 +144,11 @@ def _estimate(session: Session, settings: Settings, parameters: dict[str, Any]) 
     return cost
 
 
+def cost_hours(cost: Cost, settings: Settings) -> float:
+    """Estimated CPU-hours of a run (as :func:`backend.crud.quotas.run_hours` reads back)."""
+    return cost.expected_s / 3600.0 * settings.sph_threads
+
+
 def _too_many(n: int, settings: Settings) -> ParameterLimitError:
     return ParameterLimitError("dx", f"the geometry needs about {n} particles, more than this "
                                "installation accepts", f"at most {settings.sph_max_particles} "
@@ -209,6 +215,7 @@ def submit(session: Session, settings: Settings, parameters: dict[str, Any], *, 
         found = find_identical(session, canonical_sha256(parameters))
         if found is not None:
             return found, True
+    quotas.check_runs(session, settings, owner_id, [cost_hours(cost, settings)])
     sim = new_simulation(session, settings, parameters, cost, owner_id=owner_id,
                          parent_id=parent_id)
     sim.name, sim.notes, sim.groups = name, notes, groups
@@ -229,6 +236,8 @@ def submit_sweep(session: Session, settings: Settings, name: str, base: dict[str
 
     With ``base_groups`` the varied names are dimensionless groups; each run records the
     groups it was made from."""
+    quotas.check_runs(session, settings, owner_id,
+                      [cost_hours(cost, settings) for _point, _parameters, cost in points])
     sweep = Sweep(name=name, base_parameters=base, base_groups=base_groups, varied=vary,
                   n_points=len(points), owner_id=owner_id)
     session.add(sweep)

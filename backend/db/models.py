@@ -76,6 +76,10 @@ class User(Base):
     password_hash: Mapped[str] = mapped_column(String(255))
     is_active: Mapped[bool] = mapped_column(Boolean, default=True)
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    # Limits on queued + running work set by an admin; None: the installation's default.
+    max_active_runs: Mapped[int | None]
+    max_active_run_hours: Mapped[float | None] = mapped_column(Float)
+    max_active_jobs: Mapped[int | None]
 
 
 class ApiToken(Base):

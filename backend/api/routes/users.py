@@ -13,6 +13,8 @@ from backend.db.models import User
 
 router = APIRouter(prefix="/users", tags=["users"])
 
+LIMIT_FIELDS = {"max_active_runs", "max_active_run_hours", "max_active_jobs"}
+
 
 @router.get("", response_model=list[UserOut], operation_id="list_users")
 def list_users(_admin: AdminUser, session: SessionDep) -> list[UserOut]:
@@ -33,14 +35,17 @@ def create_user(body: UserCreate, _admin: AdminUser, session: SessionDep) -> Use
 
 @router.patch("/{user_id}", response_model=UserOut, operation_id="update_user")
 def update_user(user_id: ResourceId, body: UserUpdate, admin: AdminUser, session: SessionDep) -> UserOut:
-    """Change a role or deactivate (a deactivated user's tokens stop working at once)."""
+    """Change a role, deactivate (a deactivated user's tokens stop working at once), or set
+    the user's limits on queued and running work."""
     user = session.get(User, user_id)
     if user is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"user {user_id} not found")
     if user.id == admin.id and (body.role not in (None, "admin") or body.is_active is False):
         raise HTTPException(status.HTTP_409_CONFLICT, "admins cannot demote or deactivate "
                             "themselves; ask another admin")
-    for field, value in body.model_dump(exclude_none=True).items():
+    for field, value in body.model_dump(exclude_unset=True).items():
+        if value is None and field not in LIMIT_FIELDS:
+            continue  # null limits reset to the default; other fields keep their value
         setattr(user, field, value.value if hasattr(value, "value") else value)
     session.commit()
     return UserOut.model_validate(user)

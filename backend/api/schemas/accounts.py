@@ -19,6 +19,13 @@ class UserOut(BaseModel):
     role: Role
     is_active: bool
     created_at: datetime
+    max_active_runs: int | None = Field(
+        default=None, description="Limit on queued + running runs set for this user "
+        "(null: the installation's default)")
+    max_active_run_hours: float | None = Field(
+        default=None, description="Limit on the estimated CPU-hours of queued + running runs")
+    max_active_jobs: int | None = Field(
+        default=None, description="Limit on queued + running fits, comparisons, joint fits")
 
 
 class UserCreate(BaseModel):
@@ -36,6 +43,11 @@ class UserUpdate(BaseModel):
     role: Role | None = None
     is_active: bool | None = None
     full_name: Line | None = Field(default=None, max_length=200)
+    max_active_runs: int | None = Field(
+        default=None, ge=0, le=100_000, description="Set this user's limit; null: back to "
+        "the installation's default")
+    max_active_run_hours: float | None = Field(default=None, ge=0, le=1e7)
+    max_active_jobs: int | None = Field(default=None, ge=0, le=100_000)
 
 
 class LoginRequest(BaseModel):
