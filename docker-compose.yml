@@ -1,5 +1,9 @@
-# Production-like stack: PostgreSQL, Redis, the API and Celery workers sharing one image.
-# The settings are the environment variables read by backend/settings.py.
+# Production-like stack: PostgreSQL, Redis, the API and Celery workers sharing one image,
+# behind a TLS-terminating reverse proxy (Caddy) so that the lab's browsers reach it over
+# HTTPS (the session cookie is Secure). The settings are the environment variables read by
+# backend/settings.py; the proxy's are SLIMTUBE_HOST and the certificate files (see
+# deploy/Caddyfile and docs/deployment.md):
+#   SLIMTUBE_HOST=slimtube.lab.example TLS_CERT_DIR=/etc/slimtube/tls docker compose up -d
 # (Docker cannot run on the development machine; the embedded default is scripts/run.sh.)
 x-app: &app
   build: .
@@ -58,10 +62,13 @@ services:
 
   api:
     <<: *app
+    # Reached only through the proxy (no published port); the client address of each
+    # request is the one the proxy forwards (sign-in rate limit per address).
     command: ["python", "-m", "uvicorn", "backend.main:create_app", "--factory",
-              "--host", "0.0.0.0", "--port", "8000", "--workers", "2"]
-    ports:
-      - "8000:8000"
+              "--host", "0.0.0.0", "--port", "8000", "--workers", "2",
+              "--proxy-headers", "--forwarded-allow-ips", "*"]
+    expose:
+      - "8000"
     depends_on:
       migrate:
         condition: service_completed_successfully
@@ -70,6 +77,24 @@ services:
       interval: 10s
       timeout: 5s
       retries: 10
+
+  proxy:
+    image: caddy:2
+    environment:
+      SLIMTUBE_HOST: ${SLIMTUBE_HOST:?set SLIMTUBE_HOST to the host name the lab uses}
+      TLS_CERT_FILE: /certs/${TLS_CERT_NAME:-server.crt}
+      TLS_KEY_FILE: /certs/${TLS_KEY_NAME:-server.key}
+      API_UPSTREAM: api:8000
+    volumes:
+      - ./deploy/Caddyfile:/etc/caddy/Caddyfile:ro
+      - ${TLS_CERT_DIR:?set TLS_CERT_DIR to the folder holding the certificate and key}:/certs:ro
+    ports:
+      - "443:443"
+      - "80:80"
+    depends_on:
+      api:
+        condition: service_healthy
+    restart: unless-stopped
 
   worker:
     <<: *app

@@ -19,6 +19,16 @@ def openapi_text() -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from backend.db.session import DataDirError
+
+    try:
+        return _main(argv)
+    except DataDirError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+def _main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m backend")
     sub = parser.add_subparsers(dest="command", required=True)
     serve = sub.add_parser("serve", help="migrate, then run the API and one worker")

@@ -5,8 +5,9 @@ from __future__ import annotations
 import time
 from collections.abc import AsyncIterator
 from functools import lru_cache
+from pathlib import Path
 
-from sqlalchemy import Engine, create_engine, event
+from sqlalchemy import Engine, create_engine, event, make_url
 from sqlalchemy.exc import DisconnectionError
 from sqlalchemy.orm import Session, sessionmaker
 from sqlalchemy.pool import NullPool
@@ -15,11 +16,32 @@ from starlette.concurrency import run_in_threadpool
 from backend.settings import Settings, get_settings
 
 
+class DataDirError(RuntimeError):
+    """The data directory is missing and cannot be made."""
+
+
+def ensure_sqlite_folder(url: str) -> None:
+    """Create the folder of a SQLite file database (a fresh ``DATA_DIR``), or say why not."""
+    if not url.startswith("sqlite"):
+        return
+    database = make_url(url).database
+    if not database or database == ":memory:":
+        return
+    folder = Path(database).parent
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise DataDirError(f"the database folder {folder} (DATA_DIR) does not exist and "
+                           f"cannot be created: {exc.strerror}; create it or set DATA_DIR "
+                           "to a writable folder") from None
+
+
 def make_engine(url: str, *, pooled: bool = True) -> Engine:
     """The engine for ``url``; ``pooled=False`` opens a connection per use (for a long-lived
     thread in a process that forks, which must not hand pooled connections to children)."""
     extra = {} if pooled else {"poolclass": NullPool}
     if url.startswith("sqlite"):
+        ensure_sqlite_folder(url)
         engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": 30},
                                **extra)
 
