@@ -52,8 +52,11 @@ class LiveService:
 def fuzz_service(settings, tmp_path_factory) -> Iterator[LiveService]:
     """Its own database, so fuzzed deletes and user changes cannot touch other tests."""
     folder = tmp_path_factory.mktemp("fuzz")
+    # Limits on queued work out of the way, so the fuzzed submissions keep reaching the
+    # parameter checks instead of a 429 once the first few are queued.
     env = dict(os.environ, DATA_DIR=str(folder),
-               CELERY_QUEUE=f"{settings.celery_queue}-fuzz")
+               CELERY_QUEUE=f"{settings.celery_queue}-fuzz", USER_MAX_ACTIVE_RUNS="1000000",
+               USER_MAX_ACTIVE_RUN_HOURS="1e9", USER_MAX_ACTIVE_JOBS="1000000")
     pg_url = None
     if settings.sqlalchemy_url.startswith("postgresql"):
         admin_url = settings.sqlalchemy_url

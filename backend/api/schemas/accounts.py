@@ -44,10 +44,10 @@ class UserUpdate(BaseModel):
     is_active: bool | None = None
     full_name: Line | None = Field(default=None, max_length=200)
     max_active_runs: int | None = Field(
-        default=None, ge=0, le=100_000, description="Set this user's limit; null: back to "
-        "the installation's default")
-    max_active_run_hours: float | None = Field(default=None, ge=0, le=1e7)
-    max_active_jobs: int | None = Field(default=None, ge=0, le=100_000)
+        default=None, ge=0, le=100_000, strict=True, description="Set this user's limit; "
+        "null: back to the installation's default")
+    max_active_run_hours: float | None = Field(default=None, ge=0, le=1e7, strict=True)
+    max_active_jobs: int | None = Field(default=None, ge=0, le=100_000, strict=True)
 
 
 class LoginRequest(BaseModel):
