@@ -4,7 +4,9 @@ signed in through the login page as the session's real users.
 
 Every page's console errors and uncaught exceptions fail the test, unless the test declared
 the exact HTTP error it provokes (Chromium logs each 4xx answer as a console error). Requests
-to any other host are refused and fail the test. Screenshots go to ``artifacts/screenshots/``
+to any other host are refused and fail the test. The pages run under their
+Content-Security-Policy (no eval), so ``wait_for_function`` is given functions
+(``"() => ..."``), never bare expressions. Screenshots go to ``artifacts/screenshots/``
 (ignored by git, kept by CI as artefacts).
 """
 

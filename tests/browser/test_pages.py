@@ -57,11 +57,11 @@ def test_upload_preview_save_and_the_plotted_curve_is_the_api_series(open_page, 
     bp.screenshot("experiment")
 
     page.get_by_label("pore volumes injected").check()
-    page.wait_for_function("document.getElementById('main-plot').dataset.plotted >= '2'")
+    page.wait_for_function("() => document.getElementById('main-plot').dataset.plotted >= '2'")
     measured = bp.plot_data("main-plot")[0]
     assert _close(measured["x"], series["pvi"]) and _close(measured["y"], series["k_over_k0"])
     page.get_by_label("K (mD)").check()
-    page.wait_for_function("document.getElementById('main-plot').dataset.plotted >= '3'")
+    page.wait_for_function("() => document.getElementById('main-plot').dataset.plotted >= '3'")
     measured = bp.plot_data("main-plot")[0]
     assert measured["name"] == "K measured (mD)"
     assert _close(measured["x"], series["pvi"]) and _close(measured["y"], series["k_md"])
@@ -123,15 +123,15 @@ def test_list_sorts_filters_and_opens(open_page, api) -> None:
     assert names() == ["Bravo flood", "Alpha flood", "Charlie flood"]  # newest first
     page.get_by_role("button", name="Sort by Name, ascending").click()
     bp.wait_state("ready")
-    page.wait_for_function("document.querySelector('th[aria-sort=ascending]') !== null")
+    page.wait_for_function("() => document.querySelector('th[aria-sort=ascending]') !== null")
     assert names() == ["Alpha flood", "Bravo flood", "Charlie flood"]
     page.get_by_role("button", name="Sort by Name, descending").click()
-    page.wait_for_function("document.querySelector('th[aria-sort=descending]') !== null")
+    page.wait_for_function("() => document.querySelector('th[aria-sort=descending]') !== null")
     assert names() == ["Charlie flood", "Bravo flood", "Alpha flood"]
     bp.screenshot("experiments-list")
     page.get_by_label("Name contains").fill("bravo")
     page.get_by_label("Name contains").press("Enter")
-    page.wait_for_function("document.querySelectorAll('#experiments tbody tr').length === 1")
+    page.wait_for_function("() => document.querySelectorAll('#experiments tbody tr').length === 1")
     bp.wait_state("ready")
     assert names() == ["Bravo flood"]
     page.get_by_role("link", name="Bravo flood").click()
@@ -149,7 +149,7 @@ def test_run_a_fit_and_a_comparison_and_see_them(open_page, api, live_worker) ->
     assert "No fits yet" in page.locator("#fits").inner_text()
     page.get_by_label("Model", exact=True).select_option("slim_tube")
     page.get_by_role("button", name="Run fit").click()
-    page.wait_for_function("document.getElementById('fit-status').dataset.kind === 'ok'", timeout=120_000)
+    page.wait_for_function("() => document.getElementById('fit-status').dataset.kind === 'ok'", timeout=120_000)
     fits = api("viewer").get(f"/experiments/{experiment['id']}/fits").json()
     assert len(fits) == 1 and fits[0]["success"]
     fit = fits[0]
@@ -171,7 +171,7 @@ def test_run_a_fit_and_a_comparison_and_see_them(open_page, api, live_worker) ->
         box = boxes.nth(i)
         box.set_checked(box.get_attribute("value") in ("slim_tube", "long_tube"))
     page.get_by_role("button", name="Compare models").click()
-    page.wait_for_function("document.getElementById('cmp-status').dataset.kind === 'ok'", timeout=120_000)
+    page.wait_for_function("() => document.getElementById('cmp-status').dataset.kind === 'ok'", timeout=120_000)
     ranking = page.locator("#comparison-table tbody tr").all_inner_texts()
     comparison = api("viewer").get(f"/experiments/{experiment['id']}/comparisons").json()[-1]
     assert len(ranking) == 2 and comparison["best_model"] in ranking[0]

@@ -67,7 +67,7 @@ def _estimate(api, parameters: dict) -> dict:
 
 def _wait_estimate(page, particles: int) -> None:
     page.wait_for_function(
-        """(n) => document.getElementById('estimate').dataset.state === 'ok'
+        "() => ""(n) => document.getElementById('estimate').dataset.state === 'ok'
              && document.getElementById('est-particles')?.textContent === String(n)""",
         arg=particles, timeout=20_000)
 
@@ -122,7 +122,7 @@ def test_form_opens_on_figure_7_and_table_3_is_one_click_away(open_page, api) ->
     mu.fill("-1")
     error = page.locator("#p-mu-error")
     error.wait_for()
-    page.wait_for_function("document.getElementById('estimate').dataset.state === 'error'")
+    page.wait_for_function("() => document.getElementById('estimate').dataset.state === 'error'")
     assert "greater than 0" in error.inner_text()
     assert mu.get_attribute("aria-invalid") == "true"
     assert page.locator("#submit-run").is_disabled()
@@ -131,12 +131,12 @@ def test_form_opens_on_figure_7_and_table_3_is_one_click_away(open_page, api) ->
     assert error.inner_text() == "" and mu.get_attribute("aria-invalid") is None
 
     page.get_by_label("D (m)", exact=True).fill("0.0003")  # D >= S: a cross-field error
-    page.wait_for_function("document.getElementById('p-S-error').textContent.includes('D < S')")
+    page.wait_for_function("() => document.getElementById('p-S-error').textContent.includes('D < S')")
     assert "need D < S" in page.locator("#p-D-error").inner_text()
     assert page.locator("#submit-run").is_disabled()
     bp.screenshot("run-new-cross-field")
     page.get_by_label("nx", exact=True).fill("two")  # not a number: said at once, without the API
-    page.wait_for_function("document.getElementById('p-nx-error').textContent.includes('not a number')")
+    page.wait_for_function("() => document.getElementById('p-nx-error').textContent.includes('not a number')")
     bp.screenshot("run-new-invalid")
     page.get_by_role("button", name="Table 3 (literal values)").click()
     _wait_estimate(page, _estimate(api, {})["n_particles"])
@@ -153,7 +153,7 @@ def test_limit_errors_go_to_their_field(open_page, api) -> None:
     bp.console.allow_http(422, "/api/v1/simulations/estimate")
     bp.goto("/runs/new")
     page.get_by_label("t_end (s)", exact=True).fill("1000")
-    page.wait_for_function("document.getElementById('p-t_end-error').textContent.length > 0")
+    page.wait_for_function("() => document.getElementById('p-t_end-error').textContent.length > 0")
     assert "longer than this installation accepts" in page.locator("#p-t_end-error").inner_text()
     assert page.locator("#submit-run").is_disabled()
 
@@ -178,7 +178,7 @@ def test_submit_a_small_run_watch_it_finish_and_move_the_slider(open_page, api, 
 
     # Progress without reloading: the page's own polling carries it to the end.
     page.evaluate("window.__marker = 1")
-    page.wait_for_function("document.getElementById('run-live').dataset.final === '1'",
+    page.wait_for_function("() => document.getElementById('run-live').dataset.final === '1'",
                            timeout=300_000)
     assert page.evaluate("window.__marker") == 1  # the same document throughout
     live = page.locator("#run-live")
@@ -212,7 +212,7 @@ def test_submit_a_small_run_watch_it_finish_and_move_the_slider(open_page, api, 
 
     def shown_snapshot(k: int) -> None:
         page.wait_for_function(
-            """(k) => { const d = document.getElementById('snapshot-plot');
+            "() => ""(k) => { const d = document.getElementById('snapshot-plot');
                         return d.dataset.index === String(k) && !('loading' in d.dataset); }""",
             arg=k, timeout=20_000)
         snap = api("viewer").get(f"/simulations/{sim_id}/snapshots/{k}",
@@ -237,7 +237,7 @@ def test_submit_a_small_run_watch_it_finish_and_move_the_slider(open_page, api, 
     shown_snapshot(snapshots[3]["index"])
     assert f"(4 of {len(snapshots)})" in page.locator("#snapshot-label").inner_text()
     page.get_by_label("velocity arrows").check()
-    page.wait_for_function("""() => Array.from(document.getElementById('snapshot-plot').data)
+    page.wait_for_function("() => ""() => Array.from(document.getElementById('snapshot-plot').data)
         .some((t) => t.name.startsWith('velocity') && t.x.length > 0)""", timeout=20_000)
     bp.screenshot("run-velocity")
 
@@ -269,7 +269,7 @@ def test_submit_a_small_run_watch_it_finish_and_move_the_slider(open_page, api, 
         narrow.goto(path)
         if name == "run":
             narrow.page.wait_for_function(
-                "document.getElementById('snapshot-plot').dataset.index !== undefined")
+                "() => document.getElementById('snapshot-plot').dataset.index !== undefined")
         overflow = narrow.page.evaluate("document.documentElement.scrollWidth - window.innerWidth")
         assert overflow <= 1, f"{path} is {overflow}px wider than the window"
         unlabelled = narrow.page.evaluate("""() => [...document.querySelectorAll('input, select, textarea')]
@@ -285,13 +285,13 @@ def test_cancel_a_longer_run(open_page, api, live_worker, settle) -> None:
     bp = open_page("staff", WIDE)
     page = bp.page
     bp.goto(f"/runs/{sim['id']}")
-    page.wait_for_function("document.getElementById('run-live').dataset.status === 'running'",
+    page.wait_for_function("() => document.getElementById('run-live').dataset.status === 'running'",
                            timeout=120_000)
-    page.wait_for_function("document.getElementById('run-progress').value > 0", timeout=120_000)
+    page.wait_for_function("() => document.getElementById('run-progress').value > 0", timeout=120_000)
     assert "ETA" in page.locator("#progress-detail").inner_text()
     bp.screenshot("run-running")
     page.get_by_role("button", name="Cancel run").click()
-    page.wait_for_function("document.getElementById('run-live').dataset.final === '1'",
+    page.wait_for_function("() => document.getElementById('run-live').dataset.final === '1'",
                            timeout=120_000)
     assert page.locator("#run-badge").inner_text() == "cancelled"
     assert api("viewer").get(f"/simulations/{sim['id']}").json()["status"] == "cancelled"
