@@ -67,7 +67,7 @@ def _estimate(api, parameters: dict) -> dict:
 
 def _wait_estimate(page, particles: int) -> None:
     page.wait_for_function(
-        "() => ""(n) => document.getElementById('estimate').dataset.state === 'ok'
+        """(n) => document.getElementById('estimate').dataset.state === 'ok'
              && document.getElementById('est-particles')?.textContent === String(n)""",
         arg=particles, timeout=20_000)
 
@@ -212,7 +212,7 @@ def test_submit_a_small_run_watch_it_finish_and_move_the_slider(open_page, api, 
 
     def shown_snapshot(k: int) -> None:
         page.wait_for_function(
-            "() => ""(k) => { const d = document.getElementById('snapshot-plot');
+            """(k) => { const d = document.getElementById('snapshot-plot');
                         return d.dataset.index === String(k) && !('loading' in d.dataset); }""",
             arg=k, timeout=20_000)
         snap = api("viewer").get(f"/simulations/{sim_id}/snapshots/{k}",
@@ -237,7 +237,7 @@ def test_submit_a_small_run_watch_it_finish_and_move_the_slider(open_page, api, 
     shown_snapshot(snapshots[3]["index"])
     assert f"(4 of {len(snapshots)})" in page.locator("#snapshot-label").inner_text()
     page.get_by_label("velocity arrows").check()
-    page.wait_for_function("() => ""() => Array.from(document.getElementById('snapshot-plot').data)
+    page.wait_for_function("""() => Array.from(document.getElementById('snapshot-plot').data)
         .some((t) => t.name.startsWith('velocity') && t.x.length > 0)""", timeout=20_000)
     bp.screenshot("run-velocity")
 
@@ -257,7 +257,7 @@ def test_submit_a_small_run_watch_it_finish_and_move_the_slider(open_page, api, 
     assert "identical parameters already exists" in page.locator("#run-notice").inner_text()
     bp.screenshot("run-existing")
     page.get_by_role("button", name="Start a new run anyway").click()
-    page.wait_for_function(f"!location.hash.startsWith('#/runs/{sim_id}')")
+    page.wait_for_function(f"() => !location.hash.startsWith('#/runs/{sim_id}')")
     bp.wait_state("ready")
     new_id = int(page.url.rsplit("/", 1)[1])
     assert new_id != sim_id
@@ -482,7 +482,7 @@ def test_sweep_page_draws_the_design_chart_from_the_api(open_page, api, live_wor
     page.wait_for_url(re.compile(rf"#/sweeps/{sweep_id}$"))
     bp.wait_state("ready")
     assert page.locator("h2").first.inner_text() == f"Sweep #{sweep_id}: chart"
-    page.wait_for_function(f"document.getElementById('chart-k').dataset.points === '{len(fitted)}'")
+    page.wait_for_function(f"() => document.getElementById('chart-k').dataset.points === '{len(fitted)}'")
     k_trace = bp.plot_data("chart-k")[0]
     expected = sorted(fitted, key=lambda p: p["values"]["V_cr"])
     assert k_trace["x"] == [p["values"]["V_cr"] for p in expected]
