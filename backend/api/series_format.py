@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import orjson
 
+from backend.api.csv_lines import rows_side_by_side
+
 from backend.ingest.units import MILLIDARCY_M2, PSI_PA
 
 PA_PER_BAR = 1e5
@@ -64,14 +66,6 @@ def units_of(columns: dict[str, np.ndarray]) -> dict[str, str]:
     return {name: COLUMNS[name][0] for name in columns}
 
 
-def _segment_lines(table: np.ndarray) -> list[bytes]:
-    """``table`` (rows x columns, one dtype) as CSV lines without their line ends."""
-    text = orjson.dumps(table, option=orjson.OPT_SERIALIZE_NUMPY)  # [[a,b],[c,d]]
-    if table.dtype.kind == "f" and not np.isfinite(table).all():
-        text = text.replace(b"null", b"")  # orjson writes NaN and inf as null
-    return text[2:-2].split(b"],[")
-
-
 def csv_rows(columns: dict[str, np.ndarray]) -> bytes:
     """CSV lines (no header) for equal-length columns: NaN cells empty, integer columns as
     integers, floats as the shortest text that reads back to the same double."""
@@ -86,11 +80,12 @@ def csv_rows(columns: dict[str, np.ndarray]) -> bytes:
             segments[-1].append(v)
         else:
             segments.append([v])
-    lines = [_segment_lines(np.column_stack(
-        [np.asarray(v, dtype=np.int64 if np.issubdtype(v.dtype, np.integer) else np.float64)
-         for v in seg])) for seg in segments]
-    rows = lines[0] if len(lines) == 1 else map(b",".join, zip(*lines))
-    return b"\n".join(rows) + b"\n"
+    texts = []
+    for seg in segments:
+        kind = np.int64 if np.issubdtype(seg[0].dtype, np.integer) else np.float64
+        table = np.column_stack([np.asarray(v, dtype=kind) for v in seg])
+        texts.append(orjson.dumps(table, option=orjson.OPT_SERIALIZE_NUMPY))
+    return rows_side_by_side(texts)
 
 
 def to_csv(columns: dict[str, np.ndarray]) -> str:

@@ -2,8 +2,9 @@
 
 A 2-million-point log is 16 MB per stored array and some 500 MB as CSV; nothing here holds
 more than one chunk of it. Each chunk is read from the database as a byte range of the
-stored arrays (``substr`` on the blob, alike on SQLite and PostgreSQL), converted to lab
-units and written with orjson, whose number formatting is native code. The generators are
+stored arrays (SQLite: incremental blob reads; PostgreSQL: ``substr`` on the column, stored
+uncompressed so that a slice is read without the rest), converted to lab units and written
+with orjson, whose number formatting is native code. The generators are
 synchronous: Starlette runs each step in the thread pool, off the event loop.
 
 CSV numbers are the shortest text that reads back to the same double (integral values
@@ -17,7 +18,7 @@ from collections.abc import Iterator
 
 import numpy as np
 import orjson
-from sqlalchemy import func, select
+from sqlalchemy import func, literal_column, select
 from sqlalchemy.orm import Session, sessionmaker
 
 from backend.api.series_format import COLUMNS, csv_rows
@@ -33,20 +34,51 @@ def _layout(session: Session, experiment_id: int) -> dict[str, tuple[np.dtype, i
     return {name: (np.dtype(dtype), length) for name, dtype, length in rows}
 
 
-def _slice(session: Session, experiment_id: int, layout: dict[str, tuple[np.dtype, int]],
-           sources: set[str], start: int, stop: int) -> dict[str, np.ndarray]:
-    """Points ``start:stop`` of the named stored arrays, one query per item size."""
-    out: dict[str, np.ndarray] = {}
+def _slices(session: Session, experiment_id: int, layout: dict[str, tuple[np.dtype, int]],
+            sources: set[str], n_points: int, chunk: int) -> Iterator[dict[str, np.ndarray]]:
+    """Points ``[start, start + chunk)`` of the named stored arrays, chunk after chunk.
+
+    SQLite: incremental blob reads (a byte range by ``substr`` would walk the blob's
+    overflow pages from its start each time, quadratic in the length). Elsewhere: ``substr``
+    on the column, one query per chunk and item size."""
+    connection = session.connection()
+    if connection.dialect.name == "sqlite":
+        yield from _sqlite_slices(connection, experiment_id, layout, sources, n_points, chunk)
+        return
     by_size: dict[int, list[str]] = {}
     for name in sources:
         by_size.setdefault(layout[name][0].itemsize, []).append(name)
-    for size, names in by_size.items():
-        piece = func.substr(SeriesArray.data, start * size + 1, (stop - start) * size)
-        query = select(SeriesArray.name, piece).where(
-            SeriesArray.experiment_id == experiment_id, SeriesArray.name.in_(names))
-        for name, data in session.execute(query):
-            out[name] = np.frombuffer(bytes(data), dtype=layout[name][0])
-    return out
+    for start in range(0, n_points, chunk):
+        stop = min(start + chunk, n_points)
+        out: dict[str, np.ndarray] = {}
+        for size, names in by_size.items():
+            piece = func.substr(SeriesArray.data, start * size + 1, (stop - start) * size)
+            query = select(SeriesArray.name, piece).where(
+                SeriesArray.experiment_id == experiment_id, SeriesArray.name.in_(names))
+            for name, data in session.execute(query):
+                out[name] = np.frombuffer(bytes(data), dtype=layout[name][0])
+        yield out
+
+
+def _sqlite_slices(connection, experiment_id: int,  # noqa: ANN001
+                   layout: dict[str, tuple[np.dtype, int]], sources: set[str], n_points: int,
+                   chunk: int) -> Iterator[dict[str, np.ndarray]]:
+    rowids = dict(connection.execute(
+        select(SeriesArray.name, literal_column("series_arrays.rowid"))
+        .where(SeriesArray.experiment_id == experiment_id,
+               SeriesArray.name.in_(sorted(sources)))).all())
+    raw = connection.connection.driver_connection
+    blobs = {name: raw.blobopen("series_arrays", "data", rowids[name], readonly=True)
+             for name in sources}
+    try:
+        for start in range(0, n_points, chunk):
+            count = min(chunk, n_points - start)
+            yield {name: np.frombuffer(blob.read(count * layout[name][0].itemsize),
+                                       dtype=layout[name][0])
+                   for name, blob in blobs.items()}
+    finally:
+        for blob in blobs.values():
+            blob.close()
 
 
 def _in_units(name: str, stored: dict[str, np.ndarray]) -> np.ndarray:
@@ -71,9 +103,8 @@ class SeriesReader:
     def _chunks(self, names: tuple[str, ...], points: int) -> Iterator[dict[str, np.ndarray]]:
         sources = {COLUMNS[n][1] for n in names}
         with self.factory() as session:
-            for start in range(0, self.n_points, points):
-                stop = min(start + points, self.n_points)
-                stored = _slice(session, self.experiment_id, self.layout, sources, start, stop)
+            for stored in _slices(session, self.experiment_id, self.layout, sources,
+                                  self.n_points, points):
                 yield {n: _in_units(n, stored) for n in names}
 
     def csv(self) -> Iterator[bytes]:

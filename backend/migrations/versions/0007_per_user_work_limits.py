@@ -1,4 +1,6 @@
-"""per-user limits on queued and running work (admins' overrides of the defaults)
+"""per-user limits on queued and running work (admins' overrides of the defaults); series
+arrays stored uncompressed on PostgreSQL, so that a streamed export reads a byte range of
+an array without decompressing everything before it
 
 Revision ID: 0007
 Revises: 0005
@@ -19,9 +21,15 @@ def upgrade() -> None:
         batch_op.add_column(sa.Column('max_active_runs', sa.Integer(), nullable=True))
         batch_op.add_column(sa.Column('max_active_run_hours', sa.Float(), nullable=True))
         batch_op.add_column(sa.Column('max_active_jobs', sa.Integer(), nullable=True))
+    if op.get_bind().dialect.name == 'postgresql':
+        # EXTERNAL: out-of-line TOAST without compression; substr() then reads only the
+        # pages of the slice (arrays already stored keep their form until rewritten).
+        op.execute("ALTER TABLE series_arrays ALTER COLUMN data SET STORAGE EXTERNAL")
 
 
 def downgrade() -> None:
+    if op.get_bind().dialect.name == 'postgresql':
+        op.execute("ALTER TABLE series_arrays ALTER COLUMN data SET STORAGE EXTENDED")
     with op.batch_alter_table('users', schema=None) as batch_op:
         batch_op.drop_column('max_active_jobs')
         batch_op.drop_column('max_active_run_hours')
