@@ -23,8 +23,11 @@ def upgrade() -> None:
         batch_op.add_column(sa.Column('max_active_jobs', sa.Integer(), nullable=True))
     if op.get_bind().dialect.name == 'postgresql':
         # EXTERNAL: out-of-line TOAST without compression; substr() then reads only the
-        # pages of the slice (arrays already stored keep their form until rewritten).
+        # pages of the slice. Arrays already stored are rewritten (concatenation detoasts)
+        # so that they are stored the new way too; small ones are never toasted.
         op.execute("ALTER TABLE series_arrays ALTER COLUMN data SET STORAGE EXTERNAL")
+        op.execute("UPDATE series_arrays SET data = data || ''::bytea "
+                   "WHERE octet_length(data) > 2000")
 
 
 def downgrade() -> None:
