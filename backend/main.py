@@ -21,6 +21,8 @@ from starlette.routing import Match, Mount
 from starlette.types import Scope
 
 from backend import __version__
+from backend.api import docs_page
+from backend.api.last_resort import LastResort, validation_error
 from backend.api.routes import (
     auth,
     comparisons,
@@ -35,8 +37,6 @@ from backend.api.routes import (
     tokens,
     users,
 )
-from backend.api import docs_page
-from backend.api.last_resort import LastResort, validation_error
 from backend.api.schemas.common import ErrorBody
 from backend.api.security_headers import SecurityHeaders
 from backend.api.upload_limit import UploadSizeLimit

@@ -6,7 +6,6 @@ import numpy as np
 import orjson
 
 from backend.api.csv_lines import rows_side_by_side
-
 from backend.ingest.units import MILLIDARCY_M2, PSI_PA
 
 PA_PER_BAR = 1e5

@@ -149,7 +149,8 @@ def test_run_a_fit_and_a_comparison_and_see_them(open_page, api, live_worker) ->
     assert "No fits yet" in page.locator("#fits").inner_text()
     page.get_by_label("Model", exact=True).select_option("slim_tube")
     page.get_by_role("button", name="Run fit").click()
-    page.wait_for_function("() => document.getElementById('fit-status').dataset.kind === 'ok'", timeout=120_000)
+    page.wait_for_function("() => document.getElementById('fit-status').dataset.kind === 'ok'",
+                           timeout=120_000)
     fits = api("viewer").get(f"/experiments/{experiment['id']}/fits").json()
     assert len(fits) == 1 and fits[0]["success"]
     fit = fits[0]
@@ -171,7 +172,8 @@ def test_run_a_fit_and_a_comparison_and_see_them(open_page, api, live_worker) ->
         box = boxes.nth(i)
         box.set_checked(box.get_attribute("value") in ("slim_tube", "long_tube"))
     page.get_by_role("button", name="Compare models").click()
-    page.wait_for_function("() => document.getElementById('cmp-status').dataset.kind === 'ok'", timeout=120_000)
+    page.wait_for_function("() => document.getElementById('cmp-status').dataset.kind === 'ok'",
+                           timeout=120_000)
     ranking = page.locator("#comparison-table tbody tr").all_inner_texts()
     comparison = api("viewer").get(f"/experiments/{experiment['id']}/comparisons").json()[-1]
     assert len(ranking) == 2 and comparison["best_model"] in ranking[0]

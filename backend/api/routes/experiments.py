@@ -40,8 +40,8 @@ from backend.api.series_format import (
 )
 from backend.api.series_stream import SeriesReader
 from backend.crud import experiments as crud
-from backend.db.session import session_factory
 from backend.db.models import Experiment
+from backend.db.session import session_factory
 from backend.ingest.darcy import FLAG_BITS
 from backend.ingest.errors import IngestError
 from backend.ingest.units import MILLIDARCY_M2
