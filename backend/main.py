@@ -10,6 +10,7 @@ from pathlib import Path
 import anyio
 from fastapi import FastAPI, Request
 from fastapi.exception_handlers import http_exception_handler
+from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import JSONResponse, Response
 from fastapi.routing import APIRoute
@@ -20,6 +21,8 @@ from starlette.routing import Match, Mount
 from starlette.types import Scope
 
 from backend import __version__
+from backend.api import docs_page
+from backend.api.last_resort import LastResort, validation_error
 from backend.api.routes import (
     auth,
     comparisons,
@@ -36,8 +39,10 @@ from backend.api.routes import (
     users,
 )
 from backend.api.schemas.common import ErrorBody
+from backend.api.security_headers import SecurityHeaders
 from backend.api.upload_limit import UploadSizeLimit
 from backend.crud.jobs import BrokerUnavailable
+from backend.crud.quotas import QuotaExceeded
 from backend.ingest.errors import IngestError
 from backend.ingest.units import registry as units_registry
 from backend.settings import Settings, get_settings
@@ -80,7 +85,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         description="Upload slim-tube pressure logs, derive permeability-impairment curves, "
         "fit deposition models on a job queue.",
         openapi_url=f"{API_PREFIX}/openapi.json",
-        docs_url=f"{API_PREFIX}/docs",
+        docs_url=None,  # served by backend.api.docs_page from local assets
         redoc_url=None,
         generate_unique_id_function=_operation_id,
     )
@@ -107,15 +112,23 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             {"detail": "the database is unavailable; nothing from this request was stored, "
                        "try again shortly"}, status_code=503, headers={"Retry-After": "5"})
 
+    @app.exception_handler(QuotaExceeded)
+    async def _over_quota(_request: Request, exc: QuotaExceeded) -> JSONResponse:
+        return JSONResponse({"detail": exc.detail()}, status_code=429)
+
     @app.exception_handler(BrokerUnavailable)
     async def _broker_down(_request: Request, exc: BrokerUnavailable) -> JSONResponse:
         return JSONResponse({"detail": str(exc)}, status_code=503, headers={"Retry-After": "30"})
 
+    app.add_exception_handler(RequestValidationError, validation_error)
     app.add_middleware(UploadSizeLimit, max_bytes=settings.max_upload_bytes, path_limits={
         f"{API_PREFIX}/experiments/batch": max(settings.batch_max_bytes, settings.max_upload_bytes)})
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
                            allow_methods=["*"], allow_headers=["*"])
+    app.add_middleware(LastResort)  # sees every error the others let by
+    app.add_middleware(SecurityHeaders)  # outermost: on every answer, a last-resort 500 too
+    docs_page.install(app, f"{API_PREFIX}/docs")
     _mount_frontend(app)
     return app
 

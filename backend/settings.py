@@ -43,8 +43,14 @@ class Settings(BaseSettings):
     session_ttl_s: int = Field(default=12 * 3600, gt=0, description="Browser session lifetime")
     session_cookie_secure: bool = Field(
         default=True, description="Send the session cookie over HTTPS only (localhost counts)")
-    login_max_failures: int = Field(default=5, ge=1, description="Failed sign-ins per window")
+    login_max_failures: int = Field(
+        default=5, ge=1, description="Failed sign-ins to one account (from anywhere) per window")
+    login_max_failures_per_address: int = Field(
+        default=30, ge=1, description="Failed sign-ins from one client address (any account) "
+        "per window; a browser that signed in to the account before is let through")
     login_window_s: int = Field(default=300, gt=0)
+    login_device_ttl_days: int = Field(
+        default=180, gt=0, description="Lifetime of the known-device cookie a sign-in sets")
     personal_token_max_days: int = Field(default=365, gt=0)
     cors_origins: list[str] = Field(default_factory=list)
     api_threads: int = Field(
@@ -79,6 +85,15 @@ class Settings(BaseSettings):
     sph_time_limit_min_s: float = Field(
         default=600.0, gt=0, description="Soft time limit floor (compilation, slow machines)")
     sweep_max_points: int = Field(default=64, ge=1, description="Largest accepted sweep")
+    # --- per-user limits on queued + running work (admins may set other ones per user) ----
+    user_max_active_runs: int = Field(
+        default=16, ge=0, description="Pore-scale runs one user may have queued or running")
+    user_max_active_run_hours: float = Field(
+        default=200.0, ge=0, description="Estimated CPU-hours of one user's queued and "
+        "running pore-scale runs (the largest accepted run is about 52 h)")
+    user_max_active_jobs: int = Field(
+        default=50, ge=0, description="Fits, comparisons and joint fits one user may have "
+        "queued or running")
 
     @computed_field  # type: ignore[prop-decorator]
     @property

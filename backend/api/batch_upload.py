@@ -22,6 +22,7 @@ from sqlalchemy.exc import OperationalError
 from sqlalchemy.orm import Session
 
 from backend.api.schemas.batch import BatchExperiment, BatchItem, BatchResult
+from backend.api.schemas.text import control_character_problem
 from backend.crud import experiments as crud
 from backend.db.models import Experiment
 from backend.ingest.errors import IngestError
@@ -30,19 +31,15 @@ from backend.ingest.units import MILLIDARCY_M2
 
 log = logging.getLogger(__name__)
 
-#: C0 controls, DEL and C1 controls: never in a file name (they print wrongly or hide text).
-_CONTROL = re.compile("[\x00-\x1f\x7f-\x9f]")
-
 
 def filename_error(name: str) -> IngestError | None:
-    """Why a file name is refused (a control character, which and where), or None."""
-    found = _CONTROL.search(name)
-    if found is None:
+    """Why a file name is refused (a control character, which and where), or None; the same
+    rule and wording as the single upload's."""
+    problem = control_character_problem(name)
+    if problem is None:
         return None
-    return IngestError(
-        f"file: the file name has a control character U+{ord(found.group()):04X} at position "
-        f"{found.start()}", field="file.filename",
-        expected="a file name without control characters")
+    return IngestError(f"file: the file name has a {problem}", field="file.filename",
+                       expected="a file name without control characters")
 
 
 def name_from_filename(filename: str) -> str:

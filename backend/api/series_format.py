@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import io
-
 import numpy as np
+import orjson
 
+from backend.api.csv_lines import rows_side_by_side
 from backend.ingest.units import MILLIDARCY_M2, PSI_PA
 
 PA_PER_BAR = 1e5
@@ -67,24 +67,28 @@ def units_of(columns: dict[str, np.ndarray]) -> dict[str, str]:
     return {name: COLUMNS[name][0] for name in columns}
 
 
+def csv_rows(columns: dict[str, np.ndarray]) -> bytes:
+    """CSV lines (no header) for equal-length columns: NaN cells empty, integer columns as
+    integers, floats as the shortest text that reads back to the same double."""
+    values = list(columns.values())
+    if not values or values[0].size == 0:
+        return b""
+    # Runs of neighbouring integer or float columns, each written as one 2-D array.
+    segments: list[list[np.ndarray]] = []
+    for v in values:
+        integer = np.issubdtype(v.dtype, np.integer)
+        if segments and np.issubdtype(segments[-1][0].dtype, np.integer) == integer:
+            segments[-1].append(v)
+        else:
+            segments.append([v])
+    texts = []
+    for seg in segments:
+        kind = np.int64 if np.issubdtype(seg[0].dtype, np.integer) else np.float64
+        table = np.column_stack([np.asarray(v, dtype=kind) for v in seg])
+        texts.append(orjson.dumps(table, option=orjson.OPT_SERIALIZE_NUMPY))
+    return rows_side_by_side(texts)
+
+
 def to_csv(columns: dict[str, np.ndarray]) -> str:
     """CSV with a header row; NaN cells are left empty; integers written as integers."""
-    names = list(columns)
-    text_columns = []
-    for name in names:
-        values = columns[name]
-        if np.issubdtype(values.dtype, np.integer):
-            text = values.astype(str)
-        else:
-            text = np.char.mod("%.10g", values.astype(np.float64))
-            text[~np.isfinite(values)] = ""
-        text_columns.append(text)
-    buffer = io.StringIO()
-    buffer.write(",".join(names) + "\n")
-    if text_columns and text_columns[0].size:
-        rows = text_columns[0].astype(object)
-        for text in text_columns[1:]:
-            rows = rows + "," + text.astype(object)
-        buffer.write("\n".join(rows.tolist()))
-        buffer.write("\n")
-    return buffer.getvalue()
+    return ",".join(columns) + "\n" + csv_rows(columns).decode()

@@ -20,6 +20,7 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from backend.crud import jobs as jobs_crud
+from backend.crud import quotas
 from backend.db.models import Job, JobStatus, Simulation, SimulationSnapshot, Sweep
 from backend.settings import Settings
 from worker.sph.config import SPHConfig, dimensionless_groups, warnings_for
@@ -40,8 +41,8 @@ class ParameterLimitError(ValueError):
         self.field, self.expected = field, expected
 
     def detail(self, prefix: tuple[str, ...] = ("body", "parameters")) -> dict[str, Any]:
-        return {"message": str(self), "field": ".".join((*prefix[1:], self.field)),
-                "expected": self.expected}
+        path = (*prefix[1:], self.field) if self.field else prefix[1:]
+        return {"message": str(self), "field": ".".join(path), "expected": self.expected}
 
 
 @dataclass(frozen=True)
@@ -82,7 +83,22 @@ def measured_throughput(session: Session) -> float | None:
 
 
 def estimate(session: Session, settings: Settings, parameters: dict[str, Any]) -> Cost:
-    """Particles, steps and expected wall time; :class:`ParameterLimitError` past the limits."""
+    """Particles, steps and expected wall time; :class:`ParameterLimitError` past the limits,
+    or when the values are so extreme that the cost or the groups cannot be computed."""
+    try:
+        cost = _estimate(session, settings, parameters)
+        estimate_report(cost, parameters)  # the groups must be computable too
+    except (ArithmeticError, ValueError) as exc:
+        if isinstance(exc, ParameterLimitError):
+            raise
+        raise ParameterLimitError(
+            "", f"these parameters cannot be costed: {exc or type(exc).__name__} (values "
+            "too extreme for floating point)", "values whose time step, particle count and "
+            "dimensionless groups are finite and non-zero") from None
+    return cost
+
+
+def _estimate(session: Session, settings: Settings, parameters: dict[str, Any]) -> Cost:
     cfg = config_from(parameters)
     if parameters["t_end"] > settings.sph_max_t_end_s:
         raise ParameterLimitError("t_end", f"t_end = {parameters['t_end']} s is longer than "
@@ -126,6 +142,11 @@ def estimate(session: Session, settings: Settings, parameters: dict[str, Any]) -
             f"accepts", f"<= {settings.sph_max_particle_steps:.3g} particle-steps: shorten "
             "t_end or coarsen dx")
     return cost
+
+
+def cost_hours(cost: Cost, settings: Settings) -> float:
+    """Estimated CPU-hours of a run (as :func:`backend.crud.quotas.run_hours` reads back)."""
+    return cost.expected_s / 3600.0 * settings.sph_threads
 
 
 def _too_many(n: int, settings: Settings) -> ParameterLimitError:
@@ -194,6 +215,7 @@ def submit(session: Session, settings: Settings, parameters: dict[str, Any], *, 
         found = find_identical(session, canonical_sha256(parameters))
         if found is not None:
             return found, True
+    quotas.check_runs(session, settings, owner_id, [cost_hours(cost, settings)])
     sim = new_simulation(session, settings, parameters, cost, owner_id=owner_id,
                          parent_id=parent_id)
     sim.name, sim.notes, sim.groups = name, notes, groups
@@ -214,6 +236,8 @@ def submit_sweep(session: Session, settings: Settings, name: str, base: dict[str
 
     With ``base_groups`` the varied names are dimensionless groups; each run records the
     groups it was made from."""
+    quotas.check_runs(session, settings, owner_id,
+                      [cost_hours(cost, settings) for _point, _parameters, cost in points])
     sweep = Sweep(name=name, base_parameters=base, base_groups=base_groups, varied=vary,
                   n_points=len(points), owner_id=owner_id)
     session.add(sweep)

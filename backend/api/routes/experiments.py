@@ -18,8 +18,10 @@ from fastapi import (
     UploadFile,
     status,
 )
+from fastapi.responses import StreamingResponse
 
 from backend.api import batch_upload
+from backend.api.content_disposition import attachment
 from backend.api.csv_export import rows_to_csv
 from backend.api.deps import AdminUser, CurrentUser, SessionDep, SettingsDep, StaffUser, may_manage
 from backend.api.schemas.batch import BatchResult
@@ -33,17 +35,18 @@ from backend.api.schemas.experiments import (
     PermeabilitySeries,
     PreviewRows,
 )
+from backend.api.schemas.text import Line, control_character_problem, first_control_character
 from backend.api.series_format import (
     COLUMNS,
     DEFAULT_COLUMNS,
     build_columns,
     select_columns,
-    to_csv,
     units_of,
 )
+from backend.api.series_stream import SeriesReader
 from backend.crud import experiments as crud
-from backend.db import series_store
 from backend.db.models import Experiment
+from backend.db.session import session_factory
 from backend.ingest.darcy import FLAG_BITS
 from backend.ingest.errors import IngestError
 from backend.ingest.units import MILLIDARCY_M2
@@ -109,7 +112,28 @@ def _parse_metadata_field(text: str | None) -> dict[str, Any]:
     if not isinstance(value, dict):
         raise IngestError("metadata must be a JSON object", field="metadata",
                           expected='a JSON object such as {"name": "Run 7"}')
+    found = first_control_character(value)
+    if found is not None:
+        path, problem = found
+        raise IngestError(f"metadata.{path}: {problem}", field=f"metadata.{path}",
+                          expected="text without control characters")
     return value
+
+
+def _upload_filename(file: UploadFile) -> str:
+    """The uploaded file's name, refused (422) when it holds control characters."""
+    name = file.filename or "upload"
+    problem = control_character_problem(name)
+    if problem:
+        raise IngestError(f"file: the file name has a {problem}", field="file.filename",
+                          expected="a file name without control characters")
+    return name
+
+
+def _content_type(file: UploadFile) -> str | None:
+    """The declared content type, dropped when it is not plain printable text."""
+    value = file.content_type
+    return None if value is None or control_character_problem(value) else value[:200]
 
 
 # What an upload (stored or only previewed) can be refused for.
@@ -146,9 +170,10 @@ def create_experiment(
     The same file with the same metadata returns the stored record (200) instead of a copy.
     """
     user_metadata = _parse_metadata_field(metadata)
+    filename = _upload_filename(file)
     raw = file.file.read()  # the size limit was enforced while the body streamed in
     experiment, created = crud.create_from_upload(
-        session, raw, filename=file.filename or "upload", content_type=file.content_type,
+        session, raw, filename=filename, content_type=_content_type(file),
         user_metadata=user_metadata, owner_id=user.id, sheet=sheet,
     )
     if not created:
@@ -227,6 +252,7 @@ def preview_experiment(
     summary and the first rows, or the same 4xx error the upload would get.
     """
     user_metadata = _parse_metadata_field(metadata)
+    _upload_filename(file)
     preview = crud.preview_upload(session, file.file.read(), user_metadata, sheet)
     head = {name: values[:PREVIEW_ROWS] for name, values in preview.arrays.items()}
     rows = build_columns(head, PREVIEW_COLUMNS)
@@ -265,7 +291,8 @@ def list_experiments(
     settings: SettingsDep,
     limit: Annotated[int, Query(ge=1, le=1000)] = 50,
     offset: Annotated[int, Query(ge=0, le=MAX_ID)] = 0,
-    name: Annotated[str | None, Query(max_length=200, description="Substring of the name")] = None,
+    name: Annotated[Line | None, Query(max_length=200, description="Substring of the name "
+                                       "(% and _ match themselves)")] = None,
     date_from: Annotated[IsoDate | None, Query(description="Test date on or after")] = None,
     date_to: Annotated[IsoDate | None, Query(description="Test date on or before")] = None,
     sort: Annotated[SortKey, Query(description="Column to sort by (k0: baseline K0)")] = "created_at",
@@ -282,7 +309,7 @@ def list_experiments(
         table = [[getattr(e, c) for c in LIST_CSV_COLUMNS] + [r.metadata_json.get("notes")]
                  for e, r in zip(items, rows)]
         return Response(rows_to_csv((*LIST_CSV_COLUMNS, "notes"), table), media_type="text/csv",
-                        headers={"Content-Disposition": 'attachment; filename="experiments.csv"'})
+                        headers={"Content-Disposition": attachment("experiments.csv")})
     return Page(items=items, total=total, limit=limit, offset=offset)
 
 
@@ -338,33 +365,31 @@ def get_permeability(
         description=f"Comma-separated subset of {', '.join(COLUMNS)}, or 'all'; "
         f"default {', '.join(DEFAULT_COLUMNS)}", max_length=1000)] = None,
 ) -> Response:
-    """Per-point series: time, pore volumes injected, dP, rate, K (m2, mD), K/K0, flags."""
+    """Per-point series: time, pore volumes injected, dP, rate, K (m2, mD), K/K0, flags.
+
+    Streamed in chunks (bounded memory, whatever the length of the log)."""
     experiment = get_or_404(session, experiment_id)
     try:
         names = select_columns(columns)
     except ValueError as exc:
         raise HTTPException(422,
                             {"message": str(exc), "field": "columns"}) from None
-    sources = {COLUMNS[n][1] for n in names}
-    columns_data = build_columns(series_store.load(session, experiment.id, sources), names)
+    reader = SeriesReader(session_factory(), experiment.id, names)
     wants_csv = format == "csv" or (
         format is None and "text/csv" in request.headers.get("accept", "")
     )
     if wants_csv:
         filename = f"experiment-{experiment.id}-permeability.csv"
-        return Response(to_csv(columns_data), media_type="text/csv",
-                        headers={"Content-Disposition": f'attachment; filename="{filename}"'})
-    body = {
+        return StreamingResponse(reader.csv(), media_type="text/csv",
+                                 headers={"Content-Disposition": attachment(filename)})
+    head = {
         "experiment_id": experiment.id,
         "n_points": experiment.n_points,
-        "columns": list(columns_data),
-        "units": units_of(columns_data),
+        "columns": list(reader.names),
+        "units": {name: COLUMNS[name][0] for name in reader.names},
         "flag_bits": FLAG_BITS,
-        "data": columns_data,
     }
-    # orjson writes numpy arrays natively and NaN as null: fast for 100,000 points.
-    return Response(orjson.dumps(body, option=orjson.OPT_SERIALIZE_NUMPY),
-                    media_type="application/json")
+    return StreamingResponse(reader.json(head), media_type="application/json")
 
 
 @router.delete("/{experiment_id:int}", status_code=status.HTTP_204_NO_CONTENT,
@@ -382,6 +407,6 @@ def get_raw_file(session: SessionDep, _user: CurrentUser, experiment_id: Resourc
     experiment = get_or_404(session, experiment_id)
     raw = crud.raw_file(session, experiment.id)
     return Response(raw.content, media_type="application/octet-stream", headers={
-        "Content-Disposition": f'attachment; filename="{experiment.raw_filename}"',
+        "Content-Disposition": attachment(experiment.raw_filename),
         "X-Content-SHA256": experiment.raw_sha256,
     })

@@ -12,6 +12,7 @@ from fastapi import Path as PathParam
 from fastapi.exceptions import RequestValidationError
 from pydantic import ValidationError
 
+from backend.api.content_disposition import attachment
 from backend.api.deps import CurrentUser, SessionDep, SettingsDep, StaffUser, may_manage
 from backend.api.routes.experiments import get_or_404 as get_experiment_or_404
 from backend.api.routes.fits import csv_response
@@ -30,6 +31,7 @@ from backend.api.schemas.simulations import (
     SPHParameters,
     parameter_table,
 )
+from backend.api.schemas.text import Line, Text
 from backend.api.series_format import to_csv
 from backend.crud import jobs as jobs_crud
 from backend.crud import simulations as crud
@@ -184,8 +186,8 @@ def create_simulation_from_file(
     session: SessionDep, settings: SettingsDep, user: StaffUser, response: Response,
     file: Annotated[UploadFile, File(description="A run file of the CLI (TOML or JSON): "
                                      "[sph] solver fields or [similarity] groups")],
-    name: Annotated[str, Form(max_length=200)] = "",
-    notes: Annotated[str, Form(max_length=10_000)] = "",
+    name: Annotated[Line, Form(max_length=200)] = "",
+    notes: Annotated[Text, Form(max_length=10_000)] = "",
     new_run: Annotated[bool, Form()] = False,
 ) -> SimulationAccepted:
     """Queue the run a CLI configuration file describes, as it is: its CLI-only keys
@@ -259,7 +261,7 @@ def get_config_file(session: SessionDep, _user: CurrentUser,
             f"{k} = {v}" for k, v in sim.groups.items() if not isinstance(v, list)))
     text = config_toml(sim.parameters, header)
     return Response(text, media_type="application/toml", headers={
-        "Content-Disposition": f'attachment; filename="simulation-{sim.id}.toml"'})
+        "Content-Disposition": attachment(f"simulation-{sim.id}.toml")})
 
 
 @router.post("/{simulation_id:int}/cancel", response_model=SimulationOut,

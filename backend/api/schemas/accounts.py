@@ -6,6 +6,7 @@ from datetime import datetime
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from backend.api.schemas.text import Line
 from backend.db.models import Role
 
 
@@ -18,15 +19,22 @@ class UserOut(BaseModel):
     role: Role
     is_active: bool
     created_at: datetime
+    max_active_runs: int | None = Field(
+        default=None, description="Limit on queued + running runs set for this user "
+        "(null: the installation's default)")
+    max_active_run_hours: float | None = Field(
+        default=None, description="Limit on the estimated CPU-hours of queued + running runs")
+    max_active_jobs: int | None = Field(
+        default=None, description="Limit on queued + running fits, comparisons, joint fits")
 
 
 class UserCreate(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    email: str = Field(min_length=3, max_length=320)
+    email: Line = Field(min_length=3, max_length=320)
     password: str = Field(min_length=12, max_length=1024)
     role: Role = Role.viewer
-    full_name: str = Field(default="", max_length=200)
+    full_name: Line = Field(default="", max_length=200)
 
 
 class UserUpdate(BaseModel):
@@ -34,13 +42,18 @@ class UserUpdate(BaseModel):
 
     role: Role | None = None
     is_active: bool | None = None
-    full_name: str | None = Field(default=None, max_length=200)
+    full_name: Line | None = Field(default=None, max_length=200)
+    max_active_runs: int | None = Field(
+        default=None, ge=0, le=100_000, strict=True, description="Set this user's limit; "
+        "null: back to the installation's default")
+    max_active_run_hours: float | None = Field(default=None, ge=0, le=1e7, strict=True)
+    max_active_jobs: int | None = Field(default=None, ge=0, le=100_000, strict=True)
 
 
 class LoginRequest(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    email: str = Field(min_length=1, max_length=320)
+    email: Line = Field(min_length=1, max_length=320)
     password: str = Field(min_length=1, max_length=1024)
 
 
@@ -52,7 +65,7 @@ class SessionOut(BaseModel):
 class TokenCreate(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    name: str = Field(min_length=1, max_length=100, description="What the token is for")
+    name: Line = Field(min_length=1, max_length=100, description="What the token is for")
     expires_in_days: int = Field(default=90, ge=1, le=3650)
 
 
