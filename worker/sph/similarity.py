@@ -14,10 +14,10 @@ dimensional values:
   the fluid next to it moves at ``V_cr``, i.e. to a channel width ``w_f = sqrt(6 U S dx /
   V_cr)`` (:meth:`SimilaritySpec.final_gap`), where the peak speed is ``1.5 U S / w_f`` and
   the force holding ``U`` is ``nu U / K_f``; ``c`` is the larger of ``u_peak / Ma_max`` and
-  the speed that keeps the density variation of that force below ``density_variation_max``
-  (:meth:`SimilaritySpec.sound_speed`); the drive may apply up to 1.5 times that force
-  (density variation up to 4.5 %: runs went unstable past 5 %), so below ``K_f`` the rate
-  is no longer held and the run says so (its tracking error).
+  the speed that keeps the density variation of that force's drop over the row of cells
+  below ``density_variation_max`` (:meth:`SimilaritySpec.sound_speed`); the drive may apply
+  up to 1.5 times that force, so below ``K_f / 1.5`` the rate is no longer held and the run
+  says so (its tracking error).
 
 Nothing else is free: with ``S / dx`` and ``Ma`` fixed the steps per unit of ``t U / S`` are
 ``Cr (dx / S) Ma_U`` (acoustic) and ``0.04 h^2 U / (S nu k)`` (viscous, ``k`` the pair
@@ -160,17 +160,26 @@ class SimilaritySpec:
         """The body force that holds ``U`` through the final deposit, ``nu U / K_f``."""
         return self.nu * self.U / self.final_permeability()
 
+    @property
+    def cells_along_flow(self) -> int:
+        return int(self.extra.get("nx", 4))
+
     def sound_speed(self) -> float:
         """``c`` from the larger of the Mach and the density-variation limits.
 
         Mach: ``c = u_peak / Ma_max``. Density: in Stokes flow the modified pressure varies
-        by ``a rho g S`` over a cell; ``a`` is 0.37 on the clean array (2.6 % measured at
-        ``g S / c^2 = 0.071``) and grows towards 1 as deposits concentrate the drop in the
-        throats (measured 1-1.5 with nearly closed throats), so
-        ``c^2 = g_f S / density_variation_max`` with ``g_f`` :meth:`final_force`. At low Re
+        by the force's drop ``rho g L`` over the periodic length along the flow,
+        ``L = nx S``. On the clean array the drop is shared evenly by the cells (``a rho g S``
+        per cell, ``a`` = 0.37: 2.6 % measured at ``g S / c^2 = 0.071``), but deposits never
+        narrow the throats of a row evenly, and the most closed throat takes most of the
+        drop: runs sized on one cell's drop went unstable once the cells' mean densities
+        spread by 15-40 % (S/dx = 30 and 40, four cells, the density falling below 0.7 rho0
+        in the dead zones upstream of the most closed throat). So
+        ``c^2 = g_f L / density_variation_max`` with ``g_f`` :meth:`final_force`. At low Re
         the density limit is the larger one.
         """
-        c_density = math.sqrt(self.final_force() * self.S / self.density_variation_max)
+        length = self.cells_along_flow * self.S
+        c_density = math.sqrt(self.final_force() * length / self.density_variation_max)
         return max(self.peak_speed() / self.Ma_max, c_density)
 
     def peak_speed(self) -> float:
@@ -180,7 +189,7 @@ class SimilaritySpec:
     def to_config(self) -> SPHConfig:
         U, ts = self.U, self.time_scale
         data: dict[str, Any] = {
-            "geometry": "array", "D": self.D, "S": self.S, "nx": 4, "ny": 1,
+            "geometry": "array", "D": self.D, "S": self.S, "nx": self.cells_along_flow, "ny": 1,
             "dx": self.S / self.S_over_dx, "rho0": self.rho0, "mu": self.mu,
             "Dc": U * self.D / self.Pe, "drive": "rate", "Re": self.Re,
             "g": self.nu * U / gebart_square(self.D, self.S),

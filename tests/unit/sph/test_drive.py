@@ -110,8 +110,20 @@ def test_groups_give_the_dimensional_values_they_name():
     assert cfg.t_end == pytest.approx(0.6 * cfg.S / U)
     assert cfg.capture_time == pytest.approx(spec.capture_time * cfg.S / U)
     assert spec.peak_speed() / cfg.c <= spec.Ma_max * (1 + 1e-12)   # Mach limit respected
+    # density limit: the force's drop over the whole row of cells (it can collect in one
+    # throat) within density_variation_max of rho0
+    drop = spec.final_force() * cfg.nx * cfg.S / cfg.c ** 2
+    assert drop <= spec.density_variation_max * (1 + 1e-12)
     report = spec.report()
     assert report["steps_per_time_unit"] == pytest.approx(spec.time_scale / cfg.time_step())
+
+
+def test_the_sound_speed_grows_with_the_row_the_drop_can_collect_over():
+    """Density-limited groups: four cells in a row need twice the sound speed of one."""
+    one, four = groups(), groups(extra={"nx": 4, "series_every": 20})
+    assert one.peak_speed() / one.Ma_max < one.sound_speed()          # density-limited
+    assert four.sound_speed() == pytest.approx(2.0 * one.sound_speed(), rel=1e-12)
+    assert four.to_config().nx == 4
 
 
 def test_same_groups_at_another_scale_give_the_same_dimensionless_series():
