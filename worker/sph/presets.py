@@ -2,12 +2,11 @@
 
 * ``paper_figure7``: the paper's deposition run (Figures 5-7) through its dimensionless
   groups (spec "similarity"): the paper's geometry (D = 200 um, S = 250 um, four grains in a
-  row) and resolution (S/dx = 60), constant rate, deposition and re-entrainment on. Its
-  choice of groups is explained in ``docs/sph-figure7.md``; ``examples/sph/paper_figure7.toml``
-  is the same configuration as a file (a test keeps them equal). It runs 2.25 S/U: regions I
-  and II and the cells' onsets in turn; past ~2.5 S/U the release/recapture cycles of this
-  rule do not settle into region III and the run went unstable at 4.4 S/U
-  (docs/sph-figure7.md).
+  row) and resolution (S/dx = 60), constant rate, deposition and re-entrainment on, in
+  steady mode (it stops once K/K_init and the deposit count have each varied by at most 2 %
+  over the last quarter of the run, at the latest at 4 S/U). Its choice of groups is
+  explained in ``docs/sph-figure7.md``; ``examples/sph/paper_figure7.toml`` is the same
+  configuration as a file (a test keeps them equal).
 * ``paper_table3``: the paper's Table 3 taken literally (repaired as in the spec), which at
   its own g cannot reach the deposition time scale in any affordable run.
 """
@@ -22,11 +21,12 @@ from worker.sph.similarity import SimilaritySpec
 
 #: The Figure 7 run by its groups (see docs/sph-figure7.md for the choice of each).
 PAPER_FIGURE7 = SimilaritySpec(
-    Re=1.0, Pe=200.0, V_cr_over_U=2.7, C_cr_ratio=0.5, capture_over_h=1.0,
-    deposit_viscosity_ratio=10.0, D_over_S=0.8, S_over_dx=60.0, V_release_over_V_cr=1.25,
-    capture_time=0.5, Ma_max=0.1, density_variation_max=0.03, K_ratio_floor=0.1, t_end=2.25,
-    spinup=0.05, snapshot_times=[0.0, 0.5, 1.0, 1.5, 2.0, 2.25],
-    extra={"nx": 4, "ny": 1, "series_every": 200})
+    Re=1.0, Pe=200.0, V_cr_over_U=1.67, C_cr_ratio=0.5, capture_over_h=1.0,
+    deposit_viscosity_ratio=10.0, D_over_S=0.8, S_over_dx=60.0, V_release_over_V_cr=3.0,
+    capture_time=0.25, Ma_max=0.1, density_variation_max=0.03, K_ratio_floor=0.15, t_end=4.0,
+    spinup=0.05, snapshot_times=[0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0],
+    extra={"nx": 4, "ny": 1, "series_every": 200, "deposition_every": 4,
+           "stop_when_steady": True, "steady_tolerance": 0.02})
 
 
 def similarity_toml(spec: SimilaritySpec, header: list[str]) -> str:
@@ -54,8 +54,8 @@ def presets() -> dict[str, Preset]:
         "paper_figure7": Preset(
             "paper_figure7", "The paper's Figure 7 (constant rate, by its groups)",
             "Four grains at the paper's geometry and resolution; deposition and "
-            "re-entrainment at constant Darcy velocity for 2.25 S/U: K flat, then falling "
-            "to about a quarter as the grains take deposits in turn.",
+            "re-entrainment at constant Darcy velocity until K levels off (at most 4 S/U): "
+            "K flat, then falling as the grains take deposits in turn, then stable.",
             PAPER_FIGURE7, PAPER_FIGURE7.to_config()),
         "paper_table3": Preset(
             "paper_table3", "The paper's Table 3, literally",

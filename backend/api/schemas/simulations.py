@@ -271,7 +271,11 @@ GROUP_PASS_THROUGH = {"nx": (int, 4, ParameterSpec("", "grain cells along the fl
                       "ny": (int, 1, ParameterSpec("", "grain cells across the flow", ge=1, le=64)),
                       "reentrainment": (bool, True, ParameterSpec("", "release under shear")),
                       "series_every": (int, 20, ParameterSpec("steps", "steps between samples",
-                                                              ge=1, le=100_000))}
+                                                              ge=1, le=100_000)),
+                      **{name: (kind, getattr(SPHConfig(), name), SPECS[name])
+                         for name, kind in (("deposition_every", int), ("stop_when_steady", bool),
+                                            ("steady_tolerance", float),
+                                            ("steady_window", float))}}
 
 
 def _group_fields() -> dict[str, Any]:
