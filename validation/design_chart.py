@@ -1,7 +1,7 @@
 """The design chart: K_fin/K_init and tau U/S of the Figure 7 groups over V_cr/U (and C_cr/C_in).
 
-    PYTHONPATH=. python validation/design_chart.py [--resolution 24] [--vcr 2,4,6,8,12]
-                                                   [--ccr 0.5] [--t-end 3] [--workers 2]
+    PYTHONPATH=. python validation/design_chart.py [--resolution 30] [--nx 2]
+                  [--vcr 0.25,0.5,1,1.67,2.5] [--ccr 0.5] [--t-end 4] [--workers 2]
 
 Each point is the preset ``paper_figure7`` at the given resolution with V_cr/U scaled by
 60 / resolution (the rule acts one spacing from a deposit: the value printed is the
@@ -25,12 +25,12 @@ from worker.sph.similarity import SimilaritySpec
 from worker.sph.simulation import RunUnstable
 
 
-def point(args: tuple[float, float, float, float]) -> dict:
-    resolution, vcr60, ccr, t_end = args
+def point(args: tuple[float, float, float, float, int]) -> dict:
+    resolution, vcr60, ccr, t_end, nx = args
     spec = SimilaritySpec.from_dict({
         **PAPER_FIGURE7.to_dict(), "S_over_dx": resolution, "t_end": t_end,
         "V_cr_over_U": vcr60 * PAPER_FIGURE7.S_over_dx / resolution, "C_cr_ratio": ccr,
-        "snapshot_times": [], "series_every": 50, "threads": 1})
+        "snapshot_times": [], "series_every": 50, "threads": 1, "nx": nx})
     t0 = time.perf_counter()
     out = {"vcr60": vcr60, "vcr": spec.V_cr_over_U, "ccr": ccr}
     try:
@@ -55,17 +55,18 @@ def point(args: tuple[float, float, float, float]) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--resolution", type=float, default=24)
-    parser.add_argument("--vcr", default="1,2,2.7,4,6")
+    parser.add_argument("--resolution", type=float, default=30)
+    parser.add_argument("--vcr", default="0.25,0.5,1,1.67,2.5")
     parser.add_argument("--ccr", default="0.5")
-    parser.add_argument("--t-end", type=float, default=3.0)
+    parser.add_argument("--t-end", type=float, default=4.0)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--nx", type=int, default=2, help="grain cells along the flow")
     a = parser.parse_args()
-    grid = [(a.resolution, float(v), float(c), a.t_end)
+    grid = [(a.resolution, float(v), float(c), a.t_end, a.nx)
             for c in a.ccr.split(",") for v in a.vcr.split(",")]
     with ProcessPoolExecutor(a.workers) as pool:
         rows = list(pool.map(point, grid))
-    print(f"S/dx = {a.resolution:g}, t_end = {a.t_end:g} S/U")
+    print(f"S/dx = {a.resolution:g}, {a.nx} cells, t_end = {a.t_end:g} S/U (steady mode)")
     print("| V_cr/U at S/dx=60 | V_cr/U run | C_cr/C_in | K_fin/K_init (15) | tau U/S | K/K_init at end | deposits | max density var. | max tracking err. | wall s |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for r in rows:

@@ -2,12 +2,13 @@
 
     PYTHONPATH=. python validation/paper_figure7.py [OUT] [--threads N] [--resolution S_OVER_DX]
 
-Runs ``examples/sph/paper_figure7.toml`` (the preset; S/dx = 60, four grains, constant rate,
-deposition and re-entrainment) with two threads, then prints: the wall time, K/K_init and the
-deposit count per cell at tenths of the run, the three regions (onset: K first 2 % below
-K_init; the last quarter's variation of K/K_init and of the deposit count), the fit of (15)
-with tau in s and in S/U, the per-cell onset times and their mean delay, the peak Mach number
-and density variation, and the tracking error of the drive. Writes the run folder to OUT
+Runs ``examples/sph/paper_figure7.toml`` (the preset; S/dx = 60, four grains, constant
+rate, deposition and re-entrainment, steady mode) with two threads, then prints: the wall
+time, K/K_init and the deposit count per cell at tenths of the run, the three regions
+(onset: K first 2 % below K_init; the last quarter's variation of K/K_init and of the
+deposit count), the fit of (15) with tau in s and in S/U, the per-cell onset times and their
+mean delay, the peak Mach number and density variation, the tracking error of the drive,
+and where steady mode stopped the run. Writes the run folder to OUT
 (default ``var/figure7``) and the snapshots for Figures 5 and 6.
 """
 
@@ -87,6 +88,11 @@ def main() -> None:
           else round(summary["cell_onset_delay"] / ts, 3))
     print(f"max Mach {summary['max_mach']:.3f}, max density variation "
           f"{summary['max_density_error']:.4f}, drive {summary['drive']}")
+    steady = summary["steady"]
+    if steady is not None:
+        print("steady mode:", "levelled off at t U/S = "
+              f"{steady['t_stop'] / ts:.3f}" if steady["reached"] else "not levelled off by t_end",
+              f"(K spread {steady['K_spread']:.4f}, deposit spread {steady['deposit_spread']})")
     print("warnings:", summary["warnings"])
 
 

@@ -48,7 +48,7 @@ def test_correction_form_rederives_and_badges_the_old_fit_stale(open_page, api, 
     bp.console.allow_http(422, f"/api/v1/experiments/{eid}")
     page.locator("#fix-diameter").fill("0")
     page.get_by_role("button", name="Save correction").click()
-    page.wait_for_function("document.getElementById('fix-status').dataset.kind === 'error'")
+    page.wait_for_function("() => document.getElementById('fix-status').dataset.kind === 'error'")
     assert "tube_inner_diameter_m" in page.locator("#fix-status").inner_text()
     assert api("viewer").get(f"/experiments/{eid}").json()["k0_m2"] == experiment["k0_m2"]
 

@@ -51,9 +51,9 @@ def test_gaps_spikes_segments_and_a_published_overlay(open_page, api) -> None:
     bp.screenshot("experiment-flags-segments")
 
     page.get_by_label("pore volumes injected").check()
-    page.wait_for_function("document.getElementById('main-plot').dataset.plotted >= '2'")
+    page.wait_for_function("() => document.getElementById('main-plot').dataset.plotted >= '2'")
     page.select_option("#literature-overlay", chosen["id"])
-    page.wait_for_function("document.getElementById('main-plot').dataset.plotted >= '3'")
+    page.wait_for_function("() => document.getElementById('main-plot').dataset.plotted >= '3'")
     overlay = next(t for t in bp.plot_data("main-plot") if t["name"].startswith("published:"))
     assert overlay["name"] == f"published: {chosen['label']}"
     assert overlay["x"] == chosen["pvi"] and overlay["y"] == chosen["k_over_k0"]
