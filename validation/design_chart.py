@@ -67,7 +67,8 @@ def main() -> None:
     with ProcessPoolExecutor(a.workers) as pool:
         rows = list(pool.map(point, grid))
     print(f"S/dx = {a.resolution:g}, {a.nx} cells, t_end = {a.t_end:g} S/U (steady mode)")
-    print("| V_cr/U at S/dx=60 | V_cr/U run | C_cr/C_in | K_fin/K_init (15) | tau U/S | K/K_init at end | deposits | max density var. | max tracking err. | wall s |")
+    print("| V_cr/U at S/dx=60 | V_cr/U run | C_cr/C_in | K_fin/K_init (15) | tau U/S | "
+          "K/K_init at end | deposits | max density var. | max tracking err. | wall s |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for r in rows:
         if "K_fin" not in r:

@@ -4,10 +4,11 @@
 (optionally under a ``[sph]`` table), or a run by its dimensionless groups under a
 ``[similarity]`` table (:class:`~worker.sph.similarity.SimilaritySpec`; e.g.
 ``examples/sph/paper_figure7.toml``). A run downloaded from the API
-(``GET /api/v1/simulations/{id}/config.toml``) is such a file. Writes ``summary.json``, ``series.csv``/``.npz``,
-snapshots and checkpoints to ``OUT`` (default: ``CONFIG``'s name without suffix, beside it)
-and draws a progress bar on stderr; ``--steady`` stops the run once K has levelled off
-(:mod:`~worker.sph.steady`, ``t_end`` the ceiling). ``python -m worker.sph fit OUT`` fits (15) to a run.
+(``GET /api/v1/simulations/{id}/config.toml``) is such a file. Writes ``summary.json``,
+``series.csv``/``.npz``, snapshots and checkpoints to ``OUT`` (default: ``CONFIG``'s name
+without suffix, beside it) and draws a progress bar on stderr; ``--steady`` stops the run
+once K has levelled off (:mod:`~worker.sph.steady`, ``t_end`` the ceiling).
+``python -m worker.sph fit OUT`` fits (15) to a run.
 """
 
 from __future__ import annotations
