@@ -9,11 +9,14 @@ PYTHON=${PYTHON:-python3.11}
 [ -x .venv/bin/python ] || "$PYTHON" -m venv .venv
 # Browser tests drive Debian's chromium (never a downloaded browser); the proxy test runs
 # Debian's caddy (the compose stack's TLS proxy).
-missing=""
-[ -x /usr/bin/chromium ] || missing="$missing chromium"
-command -v caddy >/dev/null || missing="$missing caddy"
-if [ -n "$missing" ] && [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
-    apt-get install -y --no-install-recommends $missing || { apt-get update && apt-get install -y --no-install-recommends $missing; }
+# Each package on its own, so that a missing caddy cannot stop chromium (the proxy test then
+# names what is missing).
+apt_install() {
+    apt-get install -y --no-install-recommends "$1" || { apt-get update && apt-get install -y --no-install-recommends "$1"; }
+}
+if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+    [ -x /usr/bin/chromium ] || apt_install chromium
+    command -v caddy >/dev/null || apt_install caddy || echo "caddy could not be installed: the proxy test will say so" >&2
 fi
 .venv/bin/python -m pip install --quiet --disable-pip-version-check -e '.[test]'
 exec .venv/bin/python -m pytest "$@"
