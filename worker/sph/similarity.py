@@ -162,6 +162,7 @@ class SimilaritySpec:
 
     @property
     def cells_along_flow(self) -> int:
+        """Grain cells in the row along the flow (``nx``; the paper's four by default)."""
         return int(self.extra.get("nx", 4))
 
     def sound_speed(self) -> float:
@@ -173,8 +174,8 @@ class SimilaritySpec:
         per cell, ``a`` = 0.37: 2.6 % measured at ``g S / c^2 = 0.071``), but deposits never
         narrow the throats of a row evenly, and the most closed throat takes most of the
         drop: runs sized on one cell's drop went unstable once the cells' mean densities
-        spread by 15-40 % (S/dx = 30 and 40, four cells, the density falling below 0.7 rho0
-        in the dead zones upstream of the most closed throat). So
+        spread by 15-40 % (S/dx = 30 and 40, four cells; fluid in the dead zones between
+        grains down to 0.6 rho0, at Mach 0.03). So
         ``c^2 = g_f L / density_variation_max`` with ``g_f`` :meth:`final_force`. At low Re
         the density limit is the larger one.
         """
