@@ -23,7 +23,6 @@ change over the window, not where a series will end.
 
 from __future__ import annotations
 
-import bisect
 from dataclasses import dataclass
 
 import numpy as np
@@ -63,7 +62,7 @@ class SteadyCriterion:
         """The verdict on samples ``(t, K, deposits)`` in time order (injection times)."""
         t_now = float(t[-1]) if t.size else 0.0
         start = (1.0 - self.window) * t_now
-        first = bisect.bisect_left(t.tolist(), start) if t.size else 0
+        first = int(np.searchsorted(t, start, side="left"))
         tail_K = K[first:]
         tail_d = deposits[first:]
         k_spread = spread(tail_K)
