@@ -46,6 +46,22 @@ def regions(series: dict[str, np.ndarray]) -> dict[str, float | None]:
     }
 
 
+def progress_printer(t0: float, every_s: float = 60.0):
+    """An ``on_chunk`` hook printing t U/S, K/K_init and the deposit count about every minute."""
+    last = [t0]
+
+    def hook(recorder) -> bool:
+        now = time.perf_counter()
+        if recorder.rows and now - last[0] >= every_s:
+            last[0] = now
+            row = dict(zip(recorder.columns, recorder.rows[-1]))
+            print(f"  [{now - t0:6.0f} s] t U/S {row['t_dimensionless']:6.3f}  "
+                  f"K/K_init {row['K_ratio']:.4f}  deposits {int(row['deposits'])}", flush=True)
+        return False
+
+    return hook
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("out", nargs="?", type=Path, default=Path("var/figure7"))
@@ -60,7 +76,7 @@ def main() -> None:
     report = spec.report()
     print("chosen values:", json.dumps(report, indent=1))
     t0 = time.perf_counter()
-    result = run(spec.to_config(), args.out)
+    result = run(spec.to_config(), args.out, on_chunk=progress_printer(t0))
     wall = time.perf_counter() - t0
     s, summary = result.series, result.summary
     print(f"wall time {wall:.0f} s ({wall / 60:.1f} min), {summary['steps']} steps, "

@@ -19,8 +19,15 @@ dimensional values:
   up to 1.5 times that force, so below ``K_f / 1.5`` the rate is no longer held and the run
   says so (its tracking error).
 
-Nothing else is free: with ``S / dx`` and ``Ma`` fixed the steps per unit of ``t U / S`` are
-``Cr (dx / S) Ma_U`` (acoustic) and ``0.04 h^2 U / (S nu k)`` (viscous, ``k`` the pair
+The acoustic step is taken at ``Cr = 0.4`` (:data:`COURANT`; the solver's default 0.3 is kept
+for dimensional runs): on the coarse Figure 7 (S/dx = 30, two cells) 0.4 gave K/K_init 0.256
+at the end, fit K_fin/K_init 0.270 and tau 2.48 S/U against 0.242, 0.266 and 2.36 at 0.3,
+the same spread as two runs at 0.3 and 0.299 (0.242 and 0.249; tau 2.36 and 2.42), whose
+capture draws differ, and the step count falls by a quarter. (A lower sound speed is not
+free in the same way: ``density_variation_max`` 0.045 with Cr 0.4 gave tau 1.81 S/U.)
+
+Nothing else is free: with ``S / dx`` and ``Ma`` fixed the step in units of ``S / U`` is
+``Cr (dx / S) (U / c)`` (acoustic) or ``0.04 h^2 U / (S nu k)`` (viscous, ``k`` the pair
 viscosity ratio), independent of the dimensional scale; :meth:`SimilaritySpec.report` gives
 them and the limiting one. Times (``t_end``, spin-up, snapshots) are given as ``t U / S``.
 """
@@ -36,6 +43,9 @@ from pathlib import Path
 from typing import Any
 
 from worker.sph.config import SPHConfig, gebart_square
+
+#: Courant number of the acoustic step of runs by groups (module docstring: why not 0.3).
+COURANT = 0.4
 
 #: Keys of :class:`SPHConfig` that a similarity specification may also set directly
 #: (run control and numerics that do not change the physical groups).
@@ -194,7 +204,7 @@ class SimilaritySpec:
             "dx": self.S / self.S_over_dx, "rho0": self.rho0, "mu": self.mu,
             "Dc": U * self.D / self.Pe, "drive": "rate", "Re": self.Re,
             "g": self.nu * U / gebart_square(self.D, self.S),
-            "c": self.sound_speed(),
+            "c": self.sound_speed(), "Cr": COURANT,
             "g_max": 1.5 * self.final_force(),
             "V_cr": self.V_cr_over_U * U, "C_cr_ratio": self.C_cr_ratio,
             "capture_factor": self.capture_over_h,
