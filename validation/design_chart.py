@@ -47,6 +47,8 @@ def point(args: tuple[float, float, float, float, int]) -> dict:
         out["tau_star"] = v["tau"] / spec.time_scale
     except ValueError as exc:
         out["error"] = str(exc)[:120]
+    onset = res.summary["cell_onset_times"][0]
+    out["onset_star"] = None if onset is None else onset / spec.time_scale
     out["deposits"] = res.summary["deposits"]
     out["density"] = res.summary["max_density_error"]
     out["tracking"] = res.summary["drive"]["max_abs_tracking_error"]
@@ -68,19 +70,23 @@ def main() -> None:
         rows = list(pool.map(point, grid))
     print(f"S/dx = {a.resolution:g}, {a.nx} cells, t_end = {a.t_end:g} S/U (steady mode)")
     print("| V_cr/U at S/dx=60 | V_cr/U run | C_cr/C_in | K_fin/K_init (15) | tau U/S | "
-          "K/K_init at end | deposits | max density var. | max tracking err. | wall s |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+          "K/K_init at end | first onset t U/S | deposits | max density var. | max tracking err. "
+          "| wall s |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for r in rows:
         if "K_fin" not in r:
-            print(f"| {r['vcr60']:g} | {r['vcr']:.3g} | {r['ccr']:g} | - | - | - | - | - | - | "
+            print(f"| {r['vcr60']:g} | {r['vcr']:.3g} | {r['ccr']:g} | - | - | - | - | - | - | - | "
                   f"{r['wall']:.0f} ({r.get('error', '')}) |")
             continue
         print(f"| {r['vcr60']:g} | {r['vcr']:.3g} | {r['ccr']:g} | {r['K_fin']:.3f} | "
-              f"{r['tau_star']:.2f} | {r['K_end']:.3f} | {r['deposits']} | {r['density']:.3f} | "
+              f"{r['tau_star']:.2f} | {r['K_end']:.3f} | "
+              f"{'-' if r['onset_star'] is None else format(r['onset_star'], '.2f')} | "
+              f"{r['deposits']} | {r['density']:.3f} | "
               f"{r['tracking']:.3f} | {r['wall']:.0f} |")
-    fins = [r["K_fin"] for r in rows if "K_fin" in r]
-    if len(fins) > 1:
-        print("monotone in V_cr/U:", bool(np.all(np.diff(fins) <= 0.02)))
+    for c in sorted({r["ccr"] for r in rows}):
+        fins = [r["K_fin"] for r in rows if "K_fin" in r and r["ccr"] == c]
+        if len(fins) > 1:
+            print(f"C_cr/C_in {c:g}: K_fin monotone in V_cr/U:", bool(np.all(np.diff(fins) <= 0.02)))
 
 
 if __name__ == "__main__":

@@ -46,6 +46,31 @@ def regions(series: dict[str, np.ndarray]) -> dict[str, float | None]:
     }
 
 
+def throat_openings(snapshot: Path, D: float, S: float, dx: float) -> list[float]:
+    """Open fraction of each cell's throat: the widest gap left by deposits, over ``S - D``.
+
+    The throat of cell ``k`` is the segment ``x = (k + 1/2) S`` from the grain's top to the
+    next grain's bottom across the periodic boundary; a deposit particle within ``dx`` of
+    that line blocks ``dx`` of it around its own height (Figures 5 and 6: the layers that
+    narrow the throats).
+    """
+    z = np.load(snapshot)
+    w0 = S - D
+    deposits = z["kind"] == 2
+    x, y = z["x"][deposits], z["y"][deposits]
+    n_cells = int(round(float(z["Lx"]) / S))
+    out = []
+    for k in range(n_cells):
+        near = np.abs(x - (k + 0.5) * S) < dx
+        across = np.sort(np.mod(y[near] - 0.5 * (S + D), S))
+        across = across[across < w0 + 0.5 * dx]
+        starts = np.concatenate([across - 0.5 * dx, [w0]])   # free space ends here
+        ends = np.concatenate([[0.0], across + 0.5 * dx])     # and starts again here
+        gaps = starts - ends
+        out.append(float(max(gaps.max(), 0.0) / w0))
+    return out
+
+
 def progress_printer(t0: float, every_s: float = 60.0):
     """An ``on_chunk`` hook printing t U/S, K/K_init and the deposit count about every minute."""
     last = [t0]
@@ -110,6 +135,14 @@ def main() -> None:
               f"{steady['t_stop'] / ts:.3f}" if steady["reached"] else "not levelled off by t_end",
               f"(K spread {steady['K_spread']:.4f}, deposit spread {steady['deposit_spread']})")
     print("warnings:", summary["warnings"])
+    snaps = sorted((args.out / "snapshots").glob("snap_*.npz"))
+    if snaps:
+        cfg = spec.to_config()
+        print("throat open fraction per cell (widest gap left by deposits / (S - D)):")
+        for path in snaps:
+            t_snap = float(np.load(path)["t_dimensionless"])
+            fractions = throat_openings(path, cfg.D, cfg.S, cfg.dx)
+            print(f"  t U/S {t_snap:5.2f}: " + "  ".join(f"{f:.2f}" for f in fractions))
 
 
 if __name__ == "__main__":
