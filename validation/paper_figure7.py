@@ -93,11 +93,18 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--resolution", type=float, default=None,
                         help="S/dx instead of the preset's 60 (a quicker look)")
+    parser.add_argument("--courant", type=float, default=None,
+                        help="Courant number instead of the one runs by groups use")
+    parser.add_argument("--checkpoint-every", type=int, default=20000,
+                        help="steps between checkpoints in OUT (a failed run can be examined)")
     args = parser.parse_args()
     spec = PAPER_FIGURE7
     if args.resolution:
         spec = SimilaritySpec.from_dict({**spec.to_dict(), "S_over_dx": args.resolution})
-    spec = SimilaritySpec.from_dict({**spec.to_dict(), "threads": args.threads})
+    extra = {"threads": args.threads, "checkpoint_every": args.checkpoint_every}
+    if args.courant:
+        extra["Cr"] = args.courant
+    spec = SimilaritySpec.from_dict({**spec.to_dict(), **extra})
     report = spec.report()
     print("chosen values:", json.dumps(report, indent=1))
     t0 = time.perf_counter()

@@ -30,7 +30,8 @@ RUN_CONTROL_FIELDS = {"t_end", "checkpoint_every", "chunk_steps", "threads", "sn
 LEGACY_DEFAULTS = {"integrator": "midpoint", "deposit_min_age": 0.0, "recapture_delay": 0.0,
                    "drive": "force", "U": None, "Re": None, "drive_response_time": None,
                    "g_max": None, "capture_time": None, "capture_relax_time": 0.0,
-                   "enclosed_share": 0.0, "deposit_pair_viscosity": "arithmetic"}
+                   "enclosed_share": 0.0, "deposit_pair_viscosity": "arithmetic",
+                   "seal_pockets": False}
 
 
 def save_checkpoint(path: Path, state: State, extra: dict[str, Any], config: dict) -> None:

@@ -69,6 +69,7 @@ class SPHConfig:
     deposit_viscosity_factor: float = 10.0
     deposit_pair_viscosity: str = "harmonic"  # fluid-deposit pair: "harmonic" or "arithmetic" mean
     enclosed_share: float = 0.3      # fluid next to a deposit with less fluid kernel share joins it
+    seal_pockets: bool = True        # fluid cut off from every flow path joins the deposit
     capture_time: float | None = None  # s: attachment at rate 1/capture_time (None: at once)
     capture_relax_time: float | None = None  # s over which a new deposit's velocity goes to 0
     deposition: bool = True

@@ -151,6 +151,69 @@ def enclosed_fluid(x, y, vol, kind, ptr, idx, Lx, Ly, h, share_min, flag):
         flag[i] = near_deposit and s_all > 0.0 and s_fluid < share_min * s_all
 
 
+@njit(cache=True)
+def sealed_pockets(x, y, kind, ptr, idx, Lx, Ly, reach, flag):
+    """Flag the fluid cut off from every flow path; returns how many particles.
+
+    Fluid particles closer than ``reach`` are connected; a connected set carries flow along
+    x only if it closes on itself across the periodic x boundary (a walk through it comes
+    back shifted by ``Lx``). A set that does not is a pore the deposits have sealed: its
+    fluid takes no part in the Darcy flow, and, cut off from the rest, its density drifts
+    (a dead-zone column between two grains sealed at both ends reached -18 % of rho0 while
+    the connected fluid stayed within 3 %, until the run blew up). Nothing is flagged when
+    no set carries flow (the drive reports a blocked cell; the fluid is left as it is).
+    """
+    n = x.size
+    comp = np.full(n, -1, np.int64)
+    ux = np.zeros(n)
+    order = np.empty(n, np.int64)
+    wraps = np.zeros(n, np.bool_)
+    r2max = reach * reach
+    w = 0
+    any_wraps = False
+    for s in range(n):
+        flag[s] = False
+    for s in range(n):
+        if kind[s] != KIND_FLUID or comp[s] >= 0:
+            continue
+        start = w
+        comp[s] = s
+        ux[s] = x[s]
+        order[w] = s
+        w += 1
+        head = start
+        closes = False
+        while head < w:
+            i = order[head]
+            head += 1
+            for k in range(ptr[i], ptr[i + 1]):
+                j = idx[k]
+                if kind[j] != KIND_FLUID:
+                    continue
+                rx = min_image(x[j] - x[i], Lx)
+                ry = min_image(y[j] - y[i], Ly)
+                if rx * rx + ry * ry >= r2max:
+                    continue
+                X = ux[i] + rx
+                if comp[j] < 0:
+                    comp[j] = s
+                    ux[j] = X
+                    order[w] = j
+                    w += 1
+                elif abs(ux[j] - X) > 0.5 * Lx:
+                    closes = True
+        wraps[s] = closes
+        any_wraps = any_wraps or closes
+    if not any_wraps:
+        return 0
+    count = 0
+    for i in range(n):
+        if kind[i] == KIND_FLUID and not wraps[comp[i]]:
+            flag[i] = True
+            count += 1
+    return count
+
+
 def deposition_rule_mask(kind: np.ndarray, vx: np.ndarray, vy: np.ndarray, C: np.ndarray,
                          dmin: np.ndarray, C_cr: float, V_cr: float, capture: float,
                          changed_at: np.ndarray | None = None, step: int = 0,

@@ -48,6 +48,7 @@ from worker.sph.deposition import (
     enclosed_fluid,
     relax_new_deposits,
     release_candidates,
+    sealed_pockets,
 )
 from worker.sph.diagnostics import superficial_velocity
 from worker.sph.drive import ConstantForce, ConstantRate
@@ -354,6 +355,7 @@ class Solver:
         self.deposits_made = 0
         self.deposits_released = 0
         self.deposits_enclosed = 0
+        self.deposits_sealed = 0
         if state.changed_at is None:
             state.changed_at = np.full(n, -1, np.int64)
         self.min_age_steps, self.recapture_steps = cfg.hysteresis_steps(self.dt)
@@ -509,6 +511,13 @@ class Solver:
             self.pocket &= ~self.flag
             self.deposits_enclosed += int(self.pocket.sum())
             self.flag |= self.pocket          # the mask of new deposits, for their normals
+        if cfg.seal_pockets and self.flag.any():
+            # new deposits may have closed a pore: its fluid joins the deposit
+            if sealed_pockets(s.x, s.y, s.kind, ptr, idx, self.Lx, self.Ly,
+                              1.5 * self.geom.dx, self.pocket):
+                self.pocket &= ~self.flag
+                self.deposits_sealed += int(self.pocket.sum())
+                self.flag |= self.pocket
         new = np.flatnonzero(self.flag)
         if new.size:
             s.kind[new] = KIND_DEPOSIT

@@ -134,6 +134,7 @@ def run_summary(cfg: SPHConfig, geom, solver: Solver, recorder: SeriesRecorder,
         "deposits_made": solver.deposits_made,
         "deposits_released": solver.deposits_released,
         "deposits_enclosed": solver.deposits_enclosed,
+        "deposits_sealed": solver.deposits_sealed,
         "deposits_per_cell": [int(series[f"deposits_cell_{k}"][-1]) if has else 0
                               for k in range(n_cells)],
         "cell_onset_times": onsets,
@@ -174,7 +175,7 @@ def run(config: SPHConfig | dict | str | Path, out_dir: str | Path | None = None
                               cell_length=cfg.S if cfg.geometry == "array" else geom.Lx,
                               n_cells=n_cells, U_target=cfg.target_velocity)
     next_snap = 0
-    counters = (0, 0, 0)
+    counters = (0, 0, 0, 0)
     drive_state = None
     if restart_from is not None:
         state, extra, saved_cfg = load_checkpoint(Path(restart_from))
@@ -188,12 +189,13 @@ def run(config: SPHConfig | dict | str | Path, out_dir: str | Path | None = None
         recorder.load(extra["series"], None if math.isnan(k_init) else k_init,
                       None if math.isnan(u_init) else u_init)
         next_snap = int(extra["next_snapshot"])
-        counters = (*(int(v) for v in extra["counters"]), 0, 0)[:3]
+        counters = (*(int(v) for v in extra["counters"]), 0, 0, 0)[:4]
         drive_state = extra.get("drive")
     else:
         state = State.initial(cfg, geom)
     solver = Solver(cfg, geom, state)
-    solver.deposits_made, solver.deposits_released, solver.deposits_enclosed = counters
+    (solver.deposits_made, solver.deposits_released, solver.deposits_enclosed,
+     solver.deposits_sealed) = counters
     if drive_state is not None:
         solver.drive.load(drive_state)
     snap_times = sorted(float(t) for t in cfg.snapshot_times)
@@ -212,7 +214,7 @@ def run(config: SPHConfig | dict | str | Path, out_dir: str | Path | None = None
             "U_init": nan_if_none(recorder.U_init),
             "next_snapshot": next_snap,
             "counters": np.array([solver.deposits_made, solver.deposits_released,
-                                  solver.deposits_enclosed]),
+                                  solver.deposits_enclosed, solver.deposits_sealed]),
             "drive": solver.drive.state_array()},
             cfg.to_dict())
         checkpoints.append(path)

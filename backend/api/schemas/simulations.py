@@ -83,6 +83,8 @@ SPECS: dict[str, ParameterSpec] = {
                                         "time (default 10 h / c)", ge=0),
     "enclosed_share": ParameterSpec("", "fluid next to a deposit with less than this fluid "
                                     "share of its kernel joins it (0: off)", ge=0, le=0.49),
+    "seal_pockets": ParameterSpec("", "fluid cut off from every flow path by deposits joins "
+                                  "them"),
     "c": ParameterSpec("m/s", "artificial sound speed", gt=0, le=1e3),
     "Cr": ParameterSpec("", "Courant number of the acoustic time step", gt=0, le=1),
     "dt": ParameterSpec("s", "time step override (must not exceed the stability limits)", gt=0),
