@@ -124,8 +124,7 @@ def _comparison_body(ctx: JobContext) -> None:
     request = ComparisonRequest.model_validate(job.parameters)
     ctx.progress(0.05, "loading series")
     curve = Curve(session, job.experiment_id, request.x, request.include_spikes, request.segment)
-    specs = [{"model": spec.model, "label": spec.label or spec.model,
-              **spec.options(request.T, curve.transit_time)} for spec in request.specs]
+    specs = request.fit_specs(curve.transit_time)
     ctx.progress(0.1, f"fitting {len(specs)} models to {curve.x.size} points")
     result = compare_models(specs, curve.x, curve.y, conditions=curve.conditions,
                             **request.common())

@@ -166,3 +166,24 @@ def test_parameter_csv_keeps_open_profile_bounds_distinct_from_no_interval() -> 
     assert header.endswith("identifiable,interval_method,ci95_low_bounded,ci95_high_bounded")
     assert beta == "1,beta,32000.0,40000.0,9000.0,,1/m,false,false,profile,true,false"
     assert tau == "1,tau,5.0,,,,s,false,false,,,"
+
+
+def test_comparison_ranks_t_fixed_and_t_free_side_by_side_by_default(client, experiment,
+                                                                       db_session) -> None:
+    from backend.api.schemas.fits import ComparisonRequest
+    from backend.db.models import Job
+
+    accepted = client.post(f"/api/v1/experiments/{experiment['id']}/comparisons",
+                           json={"models": ["slim_tube", "civan_power_law",
+                                            {"model": "long_tube", "fixed": {"T": 7200.0}}]})
+    assert accepted.status_code == 202, accepted.text
+    job = db_session.get(Job, accepted.json()["job"]["id"])
+    request = ComparisonRequest.model_validate(job.parameters)
+    assert request.T == "both"
+    rows = [(s["label"], s["T_mode"], s.get("fixed", {}).get("T"))
+            for s in request.fit_specs(3600.0)]
+    assert rows == [("slim_tube (T fixed)", "fixed", 3600.0), ("slim_tube (T free)", "free", None),
+                    ("civan_power_law", None, None), ("long_tube", "fixed", 7200.0)]
+    bad = client.post(f"/api/v1/experiments/{experiment['id']}/comparisons",
+                      json={"models": ["slim_tube"], "T": "sometimes"})
+    assert bad.status_code == 422 and "T" in json.dumps(bad.json()["detail"])

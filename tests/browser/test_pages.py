@@ -176,7 +176,11 @@ def test_run_a_fit_and_a_comparison_and_see_them(open_page, api, live_worker) ->
                            timeout=120_000)
     ranking = page.locator("#comparison-table tbody tr").all_inner_texts()
     comparison = api("viewer").get(f"/experiments/{experiment['id']}/comparisons").json()[-1]
-    assert len(ranking) == 2 and comparison["best_model"] in ranking[0]
+    # T fixed and T free side by side (the default): two rows per model, each labelled.
+    assert len(ranking) == 4 and comparison["best_model"] in ranking[0]
+    labels = {r["label"] for r in comparison["report"]["rows"]}
+    assert labels == {"slim_tube (T fixed)", "slim_tube (T free)", "long_tube (T fixed)",
+                      "long_tube (T free)"}
     bp.screenshot("experiment-fit-comparison")
 
 

@@ -10,6 +10,13 @@ whose conditions are missing or whose fit breaks down still gets a row, with its
 ``delta_aic = AIC - min AIC``; Akaike weight ``w_i = exp(-delta_i/2) / sum_j exp(-delta_j/2)``.
 AICc (``AIC + 2k(k+1)/(n-k-1)``, ``None`` when ``n <= k + 1``) is reported beside it, since
 digitized curves are short.
+
+The front transit time ``T`` of (21), (22) and (16): fixed at one pore volume injected it
+hides the paper's model whenever the front lags (a curve made by (21) with ``T`` = 2 PV is
+ranked below the Civan power law with ``T`` fixed at 1 PV, and first with ``T`` free).
+:func:`with_t_variants` turns each spec of a model with ``T`` into a "T fixed" and a "T free"
+row, labelled, so that both are ranked side by side; a spec that fixes ``T`` itself stays one
+row. Each row reports its ``T_mode`` ("fixed", "free", or ``None`` for models without ``T``).
 """
 
 from __future__ import annotations
@@ -22,8 +29,11 @@ from typing import Any
 import numpy as np
 
 from worker.models.fitting import FitResult, _json_float, fit_model
+from worker.models.registry import get_model
 
-_SPEC_KEYS = {"model", "label", "fixed", "free", "initial", "bounds", "interval_method"}
+_SPEC_KEYS = {"model", "label", "fixed", "free", "initial", "bounds", "interval_method",
+              "T_mode"}
+T_MODES = ("fixed", "free", "both")
 
 
 @dataclass
@@ -36,6 +46,7 @@ class ComparisonRow:
     rank: int | None = None
     delta_aic: float | None = None
     akaike_weight: float | None = None
+    t_mode: str | None = None
 
     @property
     def aic(self) -> float | None:
@@ -64,6 +75,7 @@ class ComparisonRow:
             "rmse": None if fit is None else _json_float(fit.rmse),
             "n_free": None if fit is None else int(fit.n_free),
             "fit": None if fit is None else fit.to_dict(),
+            "T_mode": self.t_mode,
         }
 
 
@@ -133,16 +145,18 @@ def compare_models(
     for spec in parsed:
         options = {k: spec[k] for k in ("fixed", "free", "initial", "bounds", "interval_method")
                    if k in spec}
+        t_mode = spec.get("T_mode")
         try:
             fit = fit_model(spec["model"], x, y, x_unit=x_unit, loss=loss,
                             error_model=error_model, weights=weights, f_scale=f_scale,
                             curve_points=curve_points, conditions=conditions, **options)
         except ValueError as exc:
-            rows.append(ComparisonRow(spec["label"], str(spec["model"]), "invalid", str(exc), None))
+            rows.append(ComparisonRow(spec["label"], str(spec["model"]), "invalid", str(exc), None,
+                                      t_mode=t_mode))
             continue
         except Exception as exc:  # noqa: BLE001 - a comparison reports, never raises
             rows.append(ComparisonRow(spec["label"], str(spec["model"]), "failed",
-                                      f"{type(exc).__name__}: {exc}", None))
+                                      f"{type(exc).__name__}: {exc}", None, t_mode=t_mode))
             continue
         if not math.isfinite(fit.aic) or not np.all(np.isfinite(fit.residuals)):
             status = "failed"
@@ -150,10 +164,51 @@ def compare_models(
             status = "not_converged"
         else:
             status = "ok"
-        rows.append(ComparisonRow(spec["label"], fit.model, status, fit.message, fit))
+        rows.append(ComparisonRow(spec["label"], fit.model, status, fit.message, fit,
+                                  t_mode=t_mode))
     _rank(rows)
     n_points = int(xs.size) if xs.ndim == 1 else 0
     return ComparisonResult(x_unit, n_points, loss, error_model, rows)
+
+
+def with_t_variants(specs: Iterable[str | Mapping[str, Any]], transit_time: float | None,
+                    mode: str = "both") -> list[dict[str, Any]]:
+    """Specs with the front transit time ``T`` set for every model that has one.
+
+    ``mode="fixed"``: ``T`` held at ``transit_time`` (the experiment's time at one pore volume
+    injected, or 1 PV); ``"free"``: fitted from ``transit_time``; ``"both"``: two rows per such
+    model, labelled ``"<label> (T fixed)"`` and ``"<label> (T free)"``. A spec that fixes ``T``
+    itself, or a model without ``T``, gives one row as it is. ``transit_time=None`` (unknown)
+    leaves ``T`` to the model's default (fitted): one row, ``T_mode`` "free".
+    """
+    if mode not in T_MODES:
+        raise ValueError(f"T mode must be one of {list(T_MODES)}, got {mode!r}")
+    out: list[dict[str, Any]] = []
+    for i, spec in enumerate(_as_list(specs)):
+        parsed = _parse_spec(spec, i)
+        try:
+            has_t = "T" in get_model(parsed["model"]).parameter_names
+        except KeyError:
+            has_t = False
+        if not has_t or "T" in dict(parsed.get("fixed") or {}):
+            parsed.setdefault("T_mode", "fixed" if has_t else None)
+            out.append(parsed)
+            continue
+        if transit_time is None:
+            out.append({**parsed, "T_mode": "free"})
+            continue
+        modes = ("fixed", "free") if mode == "both" else (mode,)
+        for m in modes:
+            variant = {**parsed, "fixed": dict(parsed.get("fixed") or {}),
+                       "initial": dict(parsed.get("initial") or {}), "T_mode": m}
+            if m == "fixed":
+                variant["fixed"]["T"] = float(transit_time)
+            else:
+                variant["initial"].setdefault("T", float(transit_time))
+            if mode == "both":
+                variant["label"] = f"{parsed['label']} (T {m})"
+            out.append(variant)
+    return out
 
 
 def _rank(rows: list[ComparisonRow]) -> None:

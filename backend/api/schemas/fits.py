@@ -13,11 +13,12 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from backend.api.schemas.text import Line
-from worker.models import MODELS, check_fit_options, get_model
+from worker.models import MODELS, check_fit_options, get_model, with_t_variants
 
 XVariable = Literal["time", "pvi"]
 Loss = Literal["linear", "soft_l1", "huber", "cauchy", "arctan"]
 TMode = Literal["fixed", "free"]
+ComparisonTMode = Literal["fixed", "free", "both"]
 ErrorModel = Literal["relative", "absolute"]
 
 
@@ -118,8 +119,19 @@ class ModelSpec(ModelOptions):
 
 
 class ComparisonRequest(FitSettings):
-    """Several models fitted to one experiment and ranked by AIC, in one job."""
+    """Several models fitted to one experiment and ranked by AIC, in one job.
 
+    By default (``T="both"``) every model with a front transit time ``T`` is ranked twice,
+    side by side: ``T`` fixed from the experiment and ``T`` fitted, labelled "(T fixed)" and
+    "(T free)" (a lagging front otherwise hides the paper's model behind a T-free one).
+    """
+
+    T: ComparisonTMode = Field(
+        default="both",
+        description="Front transit time T of the models that have one: 'both' (default) ranks "
+        "a T-fixed and a T-free row for each, labelled '<model> (T fixed)' and "
+        "'<model> (T free)'; 'fixed' or 'free' gives one row per model. A model whose "
+        "'fixed' names T keeps that value (one row).")
     models: list[str | ModelSpec] = Field(min_length=1, max_length=20, examples=[
         ["slim_tube", "long_tube", "civan_power_law", "wang_civan"]])
 
@@ -134,8 +146,17 @@ class ComparisonRequest(FitSettings):
         if duplicated:
             raise ValueError(f"models: {duplicated} appear twice; give each a distinct 'label'")
         for i, spec in enumerate(self.specs):
-            spec.check(self.T, self.loss, where=f"models[{i}].")
+            modes = ("fixed",) if self.T == "both" and "T" in spec.fixed else \
+                ("fixed", "free") if self.T == "both" else (self.T,)
+            for mode in modes:
+                spec.check(mode, self.loss, where=f"models[{i}].")
         return self
+
+    def fit_specs(self, transit_time: float | None) -> list[dict[str, Any]]:
+        """The rows to fit (``worker.models.compare_models`` specs), T variants expanded."""
+        specs = [{"model": spec.model, "label": spec.label or spec.model,
+                  **spec.options("free", None)} for spec in self.specs]
+        return with_t_variants(specs, transit_time, self.T)
 
 
 class JointFitRequest(FitSettings, ModelOptions):

@@ -358,6 +358,9 @@ export async function render(view, ctx) {
     const boxes = models.map((m) => h("label", { class: "check" },
       h("input", { type: "checkbox", name: "models", value: m.name, checked: DEFAULT_COMPARISON.includes(m.name) }), m.name));
     const x = h("select", { id: "cmp-x", name: "x" }, h("option", { value: "time" }, "time"), h("option", { value: "pvi" }, "pore volumes injected"));
+    const tMode = h("select", { id: "cmp-T", name: "T" },
+      h("option", { value: "both" }, "both, side by side"), h("option", { value: "fixed" }, "fixed at one pore volume"),
+      h("option", { value: "free" }, "fitted"));
     const status = statusLine({ id: "cmp-status" });
     const cancel = h("button", { type: "button", class: "secondary", hidden: true, id: "cmp-cancel" }, "Cancel comparison");
     const button = h("button", { type: "submit", id: "cmp-button" }, "Compare models");
@@ -368,7 +371,7 @@ export async function render(view, ctx) {
       button.disabled = true;
       status.set("Queueing the comparison…");
       try {
-        const accepted = await api(`/experiments/${id}/comparisons`, { method: "POST", signal, json: { models: chosen, x: x.value } });
+        const accepted = await api(`/experiments/${id}/comparisons`, { method: "POST", signal, json: { models: chosen, x: x.value, T: tMode.value } });
         const job = await follow(accepted.job, { status, cancelButton: cancel, signal, label: "comparison" });
         if (job.status !== "succeeded") throw new Error(`comparison ${job.status}${job.error ? `: ${job.error}` : ""}`);
         state.comparisons.push(await api(job.result_url.replace(/^\/api\/v1/, ""), { signal }));
@@ -378,7 +381,7 @@ export async function render(view, ctx) {
         if (e.name !== "AbortError") status.set(e.message, "error");
       } finally { button.disabled = false; }
     } }, h("fieldset", { class: "checks" }, h("legend", {}, "Models to compare"), boxes), field("Against", x),
-    h("div", { class: "actions" }, button, cancel), status);
+    field("Front transit time T", tMode), h("div", { class: "actions" }, button, cancel), status);
   }
 
   drawFits();

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from worker.models import compare_models, fit_joint, slim_tube
+from worker.models import compare_models, fit_joint, slim_tube, with_t_variants
 
 X = np.linspace(0.0, 250.0, 150)
 Y = slim_tube(X, 0.17, 5.0, 100.0) + np.random.default_rng(4).normal(0.0, 0.01, X.size)
@@ -33,8 +33,55 @@ def test_comparison_ranks_by_aic_with_weights_and_keeps_failed_rows():
     json.dumps(d, allow_nan=False)
     assert set(d) == {"criterion", "x_unit", "n_points", "loss", "error_model", "best", "rows"}
     assert set(d["rows"][0]) == {"label", "model", "status", "message", "rank", "aic", "aicc",
-                                 "bic", "delta_aic", "akaike_weight", "rmse", "n_free", "fit"}
+                                 "bic", "delta_aic", "akaike_weight", "rmse", "n_free", "fit",
+                                 "T_mode"}
     assert d["rows"][4]["fit"] is None and d["rows"][4]["rank"] is None
+
+
+LAG_MODELS = ["slim_tube", "long_tube", "civan_power_law", "single_cell", "cake_filtration"]
+
+
+def _lagging_front():
+    """(21) against pore volumes injected, with a front that needs two pore volumes."""
+    x = np.linspace(0.0, 5.0, 200)
+    noise = 1.0 + 0.01 * np.random.default_rng(0).standard_normal(x.size)
+    return x, slim_tube(x, 0.17, 0.5, 2.0) * noise
+
+
+def test_t_fixed_at_one_pore_volume_hides_the_paper_model_and_both_variants_show_it():
+    """Measured: T fixed at 1 PV ranks Civan's power law first (slim tube ~114 behind);
+    T fixed and free side by side rank the slim tube with T free first by ~890."""
+    x, y = _lagging_front()
+    fixed = compare_models(with_t_variants(LAG_MODELS, 1.0, "fixed"), x, y, x_unit="PV",
+                           error_model="relative")
+    assert fixed.best.label == "civan_power_law"
+    assert fixed.row("slim_tube").delta_aic > 50
+    both = compare_models(with_t_variants(LAG_MODELS, 1.0, "both"), x, y, x_unit="PV",
+                          error_model="relative")
+    labels = [r.label for r in both.rows]
+    assert labels[:4] == ["slim_tube (T fixed)", "slim_tube (T free)", "long_tube (T fixed)",
+                          "long_tube (T free)"]
+    assert "civan_power_law" in labels and "civan_power_law (T fixed)" not in labels
+    assert both.best.label == "slim_tube (T free)" and both.best.t_mode == "free"
+    assert both.row("civan_power_law").delta_aic > 100
+    fitted_t = both.best.fit.to_dict()
+    T = next(p for p in fitted_t["parameters"] if p["name"] == "T")
+    assert abs(T["value"] - 2.0) < 0.05 and not T["fixed"]
+    assert both.row("slim_tube (T fixed)").t_mode == "fixed"
+    assert both.to_dict()["rows"][1]["T_mode"] == "free"
+    assert both.row("civan_power_law").t_mode is None
+
+
+def test_t_variants_keep_a_spec_that_fixes_t_and_reject_an_unknown_mode():
+    specs = with_t_variants([{"model": "slim_tube", "label": "mine", "fixed": {"T": 3.0}},
+                             "single_cell"], 1.0)
+    assert [(s["label"], s["T_mode"], s.get("fixed", {}).get("T")) for s in specs] == [
+        ("mine", "fixed", 3.0), ("single_cell", None, None)]
+    assert [s["T_mode"] for s in with_t_variants(["slim_tube"], None)] == ["free"]
+    one = with_t_variants(["slim_tube"], 2.5, "fixed")
+    assert one[0]["label"] == "slim_tube" and one[0]["fixed"]["T"] == 2.5
+    with pytest.raises(ValueError, match="T mode"):
+        with_t_variants(["slim_tube"], 1.0, "sometimes")
 
 
 def test_comparison_rejects_a_malformed_spec_list():
