@@ -25,6 +25,7 @@ from backend.api import docs_page
 from backend.api.last_resort import LastResort, validation_error
 from backend.api.routes import (
     auth,
+    calibrations,
     comparisons,
     experiments,
     fits,
@@ -90,7 +91,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         generate_unique_id_function=_operation_id,
     )
     for module in (auth, users, tokens, experiments, fits, models, comparisons, joint_fits,
-                   literature, simulations, sweeps, jobs, health):
+                   literature, simulations, sweeps, calibrations, jobs, health):
         app.include_router(module.router, prefix=API_PREFIX, responses=ERROR_RESPONSES)
 
     @app.exception_handler(IngestError)

@@ -8,14 +8,18 @@ heartbeat and finish around each body are in :mod:`worker.job_lifecycle`.
 from __future__ import annotations
 
 import numpy as np
+from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from backend.ingest.darcy import SPIKE
 
 from backend.api.schemas.fits import ComparisonRequest, FitRequest, JointFitRequest
+from backend.crud import calibrations as calibrations_crud
 from backend.crud import experiments as experiments_crud
 from backend.db import series_store
-from backend.db.models import Experiment, FitResult, JointFit, ModelComparison
+from backend.db.models import Experiment, FitResult, JointFit, ModelComparison, Simulation
+from backend.db.session import session_factory
+from backend.settings import get_settings
 from worker import watchdog  # noqa: F401 - connects the worker's start-up hooks
 from worker.celery_app import celery_app
 from worker.job_lifecycle import JobContext, retrying
@@ -43,8 +47,20 @@ def run_joint_fit(self, job_id: int) -> None:  # noqa: ANN001
 
 @celery_app.task(name="worker.tasks.run_simulation", bind=True, max_retries=5)
 def run_simulation(self, job_id: int) -> None:  # noqa: ANN001
-    """Run (or resume from its last checkpoint) a pore-scale SPH simulation."""
+    """Run (or resume from its last checkpoint) a pore-scale SPH simulation; then move on
+    the calibrations and predictions that wait for it."""
     retrying(self, job_id, simulation_body)
+    advance_waiting(job_id)
+
+
+def advance_waiting(job_id: int) -> None:
+    """Advance the calibrations and predictions that use the run of this job (the watchdog
+    does the same every round, in case this one is lost)."""
+    settings = get_settings()
+    with session_factory(settings)() as session:
+        sim_id = session.scalar(select(Simulation.id).where(Simulation.job_id == job_id))
+        if sim_id is not None:
+            calibrations_crud.advance_for_simulation(session, settings, sim_id)
 
 
 class Curve:

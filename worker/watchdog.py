@@ -19,6 +19,7 @@ from celery.signals import worker_process_init, worker_ready, worker_shutdown
 from sqlalchemy import select, update
 from sqlalchemy.orm import Session
 
+from backend.crud import calibrations as calibrations_crud
 from backend.crud import jobs as jobs_crud
 from backend.db.models import Job, JobStatus, utcnow
 from backend.db.session import engine_for, make_engine
@@ -86,6 +87,9 @@ class Watchdog:
             try:
                 with Session(self.engine) as session:
                     requeue_stale_jobs(session, self.settings)
+                with Session(self.engine) as session:
+                    # a calibration whose run ended while no worker advanced it (lost event)
+                    calibrations_crud.advance_all(session, self.settings)
             except Exception:  # the database or broker is down: try again next round
                 log.warning("watchdog round failed", exc_info=True)
             self._stop.wait(self.interval)

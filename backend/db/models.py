@@ -393,3 +393,59 @@ class SimulationSnapshot(Base):
     path: Mapped[str] = mapped_column(String(500))  # relative to the run's results folder
     n_particles: Mapped[int] = mapped_column(Integer)
     deposits: Mapped[int] = mapped_column(Integer)
+
+
+class Calibration(Base):
+    """The pore-scale deposition rule calibrated to one experiment's curve.
+
+    A state machine advanced by ``worker.calibration_job.advance``: ``sweeping`` (the sweep's
+    runs, some reused, are queued or running), ``confirming`` (the run at the calibrated
+    groups), then ``succeeded``, ``failed`` (``error`` names the cause) or ``cancelled``.
+    ``result`` and ``prediction`` are written only on success.
+    """
+
+    __tablename__ = "calibrations"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    name: Mapped[str] = mapped_column(String(200), default="")
+    experiment_id: Mapped[int] = mapped_column(
+        ForeignKey("experiments.id", ondelete="CASCADE"), index=True)
+    owner_id: Mapped[int | None] = mapped_column(
+        ForeignKey("users.id", ondelete="SET NULL"), index=True)
+    status: Mapped[str] = mapped_column(String(16), index=True)
+    error: Mapped[str | None] = mapped_column(Text)
+    request: Mapped[dict[str, Any]] = mapped_column(JSON)
+    target: Mapped[dict[str, Any]] = mapped_column(JSON)
+    # [{"values": {group: value}, "simulation_id": id, "reused": bool}]
+    points: Mapped[list[dict[str, Any]]] = mapped_column(JSON)
+    confirm_simulation_id: Mapped[int | None] = mapped_column(
+        ForeignKey("simulations.id", ondelete="SET NULL"))
+    result: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    prediction: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    updated_at: Mapped[datetime] = mapped_column(default=utcnow)
+    finished_at: Mapped[datetime | None]
+
+
+class CalibrationPrediction(Base):
+    """A calibration's groups carried to another injection rate: one pore-scale run and the
+    up-scaled curve (21), beside a target experiment's measurement when one is given."""
+
+    __tablename__ = "calibration_predictions"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    calibration_id: Mapped[int] = mapped_column(
+        ForeignKey("calibrations.id", ondelete="CASCADE"), index=True)
+    experiment_id: Mapped[int | None] = mapped_column(
+        ForeignKey("experiments.id", ondelete="SET NULL"))
+    owner_id: Mapped[int | None] = mapped_column(
+        ForeignKey("users.id", ondelete="SET NULL"), index=True)
+    rate_m3_s: Mapped[float] = mapped_column(Float)
+    status: Mapped[str] = mapped_column(String(16), index=True)
+    error: Mapped[str | None] = mapped_column(Text)
+    groups: Mapped[dict[str, Any]] = mapped_column(JSON)
+    simulation_id: Mapped[int | None] = mapped_column(
+        ForeignKey("simulations.id", ondelete="SET NULL"))
+    result: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    finished_at: Mapped[datetime | None]
