@@ -1,0 +1,109 @@
+"""A calibration on the real parts (PostgreSQL, Redis, two Celery workers): a synthetic lab
+curve made with (21) from known K_fin/K_init and tau, the deposition rule calibrated to it at
+a coarse resolution, the confirming run within 0.05 of the target, a target the chart cannot
+reach failed with the cause, and a prediction at another rate.
+
+Coarse resolution (measured 2026-12-18, S/dx = 20, two cells, t_end 3 S/U, steady mode, one
+thread on a shared core): V_cr/U = 1.5, 2.25, 3.0 give K_fin/K_init 0.71, 0.49, 0.28 from
+the fit of (15), 70-130 s each; the chart is close to linear there (slopes -0.290 and
+-0.292 per unit of V_cr/U), so the linear inverse at 0.40 lands within about 0.01 of the
+chart's own value. The tolerance 0.05 is the issue's; what is left for it is the run's own
+departure from the chart between the points (run-to-run the map is deterministic: the
+solver is bit-for-bit)."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import pytest
+
+from tests.integration.test_simulation_runs import queue  # noqa: F401 - the fixture
+from tests.synthetic import metadata_for, slim_tube_log
+
+pytestmark = pytest.mark.integration
+
+BASE = {"S_over_dx": 20.0, "nx": 2, "t_end": 3.0}
+VALUES = [1.5, 2.25, 3.0]
+TARGET_K = 0.40
+
+
+def _upload(client, k_fin: float, seed: int, name: str) -> tuple[dict, object]:
+    raw, truth = slim_tube_log(n_points=300, k_fin_ratio=k_fin, tau_s=3000.0, noise=0.005,
+                               seed=seed)
+    response = client.post("/api/v1/experiments", files={"file": ("l.csv", raw, "text/csv")},
+                           data={"metadata": json.dumps(metadata_for(truth, name=name))})
+    assert response.status_code == 201, response.text
+    return response.json(), truth
+
+
+def _wait(client, url: str, timeout_s: float) -> dict:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        body = client.get(url).json()
+        if body["status"] in ("succeeded", "failed", "cancelled"):
+            return body
+        time.sleep(1.0)
+    raise AssertionError(f"{url} not finished in {timeout_s} s: {body}")
+
+
+@pytest.mark.timeout(1800)
+def test_calibration_recovers_the_target_and_predicts_another_rate(client, queue) -> None:  # noqa: F811
+    queue["start"]("cal1")
+    queue["start"]("cal2")
+    experiment, truth = _upload(client, TARGET_K, 11, "synthetic K_fin 0.40")
+    accepted = client.post("/api/v1/calibrations", json={
+        "experiment_id": experiment["id"], "name": "recovery",
+        "vary": {"V_cr_over_U": {"values": VALUES}}, "base_groups": BASE})
+    assert accepted.status_code == 202, accepted.text
+    url = accepted.json()["calibration_url"]
+    seen = client.get(url).json()
+    assert seen["status"] == "sweeping" and seen["progress"] < 0.85
+    cal = _wait(client, url, 1500)
+    assert cal["status"] == "succeeded", cal["error"]
+    target = cal["target"]["k_fin_ratio"]["value"]
+    assert abs(target - TARGET_K) < 0.02
+    chart = cal["result"]["chart"]
+    assert [c["V_cr_over_U"] for c in chart] == VALUES
+    ks = [c["k_fin_ratio"] for c in chart]
+    assert ks[0] > target > ks[-1]                     # the chart brackets the target
+    calibrated = cal["result"]["calibrated"]["V_cr_over_U"]
+    assert VALUES[0] < calibrated["ci95_low"] < calibrated["value"] < calibrated["ci95_high"]
+    confirmation = cal["result"]["confirmation"]
+    assert abs(confirmation["k_fin_ratio"]["value"] - target) < 0.05, confirmation
+    S = cal["result"]["length_scale_m"]
+    assert S["ci95_low"] < S["value"] < S["ci95_high"]
+    prediction = cal["prediction"]
+    assert prediction["rmse"] < 0.05
+    assert len(prediction["time_s"]) == len(prediction["measured"]) == len(
+        prediction["predicted"])
+    curve = client.get(url, params={"format": "csv", "table": "curve"})
+    assert curve.status_code == 200 and curve.text.startswith("time_s,measured_k_over_k0")
+
+    # A deeper target than the chart reaches: every run is reused, the calibration fails at
+    # once with the cause, and stores no result.
+    deep, _ = _upload(client, 0.10, 12, "synthetic K_fin 0.10")
+    again = client.post("/api/v1/calibrations", json={
+        "experiment_id": deep["id"], "vary": {"V_cr_over_U": {"values": VALUES}},
+        "base_groups": BASE})
+    assert again.status_code == 202 and again.json()["reused_runs"] == 3
+    failed = again.json()["calibration"]
+    assert failed["status"] == "failed"
+    assert "cannot reach the target" in failed["error"] and "widen the range" in failed["error"]
+    assert failed["result"] is None and failed["prediction"] is None
+
+    # At 1.25 times the rate: V_cr/U divided by 1.25, one run, (21) with tau mapped.
+    rate = truth.rate_m3_s * 1.25
+    made = client.post(f"{url}/predictions", json={"rate_m3_s": rate})
+    assert made.status_code == 202, made.text
+    assert made.json()["groups"]["V_cr_over_U"] == pytest.approx(calibrated["value"] / 1.25)
+    purl = f"{url}/predictions/{made.json()['id']}"
+    done = _wait(client, purl, 900)
+    assert done["status"] == "succeeded", done["error"]
+    result = done["result"]
+    # a smaller V_cr/U deposits less: between the chart's neighbours of the new value
+    assert ks[1] - 0.05 < result["k_fin_ratio"]["value"] < ks[0] + 0.05
+    assert result["k_fin_ratio"]["value"] > confirmation["k_fin_ratio"]["value"]
+    assert result["T_s"] == pytest.approx(cal["prediction"]["T_s"] / 1.25)
+    assert result["darcy_velocity_m_s"] == pytest.approx(
+        cal["result"]["darcy_velocity_m_s"] * 1.25)
