@@ -13,6 +13,7 @@ import * as runPage from "./pages/run.js";
 import * as predictionPage from "./pages/prediction.js";
 import * as sweepsPage from "./pages/sweeps.js";
 import * as sweepPage from "./pages/sweep.js";
+import * as calibrationPage from "./pages/calibration.js";
 
 const ROUTES = [
   { path: /^\/login$/, page: loginPage, public: true },
@@ -25,6 +26,7 @@ const ROUTES = [
   { path: /^\/sweeps$/, page: sweepsPage, nav: "runs" },
   { path: /^\/sweeps\/(\d+)$/, page: sweepPage, nav: "runs" },
   { path: /^\/prediction$/, page: predictionPage, nav: "prediction" },
+  { path: /^\/calibrations\/(\d+)$/, page: calibrationPage, nav: "experiments" },
 ];
 const NAV = [
   { key: "experiments", href: "#/experiments", label: "Experiments" },

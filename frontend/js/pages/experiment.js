@@ -14,13 +14,14 @@ const DEFAULT_COMPARISON = ["slim_tube", "long_tube", "single_cell", "civan_powe
 export async function render(view, ctx) {
   const id = Number(ctx.params[0]);
   const signal = ctx.signal;
-  const [experiment, series, fits, comparisons, models, literature] = await Promise.all([
+  const [experiment, series, fits, comparisons, models, literature, calibrations] = await Promise.all([
     api(`/experiments/${id}`, { signal }),
     api(`/experiments/${id}/permeability?columns=${SERIES_COLUMNS}`, { signal }),
     api(`/experiments/${id}/fits`, { signal }),
     api(`/experiments/${id}/comparisons`, { signal }),
     api("/models", { signal }),
     api("/literature", { signal }),
+    api(`/calibrations?experiment_id=${id}`, { signal }),
   ]);
   const state = { x: ctx.query.get("x") === "pvi" ? "pvi" : "time", y: ctx.query.get("y") === "k" ? "k" : "ratio",
                   fits, shown: new Set(fits.filter((f) => f.success).slice(-3).map((f) => f.id)), comparisons,
@@ -82,7 +83,48 @@ export async function render(view, ctx) {
     h("section", { "aria-labelledby": "audit-h" }, h("h3", { id: "audit-h" }, "History"), auditTable()),
     h("section", { "aria-labelledby": "cmp-h" }, h("h3", { id: "cmp-h" }, "Model comparison"), compareBox,
       ctx.canWrite ? comparisonForm() : null),
+    h("section", { "aria-labelledby": "cal-h" }, h("h3", { id: "cal-h" }, "Pore-scale calibration"), calibrationList(),
+      ctx.canWrite ? calibrationForm() : null),
   );
+
+  // Calibrations of the deposition rule to this curve (page #/calibrations/{id}).
+  function calibrationList() {
+    const items = calibrations.items;
+    if (!items.length) return h("p", { class: "hint", id: "calibrations" }, "No calibration yet.");
+    return h("div", { class: "table-wrap", id: "calibrations" }, table(["#", "Status", "Calibrated", "K_fin/K_init target", "RMSE"],
+      items.map((c) => {
+        const name = Object.keys(c.request.vary)[0];
+        const v = c.result?.calibrated?.[name];
+        return [h("a", { href: `#/calibrations/${c.id}` }, `#${c.id}${c.name ? ` ${c.name}` : ""}`), c.status,
+          v ? `${name} = ${fmt(v.value, 4)}` : "", fmt(c.target.k_fin_ratio.value, 3), fmt(c.prediction?.rmse, 3)];
+      }), { class: "compact" }));
+  }
+
+  function calibrationForm() {
+    const num = (name, value, step = "any") => h("input", { id: `cal-${name}`, name, type: "number", value, step, min: "0", required: true });
+    const vmin = num("vmin", "1.5"), vmax = num("vmax", "3"), n = num("n", "4", "1");
+    const dx = num("s-over-dx", "20"), nx = num("nx", "2", "1"), tEnd = num("t-end", "3");
+    const steady = h("input", { id: "cal-steady", name: "steady", type: "checkbox", checked: true });
+    const status = statusLine({ id: "cal-form-status" });
+    const button = h("button", { type: "submit", id: "cal-button" }, "Calibrate");
+    return h("form", { id: "cal-form", class: "inline-form", onSubmit: async (ev) => {
+      ev.preventDefault();
+      button.disabled = true;
+      status.set("Fitting the target and queueing the sweep…");
+      try {
+        const body = { experiment_id: id, vary: { V_cr_over_U: { min: Number(vmin.value), max: Number(vmax.value), n: Number(n.value) } },
+          base_groups: { S_over_dx: Number(dx.value), nx: Number(nx.value), t_end: Number(tEnd.value), stop_when_steady: steady.checked } };
+        const accepted = await api("/calibrations", { method: "POST", signal, json: body });
+        location.hash = `#/calibrations/${accepted.calibration.id}`;
+      } catch (e) {
+        if (e.name !== "AbortError") status.set(e.message, "error");
+      } finally { button.disabled = false; }
+    } }, h("p", { class: "hint" }, "V_cr/U of the deposition rule varied over a sweep of pore-scale runs (the paper's Figure 7 groups held), "
+      + "inverted for this curve's K_fin/K_init; the runs take minutes each at S/dx = 20."),
+    field("V_cr/U from", vmin), field("to", vmax), field("points", n), field("S/dx", dx), field("cells along the flow", nx),
+    field("t_end (S/U)", tEnd), h("label", { class: "check" }, steady, "stop each run once K/K_init levels off"),
+    h("div", { class: "actions" }, button), status);
+  }
 
   // Fit curves in the current x: hours or pore volumes, whichever variable the fit used.
   function fitX(fit) {
