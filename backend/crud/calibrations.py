@@ -276,8 +276,11 @@ def _after_sweep(session: Session, settings: Settings, cal: Calibration) -> None
     chart = []
     for p in cal.points:
         cell = _cell_values(sims[p["simulation_id"]])
+        k = None if cell is None else cell["k_fin_ratio"]
         chart.append({**p["values"], "simulation_id": p["simulation_id"],
-                      "k_fin_ratio": None if cell is None else cell["k_fin_ratio"]["value"],
+                      "k_fin_ratio": None if k is None else k["value"],
+                      "k_fin_half_width": None if k is None or k["ci95_high"] is None
+                      or k["ci95_low"] is None else 0.5 * (k["ci95_high"] - k["ci95_low"]),
                       "tau_star": None if cell is None else cell["tau_star"]["value"]})
     names = list(cal.request["vary"])
     target = cal.target
@@ -286,7 +289,8 @@ def _after_sweep(session: Session, settings: Settings, cal: Calibration) -> None
         name = names[0]
         usable = [c for c in chart if c["k_fin_ratio"] is not None]
         inv = invert_1d([c[name] for c in usable], [c["k_fin_ratio"] for c in usable],
-                        [c["tau_star"] for c in usable], target["k_fin_ratio"], name=name)
+                        [c["tau_star"] for c in usable], target["k_fin_ratio"], name=name,
+                        k_fin_half_widths=[c["k_fin_half_width"] or 0.0 for c in usable])
         calibrated = {name: {k: inv[k] for k in ("value", "ci95_low", "ci95_high")}}
         tau_star_map = inv["tau_star"]
         S_eff = length_scale(target["tau"], tau_star_map, U)
@@ -296,7 +300,7 @@ def _after_sweep(session: Session, settings: Settings, cal: Calibration) -> None
         S = float(cal.request["length_scale_m"])
         tau_lab = target["tau"]
         tau_target = {k: (v * U / S if v is not None else None) for k, v in tau_lab.items()}
-        inv = invert_2d([{k: v for k, v in c.items() if v is not None} for c in chart],
+        inv = invert_2d([{n: v for n, v in c.items() if v is not None} for c in chart],
                         (names[0], names[1]), target["k_fin_ratio"], tau_target)
         calibrated = inv["values"]
         tau_star_map = tau_target

@@ -41,6 +41,9 @@ POLICY = {
     "list_simulation_presets": VIEWER, "create_simulation_from_file": STAFF,
     "get_simulation_config": VIEWER,
     "list_literature_runs": VIEWER, "get_literature_run": VIEWER,
+    "create_calibration": STAFF, "list_calibrations": VIEWER, "get_calibration": VIEWER,
+    "cancel_calibration": STAFF, "create_calibration_prediction": STAFF,
+    "list_calibration_predictions": VIEWER, "get_calibration_prediction": VIEWER,
 }
 
 

@@ -14,9 +14,10 @@ bead scale are orders of magnitude faster than a slim tube's decline), so with o
 the calibration *infers* it, ``S_eff = tau_lab U_lab / tau_star``, and with two varied groups it
 takes ``S`` as given and matches ``tau_star = tau_lab U_lab / S`` as a second target.
 
-Intervals: the target's 95 % interval of K_fin/K_init (and tau) is carried through the
-inverse map; the interpolation error is estimated as the difference between the piecewise-
-linear and the monotone cubic (PCHIP) inverse and added in quadrature to each half-width.
+Intervals: the target's 95 % interval of K_fin/K_init, widened in quadrature by the runs'
+own K_fin/K_init intervals (their cell fits of (15)), is carried through the inverse map;
+the interpolation error is estimated as the difference between the piecewise-linear and the
+monotone cubic (PCHIP) inverse and added in quadrature to each half-width.
 """
 
 from __future__ import annotations
@@ -95,11 +96,14 @@ def _half_widths(value: float, low: float | None, high: float | None) -> tuple[f
 
 
 def invert_1d(values: Sequence[float], k_fins: Sequence[float], taus_star: Sequence[float],
-              target: dict[str, float | None], *, name: str = "V_cr_over_U") -> dict[str, Any]:
+              target: dict[str, float | None], *, name: str = "V_cr_over_U",
+              k_fin_half_widths: Sequence[float] | None = None) -> dict[str, Any]:
     """The group value whose K_fin/K_init is the target's, from sweep points.
 
     ``values`` the group at each point, ``k_fins`` and ``taus_star`` the runs' K_fin/K_init
-    and tau U/S. The points are sorted; the chart must be monotone in the group between the
+    and tau U/S; ``k_fin_half_widths`` the half-widths of the runs' own K_fin/K_init
+    intervals (from their cell fits), interpolated to the value and added in quadrature to the
+    target's. The points are sorted; the chart must be monotone in the group between the
     points that bracket the target (it is for V_cr/U and C_cr/C_in: docs/sph-figure7.md).
     :class:`CalibrationError` when the chart cannot reach the target (naming the range it
     spans) or fewer than two points are usable. Returns ``value`` with ``ci95_low`` /
@@ -109,12 +113,14 @@ def invert_1d(values: Sequence[float], k_fins: Sequence[float], taus_star: Seque
     v = np.asarray(values, dtype=float)
     k = np.asarray(k_fins, dtype=float)
     ts = np.asarray(taus_star, dtype=float)
+    hw = np.zeros_like(k) if k_fin_half_widths is None else \
+        np.nan_to_num(np.asarray(k_fin_half_widths, dtype=float), nan=0.0)
     ok = np.isfinite(v) & np.isfinite(k) & np.isfinite(ts)
     if ok.sum() < 2:
         raise CalibrationError(f"the chart has {int(ok.sum())} usable points; the inversion "
                                "needs at least two runs with a cell fit")
     order = np.argsort(v[ok])
-    v, k, ts = v[ok][order], k[ok][order], ts[ok][order]
+    v, k, ts, hw = v[ok][order], k[ok][order], ts[ok][order], hw[ok][order]
     kt = float(target["value"])
     lo_k, hi_k = float(k.min()), float(k.max())
     if not lo_k <= kt <= hi_k:
@@ -143,6 +149,9 @@ def invert_1d(values: Sequence[float], k_fins: Sequence[float], taus_star: Seque
             interp_err = abs(float(PchipInterpolator(kk, vv)(kt)) - value)
     # the target's interval through the same segment (clipped to the chart)
     k_lo, k_hi = _half_widths(kt, target.get("ci95_low"), target.get("ci95_high"))
+    w_seg = (value - v[seg]) / (v[seg + 1] - v[seg]) if v[seg + 1] != v[seg] else 0.5
+    chart_hw = float(hw[seg] + w_seg * (hw[seg + 1] - hw[seg]))
+    k_lo, k_hi = math.hypot(k_lo, chart_hw), math.hypot(k_hi, chart_hw)
     ends = sorted([linear(kt - k_lo), linear(kt + k_hi)])
     lo_w, hi_w = value - ends[0], ends[1] - value
     lo_w, hi_w = math.hypot(lo_w, interp_err), math.hypot(hi_w, interp_err)
@@ -151,7 +160,8 @@ def invert_1d(values: Sequence[float], k_fins: Sequence[float], taus_star: Seque
     tau_ends = sorted(float(ts[seg] + ((e - v[seg]) / (v[seg + 1] - v[seg]))
                             * (ts[seg + 1] - ts[seg])) for e in (value - lo_w, value + hi_w))
     return {"name": name, "value": value, "ci95_low": value - lo_w, "ci95_high": value + hi_w,
-            "interpolation_error": interp_err, "monotone": monotone,
+            "interpolation_error": interp_err, "chart_k_fin_half_width": chart_hw,
+            "monotone": monotone,
             "tau_star": {"value": tau_star, "ci95_low": tau_ends[0], "ci95_high": tau_ends[1]},
             "bracket": [{"value": float(v[i]), "k_fin_ratio": float(k[i]),
                          "tau_star": float(ts[i])} for i in (seg, seg + 1)]}

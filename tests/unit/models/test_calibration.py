@@ -112,3 +112,14 @@ def test_groups_at_another_rate_scale_only_v_cr_over_u():
     assert at == {**groups, "V_cr_over_U": 1.25}
     with pytest.raises(ValueError, match="rate ratio"):
         groups_at_rate(groups, 0.0)
+
+
+def test_the_runs_own_k_fin_intervals_widen_the_calibrated_interval():
+    target = {"value": 0.5, "ci95_low": 0.49, "ci95_high": 0.51}
+    bare = invert_1d([1.0, 2.0, 3.0], [0.8, 0.6, 0.4], [3, 2, 1], target)
+    wide = invert_1d([1.0, 2.0, 3.0], [0.8, 0.6, 0.4], [3, 2, 1], target,
+                     k_fin_half_widths=[0.02, 0.02, 0.02])
+    assert wide["value"] == bare["value"] == pytest.approx(2.5)
+    assert wide["chart_k_fin_half_width"] == pytest.approx(0.02)
+    # half-width in K: hypot(0.01, 0.02); on this chart 5 units of v per unit of K
+    assert wide["ci95_high"] - 2.5 == pytest.approx(5 * math.hypot(0.01, 0.02))
