@@ -1,6 +1,6 @@
 """Cross-rate validation on the digitized rate series: calibrate on one rate, predict the others.
 
-    PYTHONPATH=. python validation/cross_rate.py [--values 0.25,0.75,1.5,2.25,3.0]
+    PYTHONPATH=. python validation/cross_rate.py [--values 0.25,0.75,1.5,2.25,3.0,3.75]
         [--resolution 20] [--nx 2] [--t-end 3] [--workers 2] [--chart chart.json]
 
 Series (``worker/models/data/literature``): Jafari Behbahani et al. 2013, 22.8 mD at 1, 3, 10
@@ -59,8 +59,13 @@ def chart_point(args: tuple[float, float, int, float]) -> dict:
     spec = SimilaritySpec.from_dict({**PAPER_FIGURE7.to_dict(), "S_over_dx": resolution,
                                      "nx": nx, "t_end": t_end, "V_cr_over_U": value,
                                      "snapshot_times": [], "series_every": 50, "threads": 1})
+    from worker.sph.simulation import RunUnstable
+
     t0 = time.perf_counter()
-    res = run(spec.to_config())
+    try:
+        res = run(spec.to_config())
+    except RunUnstable as exc:
+        return {"V_cr_over_U": value, "error": str(exc)[:160], "wall_s": time.perf_counter() - t0}
     fit = fit_single_cell(res.series["t"], res.series["K_ratio"])
     p = {q["name"]: q["value"] for q in fit["parameters"]}
     return {"V_cr_over_U": value, "k_fin_ratio": p["k_fin_ratio"],
@@ -140,7 +145,7 @@ def _f(v, d=3):
 
 def main() -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--values", default="0.25,0.75,1.5,2.25,3.0")
+    parser.add_argument("--values", default="0.25,0.75,1.5,2.25,3.0,3.75")
     parser.add_argument("--resolution", type=float, default=20.0)
     parser.add_argument("--nx", type=int, default=2)
     parser.add_argument("--t-end", type=float, default=3.0)
@@ -159,6 +164,9 @@ def main() -> None:
     chart.sort(key=lambda c: c["V_cr_over_U"])
     print(f"Chart: S/dx = {a.resolution:g}, {a.nx} cells, t_end {a.t_end:g} S/U")
     print("| V_cr/U | K_fin/K_init | tau U/S | wall s |\n| --- | --- | --- | --- |")
+    for c in [c for c in chart if "error" in c]:
+        print(f"| {c['V_cr_over_U']:g} | - | - | {c['wall_s']:.0f} ({c['error']}) |")
+    chart = [c for c in chart if "error" not in c]
     for c in chart:
         print(f"| {c['V_cr_over_U']:g} | {c['k_fin_ratio']:.3f} | {c['tau_star']:.2f} | "
               f"{c.get('wall_s', 0):.0f} |")

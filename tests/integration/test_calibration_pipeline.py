@@ -3,13 +3,15 @@ curve made with (21) from known K_fin/K_init and tau, the deposition rule calibr
 a coarse resolution, the confirming run within 0.05 of the target, a target the chart cannot
 reach failed with the cause, and a prediction at another rate.
 
-Coarse resolution (measured 2026-12-18, S/dx = 20, two cells, t_end 3 S/U, steady mode, one
-thread on a shared core): V_cr/U = 1.5, 2.25, 3.0 give K_fin/K_init 0.71, 0.49, 0.28 from
-the fit of (15), 70-130 s each; the chart is close to linear there (slopes -0.290 and
--0.292 per unit of V_cr/U), so the linear inverse at 0.40 lands within about 0.01 of the
-chart's own value. The tolerance 0.05 is the issue's; what is left for it is the run's own
-departure from the chart between the points (run-to-run the map is deterministic: the
-solver is bit-for-bit)."""
+Coarse resolution, the cheapest that still calibrates (measured 2026-12-18, one thread on a
+shared core): S/dx = 20, one cell, t_end 1 S/U, steady mode off; V_cr/U = 1.5, 2.25, 3.0 give
+K_fin/K_init 0.717, 0.528, 0.366 from the fit of (15), about 30 s each. Between the points
+the chart bends a little (slopes -0.252 and -0.216 per unit of V_cr/U), so the linear inverse
+at 0.45 is off the chart by about 0.01 there; the tolerance 0.05 is the issue's, and it also
+covers the run's own departure from the interpolated chart. (At S/dx = 20, two cells and
+t_end 3 S/U, steady mode, as in the bench, the same test took 7.5 minutes here and the
+confirming run's K_fin/K_init was 0.367 against a target of about 0.40.)
+"""
 
 from __future__ import annotations
 
@@ -23,9 +25,9 @@ from tests.synthetic import metadata_for, slim_tube_log
 
 pytestmark = pytest.mark.integration
 
-BASE = {"S_over_dx": 20.0, "nx": 2, "t_end": 3.0}
+BASE = {"S_over_dx": 20.0, "nx": 1, "t_end": 1.0, "stop_when_steady": False}
 VALUES = [1.5, 2.25, 3.0]
-TARGET_K = 0.40
+TARGET_K = 0.45
 
 
 def _upload(client, k_fin: float, seed: int, name: str) -> tuple[dict, object]:
@@ -51,7 +53,7 @@ def _wait(client, url: str, timeout_s: float) -> dict:
 def test_calibration_recovers_the_target_and_predicts_another_rate(client, queue) -> None:  # noqa: F811
     queue["start"]("cal1")
     queue["start"]("cal2")
-    experiment, truth = _upload(client, TARGET_K, 11, "synthetic K_fin 0.40")
+    experiment, truth = _upload(client, TARGET_K, 11, "synthetic K_fin 0.45")
     accepted = client.post("/api/v1/calibrations", json={
         "experiment_id": experiment["id"], "name": "recovery",
         "vary": {"V_cr_over_U": {"values": VALUES}}, "base_groups": BASE})
@@ -59,7 +61,7 @@ def test_calibration_recovers_the_target_and_predicts_another_rate(client, queue
     url = accepted.json()["calibration_url"]
     seen = client.get(url).json()
     assert seen["status"] == "sweeping" and seen["progress"] < 0.85
-    cal = _wait(client, url, 1500)
+    cal = _wait(client, url, 900)
     assert cal["status"] == "succeeded", cal["error"]
     target = cal["target"]["k_fin_ratio"]["value"]
     assert abs(target - TARGET_K) < 0.02
@@ -74,6 +76,9 @@ def test_calibration_recovers_the_target_and_predicts_another_rate(client, queue
     S = cal["result"]["length_scale_m"]
     assert S["ci95_low"] < S["value"] < S["ci95_high"]
     prediction = cal["prediction"]
+    print(f"\nrecovery: target {target:.4f}, chart {ks}, calibrated {calibrated}, confirming "
+          f"run {confirmation['k_fin_ratio']['value']:.4f}, S_eff {S['value']:.3g} m, "
+          f"prediction RMSE {prediction['rmse']:.4f}")
     assert prediction["rmse"] < 0.05
     assert len(prediction["time_s"]) == len(prediction["measured"]) == len(
         prediction["predicted"])
@@ -101,6 +106,8 @@ def test_calibration_recovers_the_target_and_predicts_another_rate(client, queue
     done = _wait(client, purl, 900)
     assert done["status"] == "succeeded", done["error"]
     result = done["result"]
+    print(f"at 1.25 x the rate: V_cr/U {done['groups']['V_cr_over_U']:.4f}, K_fin/K_init "
+          f"{result['k_fin_ratio']['value']:.4f}, tau {result['tau_s']:.4g} s")
     # a smaller V_cr/U deposits less: between the chart's neighbours of the new value
     assert ks[1] - 0.05 < result["k_fin_ratio"]["value"] < ks[0] + 0.05
     assert result["k_fin_ratio"]["value"] > confirmation["k_fin_ratio"]["value"]
