@@ -253,13 +253,25 @@ def advance(session: Session, settings: Settings, calibration_id: int) -> None:
         if cal.status == "sweeping":
             _after_sweep(session, settings, cal)
         elif cal.status == "confirming":
-            _after_confirmation(session, cal)
+            _after_confirmation(session, settings, cal)
     except CalibrationError as exc:
         _fail(session, cal, str(exc))
     except (ValueError, quotas.QuotaExceeded) as exc:
         _fail(session, cal, f"the confirming run could not be queued: {exc}")
     if session.in_transaction():
         session.commit()
+
+
+def _chart_entry(values: dict[str, float], sim: Simulation) -> dict[str, Any]:
+    """One point of the chart: the groups, the run, its K_fin/K_init (with the half-width of
+    its interval) and tau U/S (None without a usable cell fit)."""
+    cell = _cell_values(sim)
+    k = None if cell is None else cell["k_fin_ratio"]
+    return {**values, "simulation_id": sim.id,
+            "k_fin_ratio": None if k is None else k["value"],
+            "k_fin_half_width": None if k is None or k["ci95_high"] is None
+            or k["ci95_low"] is None else 0.5 * (k["ci95_high"] - k["ci95_low"]),
+            "tau_star": None if cell is None else cell["tau_star"]["value"]}
 
 
 def _after_sweep(session: Session, settings: Settings, cal: Calibration) -> None:
@@ -273,21 +285,20 @@ def _after_sweep(session: Session, settings: Settings, cal: Calibration) -> None
             raise CalibrationError(problem)
     if any(not JobStatus(s.job.status).is_final for s in sims.values()):
         return
-    chart = []
-    for p in cal.points:
-        cell = _cell_values(sims[p["simulation_id"]])
-        k = None if cell is None else cell["k_fin_ratio"]
-        chart.append({**p["values"], "simulation_id": p["simulation_id"],
-                      "k_fin_ratio": None if k is None else k["value"],
-                      "k_fin_half_width": None if k is None or k["ci95_high"] is None
-                      or k["ci95_low"] is None else 0.5 * (k["ci95_high"] - k["ci95_low"]),
-                      "tau_star": None if cell is None else cell["tau_star"]["value"]})
+    chart = [_chart_entry(p["values"], sims[p["simulation_id"]]) for p in cal.points]
+    _confirm(session, settings, cal, chart, [])
+
+
+def _confirm(session: Session, settings: Settings, cal: Calibration, chart: list[dict[str, Any]],
+             refinements: list[dict[str, Any]]) -> None:
+    """Invert the chart and queue (or reuse) the confirming run at the calibrated groups."""
     names = list(cal.request["vary"])
     target = cal.target
     _, U = darcy_velocity(cal_experiment(session, cal))
     if len(names) == 1:
         name = names[0]
-        usable = [c for c in chart if c["k_fin_ratio"] is not None]
+        usable = sorted((c for c in chart if c["k_fin_ratio"] is not None),
+                        key=lambda c: c[name])
         inv = invert_1d([c[name] for c in usable], [c["k_fin_ratio"] for c in usable],
                         [c["tau_star"] for c in usable], target["k_fin_ratio"], name=name,
                         k_fin_half_widths=[c["k_fin_half_width"] or 0.0 for c in usable])
@@ -312,7 +323,8 @@ def _after_sweep(session: Session, settings: Settings, cal: Calibration) -> None
     sim, reused = run_for(session, settings, groups, owner_id=cal.owner_id, fresh=fresh)
     cal.result = {"chart": chart, "calibrated": calibrated, "groups": groups,
                   "inversion": inversion, "tau_star_map": tau_star_map,
-                  "length_scale_m": S_eff, "darcy_velocity_m_s": U}
+                  "length_scale_m": S_eff, "darcy_velocity_m_s": U,
+                  "refinements": refinements}
     cal.confirm_simulation_id = sim.id
     cal.status = "confirming"
     cal.updated_at = utcnow()
@@ -320,7 +332,7 @@ def _after_sweep(session: Session, settings: Settings, cal: Calibration) -> None
     if fresh:
         jobs_crud.publish_or_remove(session, [sim.job], [sim, sim.job])
     if reused and JobStatus(sim.job.status).is_final:
-        _after_confirmation(session, cal)
+        _after_confirmation(session, settings, cal)
 
 
 def cal_experiment(session: Session, cal: Calibration) -> Experiment:
@@ -330,7 +342,7 @@ def cal_experiment(session: Session, cal: Calibration) -> Experiment:
     return exp
 
 
-def _after_confirmation(session: Session, cal: Calibration) -> None:
+def _after_confirmation(session: Session, settings: Settings, cal: Calibration) -> None:
     sim = session.get(Simulation, cal.confirm_simulation_id) \
         if cal.confirm_simulation_id is not None else None
     problem = _run_problem(sim, "the confirming run")
@@ -342,18 +354,33 @@ def _after_confirmation(session: Session, cal: Calibration) -> None:
     if cell is None:
         raise CalibrationError(f"the confirming run (simulation {sim.id}) has no usable cell "
                                f"fit: {(sim.cell_fit or {}).get('message', 'none recorded')}")
-    exp = cal_experiment(session, cal)
     result = dict(cal.result)
+    k_target = cal.target["k_fin_ratio"]["value"]
+    error = cell["k_fin_ratio"]["value"] - k_target
+    names = list(cal.request["vary"])
+    refinements = list(result.get("refinements") or [])
+    if (len(names) == 1 and abs(error) > cal.request.get("tolerance", 0.02)
+            and len(refinements) < cal.request.get("max_refinements", 1)):
+        # The run departs from the interpolated chart: it joins the chart, and the inversion
+        # is made again on the points that now bracket the target more closely.
+        value = result["calibrated"][names[0]]["value"]
+        refinements.append({"simulation_id": sim.id, names[0]: value,
+                            "k_fin_ratio": cell["k_fin_ratio"]["value"], "k_fin_error": error})
+        chart = list(result["chart"])
+        if all(c[names[0]] != value for c in chart):
+            chart.append(_chart_entry({names[0]: value}, sim))
+        _confirm(session, settings, cal, chart, refinements)
+        return
+    exp = cal_experiment(session, cal)
     S_eff, U = result["length_scale_m"], result["darcy_velocity_m_s"]
     tau_s = cell["tau_star"]["value"] * S_eff["value"] / U
     T_s = float(cal.target["T"]["value"])
     t, y = measured_curve(session, exp, cal.request["include_spikes"])
     predicted = predicted_curve(t, cell["k_fin_ratio"]["value"], tau_s, T_s, cell["alpha"])
     keep = _evenly(t.size, CURVE_POINTS)
-    k_target = cal.target["k_fin_ratio"]["value"]
     result["confirmation"] = {
         "simulation_id": sim.id, "k_fin_ratio": cell["k_fin_ratio"], "tau_star": cell["tau_star"],
-        "k_fin_error": cell["k_fin_ratio"]["value"] - k_target,
+        "k_fin_error": error, "within_tolerance": abs(error) <= cal.request.get("tolerance", 0.02),
         "tau_s": tau_s, "time_scale_run_s": cell["time_scale_s"]}
     cal.result = result
     cal.prediction = {

@@ -39,6 +39,15 @@ def _upload(client, k_fin: float, seed: int, name: str) -> tuple[dict, object]:
     return response.json(), truth
 
 
+def _upload_at(client, rate_cm3_h: float) -> tuple[dict, object]:
+    raw, truth = slim_tube_log(n_points=300, k_fin_ratio=0.55, tau_s=2400.0, noise=0.005,
+                               seed=13, rate_cm3_h=rate_cm3_h)
+    response = client.post("/api/v1/experiments", files={"file": ("m.csv", raw, "text/csv")},
+                           data={"metadata": json.dumps(metadata_for(truth, name="at 75"))})
+    assert response.status_code == 201, response.text
+    return response.json(), truth
+
+
 def _wait(client, url: str, timeout_s: float) -> dict:
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
@@ -66,8 +75,13 @@ def test_calibration_recovers_the_target_and_predicts_another_rate(client, queue
     target = cal["target"]["k_fin_ratio"]["value"]
     assert abs(target - TARGET_K) < 0.02
     chart = cal["result"]["chart"]
-    assert [c["V_cr_over_U"] for c in chart] == VALUES
-    ks = [c["k_fin_ratio"] for c in chart]
+    refinements = cal["result"]["refinements"]
+    assert [c["V_cr_over_U"] for c in chart[:3]] == VALUES
+    # a confirming run more than 0.02 off joins the chart once, and the inversion is redone
+    assert len(refinements) <= 1 and len(chart) == 3 + len(refinements)
+    for r in refinements:
+        assert abs(r["k_fin_error"]) > 0.02 and chart[3]["simulation_id"] == r["simulation_id"]
+    ks = [c["k_fin_ratio"] for c in chart[:3]]
     assert ks[0] > target > ks[-1]                     # the chart brackets the target
     calibrated = cal["result"]["calibrated"]["V_cr_over_U"]
     assert VALUES[0] < calibrated["ci95_low"] < calibrated["value"] < calibrated["ci95_high"]
@@ -78,7 +92,7 @@ def test_calibration_recovers_the_target_and_predicts_another_rate(client, queue
     prediction = cal["prediction"]
     print(f"\nrecovery: target {target:.4f}, chart {ks}, calibrated {calibrated}, confirming "
           f"run {confirmation['k_fin_ratio']['value']:.4f}, S_eff {S['value']:.3g} m, "
-          f"prediction RMSE {prediction['rmse']:.4f}")
+          f"prediction RMSE {prediction['rmse']:.4f}, refinements {refinements}")
     assert prediction["rmse"] < 0.05
     assert len(prediction["time_s"]) == len(prediction["measured"]) == len(
         prediction["predicted"])
@@ -97,20 +111,34 @@ def test_calibration_recovers_the_target_and_predicts_another_rate(client, queue
     assert "cannot reach the target" in failed["error"] and "widen the range" in failed["error"]
     assert failed["result"] is None and failed["prediction"] is None
 
-    # At 1.25 times the rate: V_cr/U divided by 1.25, one run, (21) with tau mapped.
-    rate = truth.rate_m3_s * 1.25
-    made = client.post(f"{url}/predictions", json={"rate_m3_s": rate})
+    # At 1.25 times the rate, against an experiment there: V_cr/U divided by 1.25, one run,
+    # (21) with tau mapped, beside its curve. The same rate given as a number reuses the run.
+    other, _ = _upload_at(client, 75.0)
+    rate = other["summary"]["mean_rate_m3_s"]
+    assert rate == pytest.approx(truth.rate_m3_s * 1.25, rel=1e-6)
+    made = client.post(f"{url}/predictions", json={"experiment_id": other["id"]})
     assert made.status_code == 202, made.text
-    assert made.json()["groups"]["V_cr_over_U"] == pytest.approx(calibrated["value"] / 1.25)
+    ratio = rate / truth.rate_m3_s
+    assert made.json()["groups"]["V_cr_over_U"] == pytest.approx(calibrated["value"] / ratio)
     purl = f"{url}/predictions/{made.json()['id']}"
     done = _wait(client, purl, 900)
     assert done["status"] == "succeeded", done["error"]
     result = done["result"]
     print(f"at 1.25 x the rate: V_cr/U {done['groups']['V_cr_over_U']:.4f}, K_fin/K_init "
-          f"{result['k_fin_ratio']['value']:.4f}, tau {result['tau_s']:.4g} s")
+          f"{result['k_fin_ratio']['value']:.4f}, tau {result['tau_s']:.4g} s, RMSE against "
+          f"the experiment there {result['rmse']:.4f}")
     # a smaller V_cr/U deposits less: between the chart's neighbours of the new value
     assert ks[1] - 0.05 < result["k_fin_ratio"]["value"] < ks[0] + 0.05
     assert result["k_fin_ratio"]["value"] > confirmation["k_fin_ratio"]["value"]
-    assert result["T_s"] == pytest.approx(cal["prediction"]["T_s"] / 1.25)
     assert result["darcy_velocity_m_s"] == pytest.approx(
-        cal["result"]["darcy_velocity_m_s"] * 1.25)
+        cal["result"]["darcy_velocity_m_s"] * ratio)
+    assert result["rmse"] is not None and len(result["measured"]) == len(result["predicted"])
+    by_rate = client.post(f"{url}/predictions", json={"rate_m3_s": rate})
+    assert by_rate.status_code == 202, by_rate.text
+    assert by_rate.json()["simulation_id"] == done["simulation_id"]
+    again = by_rate.json()
+    assert again["status"] == "succeeded"           # the run was reused: done at once
+    assert again["result"]["rmse"] is None and again["result"]["measured"] is None
+    assert again["result"]["T_s"] == pytest.approx(cal["prediction"]["T_s"] / ratio)
+    listed = client.get(f"{url}/predictions").json()
+    assert [p["id"] for p in listed] == [done["id"], again["id"]]

@@ -66,6 +66,12 @@ class CalibrationRequest(BaseModel):
     length_scale_m: float | None = Field(
         default=None, gt=0, le=1.0,
         description="The pore-scale length S the cell stands for; needed when two groups vary")
+    tolerance: float = Field(
+        default=0.02, gt=0, le=0.5,
+        description="The confirming run's K_fin/K_init should be within this of the target's; "
+        "if it is not, the run joins the chart and the inversion is made again")
+    max_refinements: int = Field(default=1, ge=0, le=3,
+                                 description="How many times the inversion may be made again")
     error_model: ErrorModel = Field(default="relative", description="Of the target fit of (21)")
     include_spikes: bool = False
 

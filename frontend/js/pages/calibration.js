@@ -29,6 +29,11 @@ export function chartTraces(cal) {
       y: [t.ci95_low, t.ci95_low, t.ci95_high, t.ci95_high, t.ci95_low], fill: "toself",
       fillcolor: "rgba(214,39,40,0.12)", line: { width: 0 }, hoverinfo: "skip" });
   }
+  const earlier = cal.result?.refinements ?? [];
+  if (earlier.length) {
+    traces.push({ type: "scatter", mode: "markers", name: "earlier confirming runs", x: earlier.map((r) => r[name]),
+      y: earlier.map((r) => r.k_fin_ratio), marker: { size: 9, symbol: "star-open", color: "#8c564b" } });
+  }
   const c = cal.result?.calibrated?.[name];
   if (c) {
     traces.push({ type: "scatter", mode: "markers", name: "calibrated", x: [c.value], y: [t.value],
