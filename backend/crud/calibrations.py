@@ -324,7 +324,7 @@ def _confirm(session: Session, settings: Settings, cal: Calibration, chart: list
     cal.result = {"chart": chart, "calibrated": calibrated, "groups": groups,
                   "inversion": inversion, "tau_star_map": tau_star_map,
                   "length_scale_m": S_eff, "darcy_velocity_m_s": U,
-                  "refinements": refinements}
+                  "refinements": refinements, "confirm_reused": reused}
     cal.confirm_simulation_id = sim.id
     cal.status = "confirming"
     cal.updated_at = utcnow()
@@ -423,7 +423,7 @@ def cancel(session: Session, cal: Calibration) -> None:
     if cal.status in FINAL:
         return
     own = [p["simulation_id"] for p in cal.points if not p.get("reused")]
-    if cal.confirm_simulation_id is not None:
+    if cal.confirm_simulation_id is not None and not (cal.result or {}).get("confirm_reused"):
         own.append(cal.confirm_simulation_id)
     for sim in session.scalars(select(Simulation).where(Simulation.id.in_(own))).unique():
         if not JobStatus(sim.job.status).is_final:
