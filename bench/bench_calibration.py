@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from datetime import datetime
@@ -44,8 +45,12 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     a = parser.parse_args()
     base = {"S_over_dx": a.resolution, "nx": a.nx, "t_end": a.t_end}
-    with live_service("benchcal", workers=a.workers) as service:
-        print(service.describe(), f"; {a.workers} workers")
+    # The shared machine runs other work at normal priority; the runs' time limits (set
+    # from the measured throughput) would cut them off there.
+    with live_service("benchcal", workers=a.workers,
+                      extra_env={"SPH_TIME_LIMIT_MIN_S": "7200"}) as service:
+        print(service.describe(), f"; {a.workers} workers; load average at start "
+              f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
         client = httpx.Client(base_url=service.base, timeout=120,
                               headers={"Authorization": f"Bearer {service.token}"})
         raw, truth = slim_tube_log(n_points=300, k_fin_ratio=0.40, tau_s=3000.0, noise=0.005,
@@ -75,14 +80,25 @@ def main() -> None:
         for p in cal["points"]:
             sims.append(client.get(f"/simulations/{p['simulation_id']}").json())
         for s in sims:
+            if not (s["started_at"] and s["finished_at"]):
+                print(f"  run #{s['id']}: {s['status']}, not run to its end")
+                continue
             queued = _t(s["started_at"]) - _t(s["created_at"])
             ran = _t(s["finished_at"]) - _t(s["started_at"])
             print(f"  run #{s['id']} V_cr/U = {s['groups']['V_cr_over_U']:g}: waited "
                   f"{queued:.0f} s, ran {ran:.0f} s ({s['n_particles']} particles, "
                   f"{s['steps_done']} steps, {s['particle_steps_per_s']:.3g} particle-steps/s)")
-        last = max(_t(s["finished_at"]) for s in sims)
+        ended = [s for s in sims if s["started_at"] and s["finished_at"]]
+        if not ended:
+            return
+        last = max(_t(s["finished_at"]) for s in ended)
         print(f"  sweep: {last - t0:.0f} s from submission to its last run's end; "
-              f"solver time summed {sum(_t(s['finished_at']) - _t(s['started_at']) for s in sims):.0f} s")
+              f"solver time summed {sum(_t(s['finished_at']) - _t(s['started_at']) for s in ended):.0f} s")
+        for r in (cal["result"] or {}).get("refinements", []):
+            c = client.get(f"/simulations/{r['simulation_id']}").json()
+            print(f"  earlier confirming run #{c['id']} V_cr/U = {r['V_cr_over_U']:.3f}: "
+                  f"K_fin/K_init {r['k_fin_ratio']:.3f} (off by {r['k_fin_error']:+.3f}), ran "
+                  f"{_t(c['finished_at']) - _t(c['started_at']):.0f} s")
         if cal["confirm_simulation_id"]:
             c = client.get(f"/simulations/{cal['confirm_simulation_id']}").json()
             print(f"  inversion and confirming run queued {(_t(c['created_at']) - last):.2f} s "
@@ -97,6 +113,8 @@ def main() -> None:
                   f"V_cr/U = {v['value']:.3f} [{v['ci95_low']:.3f}, {v['ci95_high']:.3f}]; "
                   f"confirming run {r['confirmation']['k_fin_ratio']['value']:.3f}; "
                   f"prediction RMSE {cal['prediction']['rmse']:.4f}")
+        print(f"load average at the end {os.getloadavg()[0]:.1f} (1 min), "
+              f"{os.getloadavg()[2]:.1f} (15 min)")
         t1 = time.time()
         again = client.post("/calibrations", json=body).json()
         print(f"the same calibration again: {again['reused_runs']} of 6 runs reused, status "

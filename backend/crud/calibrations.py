@@ -224,6 +224,10 @@ def _cell_values(sim: Simulation) -> dict[str, Any] | None:
 
 
 def _fail(session: Session, row: Calibration | CalibrationPrediction, message: str) -> None:
+    """Fail with the reason, no result; a calibration's own unfinished runs are cancelled
+    (they would only keep the workers busy; runs it reused are left alone)."""
+    if isinstance(row, Calibration):
+        _cancel_own_runs(session, row)
     row.status = "failed"
     row.error = message[:5000]
     row.result = None
@@ -422,17 +426,21 @@ def cancel(session: Session, cal: Calibration) -> None:
     """Stop a calibration; its own queued or running runs are cancelled, reused ones kept."""
     if cal.status in FINAL:
         return
+    _cancel_own_runs(session, cal)
+    cal.status = "cancelled"
+    cal.error = "cancelled by request"
+    cal.result = cal.prediction = None
+    cal.finished_at = utcnow()
+    session.commit()
+
+
+def _cancel_own_runs(session: Session, cal: Calibration) -> None:
     own = [p["simulation_id"] for p in cal.points if not p.get("reused")]
     if cal.confirm_simulation_id is not None and not (cal.result or {}).get("confirm_reused"):
         own.append(cal.confirm_simulation_id)
     for sim in session.scalars(select(Simulation).where(Simulation.id.in_(own))).unique():
         if not JobStatus(sim.job.status).is_final:
             jobs_crud.request_cancel(session, sim.job)
-    cal.status = "cancelled"
-    cal.error = "cancelled by request"
-    cal.result = cal.prediction = None
-    cal.finished_at = utcnow()
-    session.commit()
 
 
 # --- predictions at another rate -----------------------------------------------------------

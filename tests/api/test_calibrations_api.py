@@ -163,3 +163,26 @@ def test_predictions_need_a_calibration_that_succeeded(client, experiment) -> No
     assert client.post(url, json={"rate_m3_s": 1e-8, "experiment_id": 1}).status_code == 422
     assert client.get(url).json() == []
     assert client.get("/api/v1/calibrations/999999").status_code == 404
+
+
+def test_a_failed_sweep_run_fails_the_calibration_naming_it_and_stops_its_runs(
+        client, experiment, db_session, settings) -> None:
+    """The failure path after submission: a run of the sweep fails (here its job row is
+    marked so, as a worker would on a time limit); the next advance fails the calibration
+    with the run named, stores no result, and cancels its other unfinished runs."""
+    from backend.crud import calibrations as crud
+    from backend.db.models import Job, Simulation
+
+    cal = client.post("/api/v1/calibrations", json={
+        "experiment_id": experiment["id"], "vary": VARY, "base_groups": BASE}).json()
+    point = cal["calibration"]["points"][1]
+    sim = db_session.get(Simulation, point["simulation_id"])
+    job = db_session.get(Job, sim.job_id)
+    job.status, job.error = "failed", "SoftTimeLimitExceeded()"
+    db_session.commit()
+    crud.advance(db_session, settings, cal["calibration"]["id"])
+    got = client.get(cal["calibration_url"]).json()
+    assert got["status"] == "failed"
+    assert "V_cr_over_U = 2.25" in got["error"] and "SoftTimeLimitExceeded" in got["error"]
+    assert got["result"] is None and got["prediction"] is None
+    assert [p["status"] for p in got["points"]] == ["cancelled", "failed", "cancelled"]

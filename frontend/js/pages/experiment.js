@@ -121,7 +121,7 @@ export async function render(view, ctx) {
       } finally { button.disabled = false; }
     } }, h("p", { class: "hint" }, "V_cr/U of the deposition rule varied over a sweep of pore-scale runs (the paper's Figure 7 groups held), "
       + "inverted for this curve's K_fin/K_init; the runs take minutes each at S/dx = 20."),
-    field("V_cr/U from", vmin), field("to", vmax), field("points", n), field("S/dx", dx), field("cells along the flow", nx),
+    field("V_cr/U from", vmin), field("V_cr/U to", vmax), field("sweep points", n), field("resolution S/dx", dx), field("cells along the flow", nx),
     field("t_end (S/U)", tEnd), h("label", { class: "check" }, steady, "stop each run once K/K_init levels off"),
     h("div", { class: "actions" }, button), status);
   }
