@@ -96,8 +96,9 @@ export async function render(view, ctx) {
     const p = cal.prediction;
     if (p) {
       const hours = p.time_s.map((t) => t / 3600);
+      if (!curve.dataset.rmse) curve.replaceChildren();  // the hint drawn while it ran
       await draw(curve, [
-        { type: "scattergl", mode: "markers", name: "measured", x: hours, y: p.measured, marker: { size: 3, color: "#1f4e9c" } },
+        { type: "scatter", mode: "markers", name: "measured", x: hours, y: p.measured, marker: { size: 3, color: "#1f4e9c" } },
         { type: "scatter", mode: "lines", name: `predicted (RMSE ${fmt(p.rmse, 3)})`, x: hours, y: p.predicted, line: { color: "#ff7f0e", width: 2 } },
       ], { margin: { t: 30, r: 16, b: 48, l: 64 }, height: 320, legend: { orientation: "h", x: 0, y: 1, yanchor: "bottom" },
         xaxis: { title: { text: "time (h)" } }, yaxis: { title: { text: "K/K0" }, rangemode: "tozero" } });
