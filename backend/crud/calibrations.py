@@ -46,6 +46,8 @@ from worker.models.calibration import (
 )
 
 ACTIVE = ("sweeping", "confirming", "running")
+#: What one inversion gives (kept with each earlier confirming run).
+INVERSION_KEYS = ("calibrated", "groups", "inversion", "tau_star_map", "length_scale_m")
 FINAL = ("succeeded", "failed", "cancelled")
 #: Points of the stored measured / predicted curves.
 CURVE_POINTS = 400
@@ -369,12 +371,25 @@ def _after_confirmation(session: Session, settings: Settings, cal: Calibration) 
         # is made again on the points that now bracket the target more closely.
         value = result["calibrated"][names[0]]["value"]
         refinements.append({"simulation_id": sim.id, names[0]: value,
-                            "k_fin_ratio": cell["k_fin_ratio"]["value"], "k_fin_error": error})
+                            "k_fin_ratio": cell["k_fin_ratio"]["value"], "k_fin_error": error,
+                            **{k: result[k] for k in INVERSION_KEYS}})
         chart = list(result["chart"])
         if all(c[names[0]] != value for c in chart):
             chart.append(_chart_entry({names[0]: value}, sim))
         _confirm(session, settings, cal, chart, refinements)
         return
+    # The confirming run closest to the target is the calibration's (the chart is rough at
+    # the level of a few hundredths at coarse resolutions: a refinement may land further off).
+    best = min(refinements, key=lambda r: abs(r["k_fin_error"]), default=None)
+    if best is not None and abs(best["k_fin_error"]) < abs(error):
+        sim = session.get(Simulation, best["simulation_id"])
+        cell = _cell_values(sim) if sim is not None else None
+        if cell is None:
+            raise CalibrationError(f"the earlier confirming run (simulation "
+                                   f"{best['simulation_id']}) is gone or has no cell fit")
+        error = best["k_fin_error"]
+        result.update({k: best[k] for k in INVERSION_KEYS})
+        cal.confirm_simulation_id = sim.id
     exp = cal_experiment(session, cal)
     S_eff, U = result["length_scale_m"], result["darcy_velocity_m_s"]
     tau_s = cell["tau_star"]["value"] * S_eff["value"] / U

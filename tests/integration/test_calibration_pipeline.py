@@ -81,6 +81,8 @@ def test_calibration_recovers_the_target_and_predicts_another_rate(client, queue
     assert len(refinements) <= 1 and len(chart) == 3 + len(refinements)
     for r in refinements:
         assert abs(r["k_fin_error"]) > 0.02 and chart[3]["simulation_id"] == r["simulation_id"]
+        # the calibration keeps the confirming run closest to the target
+        assert abs(cal["result"]["confirmation"]["k_fin_error"]) <= abs(r["k_fin_error"])
     ks = [c["k_fin_ratio"] for c in chart[:3]]
     assert ks[0] > target > ks[-1]                     # the chart brackets the target
     calibrated = cal["result"]["calibrated"]["V_cr_over_U"]
