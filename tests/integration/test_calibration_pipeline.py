@@ -16,11 +16,14 @@ confirming run's K_fin/K_init was 0.367 against a target of about 0.40.)
 from __future__ import annotations
 
 import json
+import os
 import time
+import uuid
+from collections.abc import Iterator
 
 import pytest
 
-from tests.integration.test_simulation_runs import queue  # noqa: F401 - the fixture
+from tests.services import WorkerProcess
 from tests.synthetic import metadata_for, slim_tube_log
 
 pytestmark = pytest.mark.integration
@@ -28,6 +31,38 @@ pytestmark = pytest.mark.integration
 BASE = {"S_over_dx": 20.0, "nx": 1, "t_end": 1.0, "stop_when_steady": False}
 VALUES = [1.5, 2.25, 3.0]
 TARGET_K = 0.45
+
+
+#: Time limits of the runs (the API's for the sweep, the workers' for the confirming and
+#: prediction runs): the default, a few times the run's expected duration, cut runs off on
+#: this shared machine when other work at normal priority left them a fifth of a core.
+TIME_LIMIT_MIN_S = 3600
+
+
+@pytest.fixture
+def queue(real_services, migrated, settings, monkeypatch, tmp_path) -> Iterator[dict]:
+    """A queue of this test's own, consumed by the workers it starts (as in
+    test_simulation_runs.py), with generous run time limits."""
+    import worker.celery_app as celery_module
+
+    name = f"{settings.celery_queue}-cal-{uuid.uuid4().hex[:8]}"
+    monkeypatch.setattr(celery_module, "celery_app", celery_module.make_celery(
+        settings.model_copy(update={"celery_queue": name})))
+    monkeypatch.setattr(settings, "sph_time_limit_min_s", float(TIME_LIMIT_MIN_S))
+    env = {**os.environ, "CELERY_QUEUE": name, "JOB_HEARTBEAT_S": "0.5",
+           "JOB_STALE_AFTER_S": "30", "SPH_PROGRESS_EVERY_S": "0.5",
+           "SPH_TIME_LIMIT_MIN_S": str(TIME_LIMIT_MIN_S)}
+    workers: list[WorkerProcess] = []
+
+    def start(node: str) -> WorkerProcess:
+        process = WorkerProcess(tmp_path / f"{node}.log", f"{node}@%h", env=env)
+        workers.append(process)
+        process.wait_ready()
+        return process
+
+    yield {"start": start, "name": name}
+    for process in workers:
+        process.stop()
 
 
 def _upload(client, k_fin: float, seed: int, name: str) -> tuple[dict, object]:
@@ -58,8 +93,8 @@ def _wait(client, url: str, timeout_s: float) -> dict:
     raise AssertionError(f"{url} not finished in {timeout_s} s: {body}")
 
 
-@pytest.mark.timeout(1800)
-def test_calibration_recovers_the_target_and_predicts_another_rate(client, queue) -> None:  # noqa: F811
+@pytest.mark.timeout(3600)
+def test_calibration_recovers_the_target_and_predicts_another_rate(client, queue) -> None:
     queue["start"]("cal1")
     queue["start"]("cal2")
     experiment, truth = _upload(client, TARGET_K, 11, "synthetic K_fin 0.45")
@@ -70,7 +105,7 @@ def test_calibration_recovers_the_target_and_predicts_another_rate(client, queue
     url = accepted.json()["calibration_url"]
     seen = client.get(url).json()
     assert seen["status"] == "sweeping" and seen["progress"] < 0.85
-    cal = _wait(client, url, 900)
+    cal = _wait(client, url, 2400)
     assert cal["status"] == "succeeded", cal["error"]
     target = cal["target"]["k_fin_ratio"]["value"]
     assert abs(target - TARGET_K) < 0.02
@@ -123,7 +158,7 @@ def test_calibration_recovers_the_target_and_predicts_another_rate(client, queue
     ratio = rate / truth.rate_m3_s
     assert made.json()["groups"]["V_cr_over_U"] == pytest.approx(calibrated["value"] / ratio)
     purl = f"{url}/predictions/{made.json()['id']}"
-    done = _wait(client, purl, 900)
+    done = _wait(client, purl, 1200)
     assert done["status"] == "succeeded", done["error"]
     result = done["result"]
     print(f"at 1.25 x the rate: V_cr/U {done['groups']['V_cr_over_U']:.4f}, K_fin/K_init "
