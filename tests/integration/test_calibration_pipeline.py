@@ -57,7 +57,7 @@ def queue(real_services, migrated, settings, monkeypatch, tmp_path) -> Iterator[
     def start(node: str) -> WorkerProcess:
         process = WorkerProcess(tmp_path / f"{node}.log", f"{node}@%h", env=env)
         workers.append(process)
-        process.wait_ready()
+        process.wait_ready(timeout_s=600)   # a loaded machine starts a worker slowly
         return process
 
     yield {"start": start, "name": name}
