@@ -5,11 +5,12 @@ docs/sph-figure7.md from ``validation/paper_figure7.py``. Here the same groups r
 S/dx = 30 with two cells, V_cr/U scaled for the coarser rule (the capture acts one spacing
 from a deposit, so the stall width in spacings, not in S, is what the group fixes), in
 steady mode with t_end 4 S/U as the ceiling. Measured on this configuration (2026-12-18,
-Courant 0.4): steady at t U/S = 3.53 (last quarter: K/K_init within 1.6 %, deposits within
-0.3 %), K/K_init 0.256 at the end, fit K_fin/K_init 0.270 and tau 2.48 S/U (RMSE 0.029),
-onsets 0.36 and 0.82 S/U, max density variation 1.0 %, Mach 0.022, tracking error 3.0 %.
-Replicates whose capture draws differ (Courant 0.3 and 0.299) gave K/K_init 0.242 and 0.249
-and tau 2.36 and 2.42: the bounds below are several such spreads wide.
+Courant 0.4, sealed pores joining the deposit, one thread): steady at t U/S = 2.67 (last
+quarter: K/K_init within 1.9 %, deposits within 0.3 %), K/K_init 0.265 at the end, fit
+K_fin/K_init 0.276 and tau 2.42 S/U (RMSE 0.032), onsets 0.39 and 0.94 S/U, max density
+variation 1.1 %, Mach 0.023, tracking error 3.0 %. Replicates whose capture draws differ
+(Courant 0.3 and 0.299, before the sealing rule) gave K/K_init 0.242 and 0.249 and tau 2.36
+and 2.42: the bounds below are several such spreads wide.
 """
 
 from __future__ import annotations
