@@ -105,11 +105,9 @@ def quarter_cell_mesh(c: float, n: int, S: float = 1.0, grade: float = 1.0) -> M
     return MeshTri2(doflocs, m2.t)
 
 
-def permeability(c: float, n: int, grade: float = 1.0) -> dict[str, float]:
-    """``K / S^2`` (and ``K / a^2``) of the square array at solid fraction ``c``, mesh ``n``.
-
-    Units: ``S = mu = rho f = 1``, so ``K / S^2 = U = 4 int u`` over the quarter cell."""
-    t0 = time.perf_counter()
+def solve(c: float, n: int, grade: float = 1.0) -> tuple[Basis, np.ndarray, Basis, np.ndarray]:
+    """The quarter-cell Stokes solution (units ``S = mu = rho f = 1``): velocity basis and
+    dofs, pressure basis and dofs."""
     mesh = quarter_cell_mesh(c, n, grade=grade)
     eu = ElementVector(ElementTriP2())
     ub = Basis(mesh, eu, intorder=5)
@@ -138,13 +136,24 @@ def permeability(c: float, n: int, grade: float = 1.0) -> dict[str, float]:
     xs = spsolve(*condense(K, rhs, D=D)[:2])
     I = np.setdiff1d(np.arange(K.shape[0]), D)
     sol[I] = xs
-    u = sol[: ub.N]
+    return ub, sol[: ub.N], pb, sol[ub.N:]
+
+
+def permeability(c: float, n: int, grade: float = 1.0) -> dict[str, float]:
+    """``K / S^2`` (and ``K / a^2``) of the square array at solid fraction ``c``, mesh ``n``.
+
+    Units: ``S = mu = rho f = 1``, so ``K / S^2 = U = 4 int u`` over the quarter cell."""
+    t0 = time.perf_counter()
+    ub, u, pb, _ = solve(c, n, grade)
+    a = math.sqrt(c / math.pi)
+    L = 0.5
+    K = ub.N + pb.N
     # U = (1 / L^2) int u_x over the quarter cell
     area_u = asm(LinearForm(lambda v, w: w["u"][0] * v), ub.with_element(ElementTriP1()),
                  u=ub.interpolate(u))
     Ux = float(area_u.sum()) / (L * L)
     KS2 = Ux
-    return {"c": c, "n": n, "dofs": K.shape[0], "K_S2": KS2, "K_a2": KS2 / (a * a),
+    return {"c": c, "n": n, "dofs": K, "K_S2": KS2, "K_a2": KS2 / (a * a),
             "wall_s": time.perf_counter() - t0}
 
 

@@ -26,6 +26,8 @@ GEOMETRIES = ("array", "channel")
 PAIR_VISCOSITIES = ("harmonic", "arithmetic")
 INTEGRATORS = ("verlet", "midpoint")
 DRIVES = ("force", "rate")
+WALL_CONDITIONS = ("surface", "paper")
+DENSITY_DIFFUSIONS = ("antuono", "molteni")
 
 
 @dataclass
@@ -59,6 +61,7 @@ class SPHConfig:
     integrator: str = "midpoint"     # "midpoint" (2nd order, 2 passes) or "verlet" (1 pass)
     viscous_coefficient: float = 0.04  # dt_viscous = coef h^2 / nu_max (spec: 0.125, see below)
     delta: float = 0.1               # delta-SPH density diffusion coefficient (the filter)
+    density_diffusion: str = "molteni"  # "antuono": with the gradient correction; "molteni"
     shift_A: float = 2.0             # particle shifting coefficient (0: off)
     volume_correction: bool = True   # keep the fluid volume sum m/rho at its fixed value
     # --- asphaltene -----------------------------------------------------------------------
@@ -93,6 +96,7 @@ class SPHConfig:
     threads: int = 1
     skin_factor: float = 0.1         # neighbour-list skin = skin_factor * h
     sort_every: int = 500            # steps between re-orderings of the particles by cell (0: never)
+    wall_condition: str = "paper"    # "surface": no-slip on the grain surface (walls.py); "paper"
     wall_extrapolation_cap: float = 3.0
     wall_iterations: int = 3         # Jacobi sweeps of the wall pressure condition per stage
 
@@ -154,6 +158,12 @@ class SPHConfig:
         if self.deposit_pair_viscosity not in PAIR_VISCOSITIES:
             raise ValueError(f"deposit_pair_viscosity must be one of {PAIR_VISCOSITIES}, "
                              f"got {self.deposit_pair_viscosity!r}")
+        if self.wall_condition not in WALL_CONDITIONS:
+            raise ValueError(f"wall_condition must be one of {WALL_CONDITIONS}, "
+                             f"got {self.wall_condition!r}")
+        if self.density_diffusion not in DENSITY_DIFFUSIONS:
+            raise ValueError(f"density_diffusion must be one of {DENSITY_DIFFUSIONS}, "
+                             f"got {self.density_diffusion!r}")
         if self.integrator not in INTEGRATORS:
             raise ValueError(f"integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
         positive = ["dx", "h_factor", "rho0", "mu", "c", "Cr", "C_in", "wall_depth_factor"]

@@ -54,8 +54,22 @@ from worker.sph.drive import ConstantForce, ConstantRate
 from worker.sph.geometry import Geometry, signed_distance, surface_normal
 from worker.sph.kernel import KIND_DEPOSIT, KIND_FLUID
 from worker.sph.neighbours import NeighbourList, min_image
-from worker.sph.operators import continuity_rates, fluid_rates
-from worker.sph.walls import fluid_normals, wall_prepare, wall_pressure_sweep
+from worker.sph.operators import continuity_rates, density_gradient, fluid_rates
+from worker.sph.walls import (
+    fluid_normals,
+    wall_fit_apply,
+    wall_fit_pressure,
+    wall_fit_pressure_apply,
+    wall_fit_velocity,
+    wall_prepare,
+    wall_pressure_sweep,
+)
+
+#: Relative determinant below which the surface fit drops a term (walls.wall_fit_velocity).
+FIT_COND_MIN = 0.2
+#: Wall particles shallower than this many dx use their own fit, deeper ones their neighbours'.
+FIT_OWN_DEPTH = 1.0
+WALL_FIT_PRESSURE = True
 
 STATE_ARRAYS = ("x", "y", "vx", "vy", "rho", "C", "P", "kind", "mass", "nsx", "nsy")
 RATE_ARRAYS = ("ax", "ay")   # velocity Verlet only: accelerations of the last fluid pass
@@ -336,6 +350,11 @@ class Solver:
         self.flag = np.zeros(n, np.bool_)
         self.pocket = np.zeros(n, np.bool_)
         self.grads = np.zeros((n, 8))
+        self.fit_coef = np.zeros((n, 5))      # wall_condition "surface": the local fits
+        self.fit_n = np.zeros(n, np.int64)
+        self.fit_pcoef = np.zeros((n, 3))
+        self.gradrho = np.zeros((n, 2))       # delta-SPH correction (zeros: Molteni's term)
+        self.antuono = cfg.density_diffusion == "antuono" and cfg.delta > 0.0
         self.nlist = NeighbourList(self.Lx, self.Ly, self.h, cfg.skin_factor * self.h)
         self.nlist.build(state.x, state.y)
         if self.verlet:
@@ -387,6 +406,14 @@ class Solver:
                      self.h, g.dx, cfg.wall_extrapolation_cap, cfg.rho0, self.drive.g, 0.0,
                      s.nsx, s.nsy, self.vwx, self.vwy, self.base, self.den,
                      self.fluid_share, self.vbx, self.vby)
+        if cfg.wall_condition == "surface":
+            kappa = 2.0 / cfg.D if cfg.geometry == "array" else 0.0
+            wall_fit_velocity(x, y, vx, vy, s.P, self.vol, s.kind, self.sd, s.nsx, s.nsy, ptr,
+                              idx, self.Lx, self.Ly, self.h, kappa, cfg.mu, cfg.rho0,
+                              self.drive.g, 0.0, FIT_COND_MIN, self.fit_coef, self.fit_n)
+            wall_fit_apply(x, y, s.kind, self.sd, s.nsx, s.nsy, ptr, idx, self.Lx, self.Ly,
+                           self.h, kappa, self.fit_coef, self.fit_n, FIT_OWN_DEPTH * g.dx,
+                           self.vwx, self.vwy)
 
     def _wall_pressure(self, x, y) -> None:
         cfg, s = self.cfg, self.state
@@ -398,13 +425,23 @@ class Solver:
             P, Pt = Pt, P
         if P is not s.P:
             s.P[:] = P
+        if cfg.wall_condition == "surface" and WALL_FIT_PRESSURE:
+            wall_fit_pressure(x, y, s.P, self.vol, s.kind, self.sd, s.nsx, s.nsy, ptr, idx,
+                              self.Lx, self.Ly, self.h, cfg.mu, cfg.rho0, self.drive.g, 0.0,
+                              self.fit_coef, self.fit_n, FIT_COND_MIN, self.fit_pcoef)
+            wall_fit_pressure_apply(x, y, s.P, s.kind, self.sd, s.nsx, s.nsy, ptr, idx,
+                                    self.Lx, self.Ly, self.h, self.fit_n,
+                                    FIT_OWN_DEPTH * self.geom.dx, self.fit_pcoef)
 
     def _fluid_pass(self, x, y, vx, vy, rho, C, drho) -> None:
         cfg, s = self.cfg, self.state
+        if self.antuono and not self.verlet:   # (Verlet: this pass's drho is not used)
+            density_gradient(x, y, rho, self.vol, s.kind, self.nlist.ptr, self.nlist.idx,
+                             self.Lx, self.Ly, self.h, self.gradrho)
         fluid_rates(x, y, vx, vy, rho, C, s.P, self.vol, s.kind, self.vwx, self.vwy,
                     self.nlist.ptr, self.nlist.idx, self.Lx, self.Ly, self.h, cfg.c, cfg.mu,
                     cfg.deposit_pair_viscosity_ratio, cfg.Dc, self.drive.g, 0.0, cfg.delta,
-                    self.ax, self.ay, drho, self.dC, self.dmin, self.grads)
+                    self.ax, self.ay, drho, self.dC, self.dmin, self.grads, self.gradrho)
 
     def rates(self, x, y, vx, vy, rho, C) -> None:
         """Wall pass (extrapolation, Neumann sweeps) then the fluid pass, into self.ax..dC."""
@@ -426,9 +463,12 @@ class Solver:
                     self.Ly, self.drive.g, self.injecting, cfg.C_in)
         self.nlist.update(s.x, s.y)
         self._wall_pass(s.x, s.y, s.vx, s.vy, s.rho)
+        if self.antuono:
+            density_gradient(s.x, s.y, s.rho, self.vol, s.kind, self.nlist.ptr,
+                             self.nlist.idx, self.Lx, self.Ly, self.h, self.gradrho)
         continuity_rates(s.x, s.y, self.vwx, self.vwy, s.rho, self.vol, s.kind,
                          self.nlist.ptr, self.nlist.idx, self.Lx, self.Ly, self.h, cfg.c,
-                         cfg.delta, self.drho)
+                         cfg.delta, self.drho, self.gradrho)
         _drift_density(s.rho, s.P, s.kind, self.drho, dt, cfg.rho0, self.c2)
         self._wall_pressure(s.x, s.y)
         self._fluid_pass(s.x, s.y, s.vx, s.vy, s.rho, s.C, self.drho)   # its drho: unused

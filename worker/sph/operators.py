@@ -63,13 +63,15 @@ def _solve3(a11, a12, a13, a21, a22, a23, a31, a32, a33, b1, b2, b3):
 @njit(cache=True, parallel=True, fastmath=FAST)
 def fluid_rates(x, y, vx, vy, rho, C, P, vol, kind, vwx, vwy, ptr, idx,
                 Lx, Ly, h, c, mu, mu_pair, Dc, gx, gy, delta,
-                ax, ay, drho, dC, dmin, grads):
+                ax, ay, drho, dC, dmin, grads, gradrho):
     """Write ``dv/dt``, ``drho/dt``, ``dC/dt`` of every fluid particle (zero for solids).
 
     ``dmin`` receives each fluid particle's distance to its nearest wall or deposit particle
     (``inf`` when none is within ``h``), for the deposition rule. ``grads[i]`` (N x 8)
     receives ``grad vx, grad vy, grad P`` and the gradient of the kernel sum
-    ``sum_j w_j grad W_ij``, for particle shifting.
+    ``sum_j w_j grad W_ij``, for particle shifting. ``gradrho`` (N x 2) is the density
+    gradient of the delta-SPH correction (:func:`density_gradient`; zeros: the plain
+    Molteni-Colagrossi term).
     """
     n = x.size
     h2 = h * h
@@ -146,7 +148,8 @@ def fluid_rates(x, y, vx, vy, rho, C, P, vol, kind, vwx, vwy, ptr, idx,
                 uxj = vx[j]
                 uyj = vy[j]
                 Cj = C[j]
-                dd += s * (rho[j] - rhoi)
+                dd += s * (rho[j] - rhoi + 0.5 * ((gradrho[i, 0] + gradrho[j, 0]) * rx
+                                                  + (gradrho[i, 1] + gradrho[j, 1]) * ry))
             elif kj == KIND_WALL:
                 uxj = vwx[j]
                 uyj = vwy[j]
@@ -307,7 +310,8 @@ def fluid_rates(x, y, vx, vy, rho, C, P, vol, kind, vwx, vwy, ptr, idx,
 
 
 @njit(cache=True, parallel=True, fastmath=FAST)
-def continuity_rates(x, y, vwx, vwy, rho, vol, kind, ptr, idx, Lx, Ly, h, c, delta, drho):
+def continuity_rates(x, y, vwx, vwy, rho, vol, kind, ptr, idx, Lx, Ly, h, c, delta, drho,
+                     gradrho):
     """``drho/dt`` of (1) alone: ``-rho <div v> + delta-SPH``, as :func:`fluid_rates` computes it.
 
     ``vwx, vwy`` are the velocities the operators see (fluid: own; walls: the no-slip
@@ -346,7 +350,8 @@ def continuity_rates(x, y, vwx, vwy, rho, vol, kind, ptr, idx, Lx, Ly, h, c, del
             q = 1.0 - math.sqrt(r2) * inv_h     # wendland_f with the constants hoisted
             s = vol[j] * (cf * (q * q * q))
             if kind[j] == KIND_FLUID:
-                dd += s * (rho[j] - rhoi)
+                dd += s * (rho[j] - rhoi + 0.5 * ((gradrho[i, 0] + gradrho[j, 0]) * rx
+                                                  + (gradrho[i, 1] + gradrho[j, 1]) * ry))
             m11 += s * (rx * rx)
             m12 += s * (rx * ry)
             m22 += s * (ry * ry)
@@ -365,6 +370,54 @@ def continuity_rates(x, y, vwx, vwy, rho, vol, kind, ptr, idx, Lx, Ly, h, c, del
         L22 = -m11 / det
         div = (L11 * gvx1 + L12 * gvx2) + (L12 * gvy1 + L22 * gvy2)
         drho[i] = -rhoi * div - 2.0 * delta * h * c * dd
+
+
+@njit(cache=True, parallel=True, fastmath=FAST)
+def density_gradient(x, y, rho, vol, kind, ptr, idx, Lx, Ly, h, out):
+    """Renormalised density gradient of each fluid particle over its fluid neighbours (5).
+
+    For the delta-SPH correction of Antuono et al. (2010): the diffusive term then acts on
+    ``2 (rho_j - rho_i) - (grad rho_i + grad rho_j) . r_ji``, which vanishes for a linear
+    density field. Without it, the term is ``delta h c lap rho`` in the bulk and, where the
+    support is cut by a wall (fluid neighbours only), ``~ delta c d rho / dn``: in steady
+    Stokes flow past a grain, where ``dp/dn = mu (lap u) . n`` is not zero, that is a mass
+    source along the wall which the steady state balances by a divergent velocity field
+    (measured: column fluxes 29 % apart, K +8 % at c = 0.6, S/dx = 40; docs/sph.md).
+    Fluid neighbours only, so no wall or deposit pressure enters (and no lag).
+    """
+    n = x.size
+    h2 = h * h
+    for i in prange(n):
+        out[i, 0] = 0.0
+        out[i, 1] = 0.0
+        if kind[i] != KIND_FLUID:
+            continue
+        m11 = 0.0
+        m12 = 0.0
+        m22 = 0.0
+        g1 = 0.0
+        g2 = 0.0
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            if kind[j] != KIND_FLUID:
+                continue
+            rx = min_image(x[i] - x[j], Lx)
+            ry = min_image(y[i] - y[j], Ly)
+            r2 = rx * rx + ry * ry
+            if r2 >= h2:
+                continue
+            s = vol[j] * wendland_f(math.sqrt(r2), h)
+            m11 += s * rx * rx
+            m12 += s * rx * ry
+            m22 += s * ry * ry
+            dr = rho[j] - rho[i]
+            g1 += s * dr * rx
+            g2 += s * dr * ry
+        det = m11 * m22 - m12 * m12
+        if not det > 0.0:
+            continue
+        out[i, 0] = (-m22 * g1 + m12 * g2) / det
+        out[i, 1] = (m12 * g1 - m11 * g2) / det
 
 
 @njit(cache=True, parallel=True)

@@ -193,3 +193,301 @@ def fluid_normals(x, y, vol, kind, ptr, idx, Lx, Ly, h, nx_out, ny_out, mask):
         if nn > 0.0:
             nx_out[i] = sx / nn
             ny_out[i] = sy / nn
+
+
+@njit(cache=True, parallel=True, fastmath=FAST)
+def wall_fit_velocity(x, y, vx, vy, P, vol, kind, sd, nsx, nsy, ptr, idx, Lx, Ly, h, kappa,
+                      mu, rho0, gx, gy, cond_min, coef, nfit_out):
+    """No-slip on the grain surface to second order, pass 1: each grain wall's local fit.
+
+    In the frame of grain-wall particle ``i`` (normal ``n``, tangent ``t``, ``d`` the exact
+    distance to the surface, ``tau`` the tangential offset from ``i``) the velocity near a
+    no-slip surface is, to second order,
+
+        u_t = alpha_t (d - kappa d^2 / 2) + beta_t tau d + b_t d^2,
+        u_n = alpha_n d + beta_n tau d - beta_t d^2 / 2,
+
+    where the curvature ``b_t = G_t / (2 mu)`` comes from the momentum balance on the wall
+    (``mu lap u = grad p - rho g`` where ``u = 0``; ``G_t`` is the tangential part of
+    ``grad p - rho0 g``, the pressure gradient from a weighted linear least-squares fit of
+    the fluid neighbours' pressures, zero where they do not determine it), ``kappa`` is the surface
+    curvature (``1/R`` for a grain, 0 for a plate) and ``-beta_t / 2`` is continuity's
+    ``d^2`` term of the normal component. Only ``alpha``, ``beta`` are fitted (weighted
+    least squares over the fluid neighbours, weights ``W_if w_f``): a two-term fit keeps
+    the noise amplification near that of a linear extrapolation, where fitting the
+    curvature as well amplifies particle noise 10-100 fold and the run goes unstable.
+    ``coef[i]`` = ``(alpha_t, beta_t, b_t, alpha_n, beta_n)``; ``nfit_out[i]`` = 2 where the
+    fluid seen spans enough of ``tau`` (relative determinant above ``cond_min``), 1 where
+    only ``alpha`` could be fitted, 0 without fluid.
+    """
+    n = x.size
+    h2 = h * h
+    for i in prange(n):
+        nfit_out[i] = 0
+        for m in range(5):
+            coef[i, m] = 0.0
+        if kind[i] != KIND_WALL:
+            continue
+        nx_ = nsx[i]
+        ny_ = nsy[i]
+        tx_ = -ny_
+        ty_ = nx_
+        # tangential pressure gradient: weighted least squares P = p0 + pt tau + pn d
+        s00 = 0.0
+        s0t = 0.0
+        s0d = 0.0
+        stt = 0.0
+        std = 0.0
+        sdd = 0.0
+        q0 = 0.0
+        qt = 0.0
+        qd = 0.0
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            if kind[j] != KIND_FLUID:
+                continue
+            rx = min_image(x[j] - x[i], Lx)
+            ry = min_image(y[j] - y[i], Ly)
+            r2 = rx * rx + ry * ry
+            if r2 >= h2:
+                continue
+            w = wendland_w(math.sqrt(r2), h) * vol[j]
+            tau = tx_ * rx + ty_ * ry
+            d = sd[j]
+            s00 += w
+            s0t += w * tau
+            s0d += w * d
+            stt += w * tau * tau
+            std += w * tau * d
+            sdd += w * d * d
+            q0 += w * P[j]
+            qt += w * P[j] * tau
+            qd += w * P[j] * d
+        if not s00 > 0.0:
+            continue
+        det = (s00 * (stt * sdd - std * std) - s0t * (s0t * sdd - std * s0d)
+               + s0d * (s0t * std - stt * s0d))
+        pt = 0.0
+        if det > cond_min * s00 * stt * sdd:
+            pt = (s00 * (qt * sdd - std * qd) - q0 * (s0t * sdd - std * s0d)
+                  + s0d * (s0t * qd - qt * s0d)) / det
+        Gt = pt - rho0 * (gx * tx_ + gy * ty_)
+        bt = 0.5 * Gt / mu
+        # tangential fit: phi1 = d - kappa d^2 / 2, phi2 = tau d; normal: phi1 = d, phi2
+        a11 = 0.0
+        a12 = 0.0
+        a22 = 0.0
+        e11 = 0.0
+        e12 = 0.0
+        rt1 = 0.0
+        rt2 = 0.0
+        rn1 = 0.0
+        rn2 = 0.0
+        rq1 = 0.0
+        rq2 = 0.0
+        nf = 0
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            if kind[j] != KIND_FLUID:
+                continue
+            rx = min_image(x[j] - x[i], Lx)
+            ry = min_image(y[j] - y[i], Ly)
+            r2 = rx * rx + ry * ry
+            if r2 >= h2:
+                continue
+            w = wendland_w(math.sqrt(r2), h) * vol[j]
+            d = sd[j]
+            tau = tx_ * rx + ty_ * ry
+            p1 = d - 0.5 * kappa * d * d
+            p2 = tau * d
+            ut = tx_ * vx[j] + ty_ * vy[j] - bt * d * d
+            un = nx_ * vx[j] + ny_ * vy[j]
+            a11 += w * p1 * p1
+            a12 += w * p1 * p2
+            a22 += w * p2 * p2
+            e11 += w * d * d
+            e12 += w * d * p2
+            rt1 += w * p1 * ut
+            rt2 += w * p2 * ut
+            rn1 += w * d * un
+            rn2 += w * p2 * un
+            rq1 += w * d * d * d      # the normal fit's response to its d^2 term
+            rq2 += w * p2 * d * d
+            nf += 1
+        if nf == 0 or not a11 > 0.0:
+            continue
+        coef[i, 2] = bt
+        if nf >= 2 and a22 > 0.0 and (a11 * a22 - a12 * a12) > cond_min * a11 * a22:
+            det = a11 * a22 - a12 * a12
+            at = (rt1 * a22 - a12 * rt2) / det
+            btau = (a11 * rt2 - a12 * rt1) / det
+            # normal component: u_n + (beta_t / 2) d^2 fitted by (d, tau d)
+            q = 0.5 * btau
+            s1 = rn1 + q * rq1
+            s2 = rn2 + q * rq2
+            detn = e11 * a22 - e12 * e12
+            if detn > 0.0:
+                coef[i, 3] = (s1 * a22 - e12 * s2) / detn
+                coef[i, 4] = (e11 * s2 - e12 * s1) / detn
+            coef[i, 0] = at
+            coef[i, 1] = btau
+            nfit_out[i] = 2
+        else:
+            coef[i, 0] = rt1 / a11
+            coef[i, 3] = rn1 / e11
+            nfit_out[i] = 1
+
+
+@njit(cache=True, inline="always")
+def _fit_eval(coef, j, d, tau, kappa):
+    """The fit of wall ``j`` at depth ``d``, tangential offset ``tau``: ``(u_t, u_n)``."""
+    ut = coef[j, 0] * (d - 0.5 * kappa * d * d) + coef[j, 1] * tau * d + coef[j, 2] * d * d
+    un = coef[j, 3] * d + coef[j, 4] * tau * d - 0.5 * coef[j, 1] * d * d
+    return ut, un
+
+
+@njit(cache=True, parallel=True, fastmath=FAST)
+def wall_fit_apply(x, y, kind, sd, nsx, nsy, ptr, idx, Lx, Ly, h, kappa, coef, nfit,
+                   d_own, vwx, vwy):
+    """Pass 2: each grain wall's velocity from the fits of :func:`wall_fit_velocity`.
+
+    A wall particle with the full fit evaluates its own at ``tau = 0``; one deeper in the
+    grain, whose fluid is too thin a sliver to fit the tangential term, takes the
+    kernel-weighted mean of its wall neighbours' full fits, each evaluated at its position
+    in that neighbour's frame (the same field, extended). Without any full fit nearby it
+    keeps its own one-term fit.
+    """
+    n = x.size
+    h2 = h * h
+    for i in prange(n):
+        if kind[i] != KIND_WALL:
+            continue
+        d = sd[i]
+        if nfit[i] == 2 and d > -d_own:
+            ut, un = _fit_eval(coef, i, d, 0.0, kappa)
+            vwx[i] = -nsy[i] * ut + nsx[i] * un
+            vwy[i] = nsx[i] * ut + nsy[i] * un
+            continue
+        sw = 0.0
+        sx = 0.0
+        sy = 0.0
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            if kind[j] != KIND_WALL or nfit[j] != 2 or not sd[j] > -d_own:
+                continue
+            rx = min_image(x[i] - x[j], Lx)
+            ry = min_image(y[i] - y[j], Ly)
+            r2 = rx * rx + ry * ry
+            if r2 >= h2:
+                continue
+            w = wendland_w(math.sqrt(r2), h)
+            tau = -nsy[j] * rx + nsx[j] * ry
+            ut, un = _fit_eval(coef, j, d, tau, kappa)
+            sw += w
+            sx += w * (-nsy[j] * ut + nsx[j] * un)
+            sy += w * (nsx[j] * ut + nsy[j] * un)
+        if sw > 0.0:
+            vwx[i] = sx / sw
+            vwy[i] = sy / sw
+        elif nfit[i] == 1:
+            ut, un = _fit_eval(coef, i, d, 0.0, kappa)
+            vwx[i] = -nsy[i] * ut + nsx[i] * un
+            vwy[i] = nsx[i] * ut + nsy[i] * un
+        else:
+            vwx[i] = 0.0
+            vwy[i] = 0.0
+
+
+@njit(cache=True, parallel=True, fastmath=FAST)
+def wall_fit_pressure(x, y, P, vol, kind, sd, nsx, nsy, ptr, idx, Lx, Ly, h, mu, rho0, gx,
+                      gy, coef, nfit, cond_min, pcoef):
+    """Pressure condition consistent with the fitted no-slip wall, pass 1: local fits.
+
+    The wall-normal momentum balance on a no-slip surface gives the Neumann data
+    ``dp/dn = rho g . n + mu (lap u) . n = rho g . n - mu beta_t`` (``beta_t`` the
+    tangential derivative of the wall shear rate, from :func:`wall_fit_velocity`: the
+    normal velocity grows as ``-beta_t d^2 / 2``). Each grain wall fits
+    ``P = a + b tau + (dp/dn) d`` to its fluid neighbours' pressures (weights ``W w``):
+    ``pcoef[i] = (a, b, dp/dn)``, where (9) with the kernel average has only ``a`` and
+    the body-force part of ``dp/dn``, which is first order where the pressure varies along
+    the grain. ``nfit[i]`` (from the velocity fit) says whether ``b`` can be fitted.
+    """
+    n = x.size
+    h2 = h * h
+    for i in prange(n):
+        pcoef[i, 0] = 0.0
+        pcoef[i, 1] = 0.0
+        pcoef[i, 2] = 0.0
+        if kind[i] != KIND_WALL or nfit[i] == 0:
+            continue
+        nx_ = nsx[i]
+        ny_ = nsy[i]
+        tx_ = -ny_
+        ty_ = nx_
+        dpdn = rho0 * (gx * nx_ + gy * ny_) - mu * coef[i, 1]
+        sw = 0.0
+        st = 0.0
+        stt = 0.0
+        sp = 0.0
+        spt = 0.0
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            if kind[j] != KIND_FLUID:
+                continue
+            rx = min_image(x[j] - x[i], Lx)
+            ry = min_image(y[j] - y[i], Ly)
+            r2 = rx * rx + ry * ry
+            if r2 >= h2:
+                continue
+            w = wendland_w(math.sqrt(r2), h) * vol[j]
+            tau = tx_ * rx + ty_ * ry
+            pr = P[j] - dpdn * sd[j]
+            sw += w
+            st += w * tau
+            stt += w * tau * tau
+            sp += w * pr
+            spt += w * pr * tau
+        if not sw > 0.0:
+            continue
+        det = sw * stt - st * st
+        if nfit[i] == 2 and det > cond_min * sw * stt:
+            pcoef[i, 0] = (sp * stt - st * spt) / det
+            pcoef[i, 1] = (sw * spt - st * sp) / det
+        else:
+            pcoef[i, 0] = sp / sw
+        pcoef[i, 2] = dpdn
+
+
+@njit(cache=True, parallel=True, fastmath=FAST)
+def wall_fit_pressure_apply(x, y, P, kind, sd, nsx, nsy, ptr, idx, Lx, Ly, h, nfit, d_own,
+                            pcoef):
+    """Pass 2: grain-wall pressures ``a + b tau + (dp/dn) sd`` (deep walls: neighbours' fits,
+    as :func:`wall_fit_apply`); other particles untouched."""
+    n = x.size
+    h2 = h * h
+    for i in prange(n):
+        if kind[i] != KIND_WALL:
+            continue
+        d = sd[i]
+        if nfit[i] == 2 and d > -d_own:
+            P[i] = pcoef[i, 0] + pcoef[i, 2] * d
+            continue
+        sw = 0.0
+        sp = 0.0
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            if kind[j] != KIND_WALL or nfit[j] != 2 or not sd[j] > -d_own:
+                continue
+            rx = min_image(x[i] - x[j], Lx)
+            ry = min_image(y[i] - y[j], Ly)
+            r2 = rx * rx + ry * ry
+            if r2 >= h2:
+                continue
+            w = wendland_w(math.sqrt(r2), h)
+            tau = -nsy[j] * rx + nsx[j] * ry
+            sw += w
+            sp += w * (pcoef[j, 0] + pcoef[j, 1] * tau + pcoef[j, 2] * (d - sd[j]) + 0.0)
+        if sw > 0.0:
+            P[i] = sp / sw
+        elif nfit[i] > 0:
+            P[i] = pcoef[i, 0] + pcoef[i, 2] * d

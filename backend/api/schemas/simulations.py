@@ -26,7 +26,15 @@ from pydantic import (
 from pydantic.json_schema import SkipJsonSchema
 
 from backend.api.schemas.text import Line, Text
-from worker.sph.config import DRIVES, GEOMETRIES, INTEGRATORS, PAIR_VISCOSITIES, SPHConfig
+from worker.sph.config import (
+    DENSITY_DIFFUSIONS,
+    DRIVES,
+    GEOMETRIES,
+    INTEGRATORS,
+    PAIR_VISCOSITIES,
+    WALL_CONDITIONS,
+    SPHConfig,
+)
 from worker.sph.similarity import SimilaritySpec
 
 #: Set by the service, never by a request (a CLI file that sets them is accepted: they are
@@ -124,8 +132,14 @@ SPECS: dict[str, ParameterSpec] = {
     "snapshot_times": ParameterSpec("s", f"injection times of particle snapshots (default "
                                     f"{DEFAULT_SNAPSHOTS} evenly over [0, t_end])"),
     "skin_factor": ParameterSpec("h", "neighbour-list skin / h", ge=0, le=1),
-    "wall_extrapolation_cap": ParameterSpec("", "cap of the wall velocity extrapolation", gt=0,
-                                            le=100),
+    "wall_condition": ParameterSpec("", "surface: no-slip and pressure condition on the grain "
+                                    "surface to second order (local fits); paper: the "
+                                    "paper's kernel-averaged extrapolation (11)"),
+    "density_diffusion": ParameterSpec("", "antuono: delta-SPH with the density-gradient "
+                                       "correction (no spurious mass source at walls); "
+                                       "molteni: the uncorrected term"),
+    "wall_extrapolation_cap": ParameterSpec("", "cap of the wall velocity extrapolation "
+                                            "(wall_condition paper)", gt=0, le=100),
     "wall_iterations": ParameterSpec("", "sweeps of the wall pressure condition per stage",
                                      ge=1, le=20),
 }
@@ -148,6 +162,10 @@ def _field_definitions() -> dict[str, Any]:
             annotation = Literal[DRIVES]  # type: ignore[valid-type]
         elif f.name == "deposit_pair_viscosity":
             annotation = Literal[PAIR_VISCOSITIES]  # type: ignore[valid-type]
+        elif f.name == "wall_condition":
+            annotation = Literal[WALL_CONDITIONS]  # type: ignore[valid-type]
+        elif f.name == "density_diffusion":
+            annotation = Literal[DENSITY_DIFFUSIONS]  # type: ignore[valid-type]
         elif f.name == "snapshot_times":
             annotation = list[float] | None
         default = None if f.name == "snapshot_times" else getattr(defaults, f.name)
@@ -215,7 +233,9 @@ SPHParameters = create_model(  # type: ignore[call-overload]
 
 
 CHOICES = {"geometry": list(GEOMETRIES), "integrator": list(INTEGRATORS),
-           "drive": list(DRIVES), "deposit_pair_viscosity": list(PAIR_VISCOSITIES)}
+           "drive": list(DRIVES), "deposit_pair_viscosity": list(PAIR_VISCOSITIES),
+           "wall_condition": list(WALL_CONDITIONS),
+           "density_diffusion": list(DENSITY_DIFFUSIONS)}
 
 
 def parameter_table() -> list[dict[str, Any]]:

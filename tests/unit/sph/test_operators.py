@@ -18,7 +18,7 @@ def _rates(x, y, L, h, nl, vx, vy, P, C, vol, mu=1.0, Dc=1.0, rho=None, delta=0.
     out = [np.empty(n) for _ in range(5)]
     grads = np.empty((n, 8))
     fluid_rates(x, y, vx, vy, rho, C, P, vol, kind, z, z, nl.ptr, nl.idx, L, L, h, 1.0, mu,
-                10.0, Dc, 0.0, 0.0, delta, *out, grads)
+                10.0, Dc, 0.0, 0.0, delta, *out, grads, np.zeros((n, 2)))
     return out, grads
 
 
@@ -72,15 +72,17 @@ def test_continuity_pass_matches_the_fused_pass(jittered):
     vwy = np.where(kind == 0, vy, np.where(kind == 1, rng.normal(size=n), 0.0))
     out = [np.empty(n) for _ in range(5)]
     fluid_rates(x, y, vx, vy, rho, np.zeros(n), np.zeros(n), vol, kind, vwx, vwy, nl.ptr, nl.idx,
-                L, L, h, 1.0, 1.0, 10.0, 0.0, 0.0, 0.0, 0.1, *out, np.empty((n, 8)))
+                L, L, h, 1.0, 1.0, 10.0, 0.0, 0.0, 0.0, 0.1, *out, np.empty((n, 8)),
+                np.zeros((n, 2)))
     drho = np.empty(n)
-    continuity_rates(x, y, vwx, vwy, rho, vol, kind, nl.ptr, nl.idx, L, L, h, 1.0, 0.1, drho)
+    continuity_rates(x, y, vwx, vwy, rho, vol, kind, nl.ptr, nl.idx, L, L, h, 1.0, 0.1, drho,
+                     np.zeros((n, 2)))
     assert np.abs(out[2]).max() > 0.1
     np.testing.assert_allclose(drho, out[2], rtol=1e-13, atol=1e-13)
     X, Y = x - L / 2, y - L / 2
     lin_x, lin_y = 0.2 * X - 0.1 * Y, 0.1 * X + 0.3 * Y
     continuity_rates(x, y, lin_x, lin_y, np.ones(n), np.ones(n), np.zeros(n, np.int8), nl.ptr,
-                     nl.idx, L, L, h, 1.0, 0.1, drho)
+                     nl.idx, L, L, h, 1.0, 0.1, drho, np.zeros((n, 2)))
     inner = _interior(x, y, L, h)
     np.testing.assert_allclose(drho[inner], -0.5, atol=1e-12)
 
