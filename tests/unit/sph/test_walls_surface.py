@@ -1,0 +1,93 @@
+"""The second-order wall treatment (``wall_condition = "surface"`` with Antuono's delta-SPH)
+against exact and finite-element references, at coarse resolutions (fine ones:
+validation/sph_walls.py, docs/sph-validation.md section 2a)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from worker.sph import SPHConfig, run
+from worker.sph.geometry import build_geometry
+from worker.sph.integrator import Solver, State
+from worker.sph.kernel import KIND_FLUID, KIND_WALL
+
+#: K / S^2 at c = 0.6 from validation/stokes_fe.py (Taylor-Hood P2/P1, converged to ~1e-6).
+K_FE_06 = 5.670307e-04
+NEW = {"wall_condition": "surface", "density_diffusion": "antuono"}
+
+
+def test_surface_fit_reproduces_a_poiseuille_extension_exactly():
+    """On a plate, the wall velocities of a parabola u = G d (H - d) with the curvature the
+    body force sets (mu u'' = -rho g) are the parabola's own continuation to round-off:
+    the fit holds every field of that class. The paper's condition (linear in d) cannot:
+    it is checked to miss by > 1 % of the wall value, so the test can fail."""
+    H = 1.0e-4
+    cfg = SPHConfig(geometry="channel", channel_width=H, dx=H / 20, deposition=False,
+                    inject=False, **NEW)
+    geom = build_geometry(cfg)
+    st = State.initial(cfg, geom)
+    solver = Solver(cfg, geom, st)
+    yy = np.mod(st.y, geom.Ly)
+    y_wall = np.where(yy > H + 0.5 * (geom.Ly - H), yy - geom.Ly, yy)  # below the lower plate < 0
+    u = cfg.g / (2 * cfg.nu) * y_wall * (H - y_wall)
+    st.vx[:] = np.where(st.kind == KIND_FLUID, u, 0.0)
+    st.vy[:] = 0.0
+    solver._wall_pass(st.x, st.y, st.vx, st.vy, st.rho)
+    w = (st.kind == KIND_WALL) & (np.abs(solver.vwx) > 0)
+    assert w.sum() > 20
+    err = np.abs(solver.vwx[w] - u[w]) / np.abs(u[w])
+    assert err.max() < 1e-9, err.max()
+    cfg.wall_condition = "paper"
+    solver._wall_pass(st.x, st.y, st.vx, st.vy, st.rho)
+    assert (np.abs(solver.vwx[w] - u[w]) / np.abs(u[w])).max() > 0.01
+
+
+def test_plane_poiseuille_to_round_off_at_ten_across():
+    """Plane Poiseuille, 10 particles across: the paper's condition is 1.2 % off here
+    (docs/sph-validation.md); the fitted wall holds the parabola, so what is left is the
+    transient's residual after 1.2 H^2/nu (exp(-1.2 pi^2) ~ 7e-6). Bound 1e-4."""
+    H = 1.0e-4
+    cfg = SPHConfig(geometry="channel", channel_width=H, channel_length=1e-4, dx=H / 10,
+                    deposition=False, inject=False, t_end=1.2 * H * H / 1e-6,
+                    series_every=500, **NEW)
+    st = run(cfg).state
+    f = st.kind == KIND_FLUID
+    ua = cfg.g / (2 * cfg.nu) * st.y[f] * (H - st.y[f])
+    err = np.abs(st.vx[f] - ua).max() / ua.max()
+    assert err < 1e-4, err
+
+
+def _array_error(n: int, t_end: float = 6e-3, **options) -> float:
+    S = 2.5e-4
+    D = S * math.sqrt(4 * 0.6 / math.pi)
+    cfg = SPHConfig(D=D, S=S, nx=1, ny=1, dx=S / n, deposition=False, inject=False,
+                    t_end=t_end, series_every=10, **options)
+    K = run(cfg).series["K"]
+    return float(K[3 * len(K) // 4:].mean()) / (S * S) / K_FE_06 - 1.0
+
+
+def test_narrow_throat_coarse_and_converging():
+    """c = 0.6: the throat is 0.126 S wide, 3.8 spacings at S/dx = 30, 7.6 at 60. Measured
+    (6 ms, 6 decay times of the slowest acoustic mode): +6.0 % at 30, +1.3 % at 60, where
+    the paper's treatment is +19 % at 40 and +8.5 % at 60. Bounds: 8 % at 30, 2 % (the
+    issue's target) at 60, and the error at 60 under half that at 30."""
+    e30 = _array_error(30, **NEW)
+    e60 = _array_error(60, **NEW)
+    assert abs(e30) < 0.08, e30
+    assert abs(e60) < 0.02, e60
+    assert abs(e60) < 0.5 * abs(e30), (e30, e60)
+
+
+def test_finite_element_reference_matches_sangani_acrivos():
+    """The validation reference itself, on a coarse mesh (n = 16, 1,275 unknowns): at
+    c = 0.5 Sangani and Acrivos' F / (mu U) = 532.55 gives K / a^2 = 2 pi / 532.55 =
+    0.0117983; the mesh-converged FE value is 0.01179834. Bound 1e-4 relative (the n = 16
+    mesh is 1e-5 off the converged value). At c = 0.1 the dilute expansion is within 0.1 %."""
+    pytest.importorskip("skfem")
+    from validation.stokes_fe import permeability, sangani_acrivos_dilute
+
+    r = permeability(0.5, 16)
+    assert abs(r["K_a2"] / (2 * math.pi / 532.55) - 1) < 1e-4, r
+    r = permeability(0.1, 16)
+    assert abs(r["K_a2"] / sangani_acrivos_dilute(0.1) - 1) < 2e-3, r
