@@ -7,7 +7,8 @@ default treatment (``wall_condition = "surface"``, ``density_diffusion = "antuon
 with ``--old``, the paper's (``"paper"``, ``"molteni"``), and the observed order between
 consecutive resolutions. References: ``validation/stokes_fe.py`` (converged to ~1e-6; the
 table is in docs/sph-validation.md). Runs last ``10 K / (nu phi)`` (the slowest viscous
-relaxation time; at least 4 ms) and report the mean of the last quarter of the series.
+relaxation time; at least 10 ms, 6 decay times of the slowest acoustic mode,
+nu (2 pi / S)^2 = 632 /s) and report the mean of the last quarter of the series.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ OLD = {"wall_condition": "paper", "density_diffusion": "molteni"}
 def sph_permeability(c: float, n: int, S: float = 2.5e-4, **options) -> tuple[float, float, float]:
     """``(K / S^2, last-quarter spread, wall s)`` of one run at solid fraction ``c``."""
     D = S * math.sqrt(4.0 * c / math.pi)
-    t_end = max(4e-3, 10.0 * K_FE[c] * S * S / 1e-6 / (1.0 - c))
+    t_end = max(1e-2, 10.0 * K_FE[c] * S * S / 1e-6 / (1.0 - c))
     cfg = SPHConfig(D=D, S=S, nx=1, ny=1, dx=S / n, deposition=False, inject=False,
                     t_end=t_end, series_every=10, **options)
     t0 = time.perf_counter()
