@@ -3,8 +3,8 @@
     PYTHONPATH=. python validation/sph_walls.py [--n 60 120] [--c 0.1 0.3 ...] [--old]
 
 For each solid fraction ``c`` and resolution ``S/dx`` prints ``K_SPH / K_FE - 1`` with the
-default treatment (``wall_condition = "surface"``, ``density_diffusion = "antuono"``) and,
-with ``--old``, the paper's (``"paper"``, ``"molteni"``), and the observed order between
+second-order treatment (``wall_condition = "surface"``, ``density_diffusion = "antuono"``)
+and, with ``--old``, the paper's (``"paper"``, ``"molteni"``, the defaults), and the observed order between
 consecutive resolutions. References: ``validation/stokes_fe.py`` (converged to ~1e-6; the
 table is in docs/sph-validation.md). Runs last ``10 K / (nu phi)`` (the slowest viscous
 relaxation time; at least 10 ms, 6 decay times of the slowest acoustic mode,

@@ -61,7 +61,7 @@ class SPHConfig:
     integrator: str = "midpoint"     # "midpoint" (2nd order, 2 passes) or "verlet" (1 pass)
     viscous_coefficient: float = 0.04  # dt_viscous = coef h^2 / nu_max (spec: 0.125, see below)
     delta: float = 0.1               # delta-SPH density diffusion coefficient (the filter)
-    density_diffusion: str = "antuono"  # "antuono": with the gradient correction; "molteni"
+    density_diffusion: str = "molteni"  # "antuono": with the gradient correction; "molteni"
     shift_A: float = 2.0             # particle shifting coefficient (0: off)
     volume_correction: bool = True   # keep the fluid volume sum m/rho at its fixed value
     # --- asphaltene -----------------------------------------------------------------------
@@ -96,7 +96,7 @@ class SPHConfig:
     threads: int = 1
     skin_factor: float = 0.1         # neighbour-list skin = skin_factor * h
     sort_every: int = 500            # steps between re-orderings of the particles by cell (0: never)
-    wall_condition: str = "surface"  # "surface": no-slip on the grain surface (walls.py); "paper"
+    wall_condition: str = "paper"    # "surface": no-slip on the grain surface (walls.py); "paper"
     wall_extrapolation_cap: float = 3.0
     wall_iterations: int = 3         # Jacobi sweeps of the wall pressure condition per stage
 
