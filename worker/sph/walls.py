@@ -486,7 +486,7 @@ def wall_fit_pressure_apply(x, y, P, kind, sd, nsx, nsy, ptr, idx, Lx, Ly, h, nf
             w = wendland_w(math.sqrt(r2), h)
             tau = -nsy[j] * rx + nsx[j] * ry
             sw += w
-            sp += w * (pcoef[j, 0] + pcoef[j, 1] * tau + pcoef[j, 2] * (d - sd[j]) + 0.0)
+            sp += w * (pcoef[j, 0] + pcoef[j, 1] * tau + pcoef[j, 2] * d)
         if sw > 0.0:
             P[i] = sp / sw
         elif nfit[i] > 0:
