@@ -117,7 +117,6 @@ def solve(c: float, n: int, grade: float = 1.0) -> tuple[Basis, np.ndarray, Basi
     f = asm(LinearForm(lambda v, w: v[0]), ub)
     K = bmat([[A, B.T], [B, None]], "csc")
     rhs = np.concatenate([f, np.zeros(pb.N)])
-    a = math.sqrt(c / math.pi)
     L = 0.5
     tol = 1e-9
 
@@ -132,7 +131,6 @@ def solve(c: float, n: int, grade: float = 1.0) -> tuple[Basis, np.ndarray, Basi
     D_side = ub.get_dofs(fs).all(["u^2"])
     D = np.unique(np.concatenate([D_grain, D_side]))
     sol = np.zeros(K.shape[0])
-    sol[:] = 0.0
     xs = spsolve(*condense(K, rhs, D=D)[:2])
     I = np.setdiff1d(np.arange(K.shape[0]), D)
     sol[I] = xs
