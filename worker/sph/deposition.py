@@ -160,7 +160,7 @@ def sealed_pockets(x, y, kind, ptr, idx, Lx, Ly, reach, flag):
     back shifted by ``Lx``). A set that does not is a pore the deposits have sealed: its
     fluid takes no part in the Darcy flow, and, cut off from the rest, its density drifts
     (a dead-zone column between two grains sealed at both ends reached -18 % of rho0 while
-    the connected fluid stayed within 3 %, until the run blew up). Nothing is flagged when
+    the connected fluid stayed within 3.5 %, until the run blew up). Nothing is flagged when
     no set carries flow (the drive reports a blocked cell; the fluid is left as it is).
     """
     n = x.size
