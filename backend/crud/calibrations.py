@@ -348,18 +348,29 @@ def cal_experiment(session: Session, cal: Calibration) -> Experiment:
     return exp
 
 
-def _after_confirmation(session: Session, settings: Settings, cal: Calibration) -> None:
-    sim = session.get(Simulation, cal.confirm_simulation_id) \
-        if cal.confirm_simulation_id is not None else None
-    problem = _run_problem(sim, "the confirming run")
+def _finished_cell(sim: Simulation | None, what: str) -> tuple[Simulation, dict[str, Any]] | None:
+    """``(run, its cell values)`` once ``what`` has finished; None while it runs.
+
+    :class:`CalibrationError` when the run is gone, failed or has no usable cell fit."""
+    problem = _run_problem(sim, what)
     if problem:
         raise CalibrationError(problem)
     if not JobStatus(sim.job.status).is_final:
-        return
+        return None
     cell = _cell_values(sim)
     if cell is None:
-        raise CalibrationError(f"the confirming run (simulation {sim.id}) has no usable cell "
-                               f"fit: {(sim.cell_fit or {}).get('message', 'none recorded')}")
+        raise CalibrationError(f"{what} (simulation {sim.id}) has no usable cell fit: "
+                               f"{(sim.cell_fit or {}).get('message', 'none recorded')}")
+    return sim, cell
+
+
+def _after_confirmation(session: Session, settings: Settings, cal: Calibration) -> None:
+    finished = _finished_cell(session.get(Simulation, cal.confirm_simulation_id)
+                              if cal.confirm_simulation_id is not None else None,
+                              "the confirming run")
+    if finished is None:
+        return
+    sim, cell = finished
     result = dict(cal.result)
     k_target = cal.target["k_fin_ratio"]["value"]
     error = cell["k_fin_ratio"]["value"] - k_target
@@ -509,16 +520,11 @@ def advance_prediction(session: Session, prediction_id: int) -> None:
 
 
 def _finish_prediction(session: Session, row: CalibrationPrediction) -> None:
-    sim = session.get(Simulation, row.simulation_id) if row.simulation_id else None
-    problem = _run_problem(sim, "the prediction's run")
-    if problem:
-        raise CalibrationError(problem)
-    if not JobStatus(sim.job.status).is_final:
+    finished = _finished_cell(session.get(Simulation, row.simulation_id)
+                              if row.simulation_id else None, "the prediction's run")
+    if finished is None:
         return
-    cell = _cell_values(sim)
-    if cell is None:
-        raise CalibrationError(f"the prediction's run (simulation {sim.id}) has no usable "
-                               "cell fit")
+    sim, cell = finished
     cal = session.get(Calibration, row.calibration_id)
     q1, _ = darcy_velocity(cal_experiment(session, cal))
     ratio = row.rate_m3_s / q1
