@@ -13,7 +13,7 @@ from datetime import timedelta
 
 from sqlalchemy import select
 
-from backend.db.models import Role, User
+from backend.db.tables import Role, User
 
 
 def add_parsers(sub: argparse._SubParsersAction) -> None:

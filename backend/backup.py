@@ -30,7 +30,7 @@ from typing import Any
 
 from sqlalchemy import create_engine, func, inspect, make_url, select, text
 
-from backend.db.models import Experiment, FitResult, Job, JobStatus, Simulation, User
+from backend.db.tables import Experiment, FitResult, Job, JobStatus, Simulation, User
 from backend.settings import Settings
 
 DATABASE_SQLITE = "database.sqlite3"

@@ -84,7 +84,7 @@ def serve(host: str = "127.0.0.1", port: int = 8000) -> int:
 def _has_users() -> bool:
     from sqlalchemy import exists, select
 
-    from backend.db.models import User
+    from backend.db.tables import User
     from backend.db.session import session_factory
 
     with session_factory()() as session:

@@ -37,7 +37,7 @@ def _grow(env: dict[str, str], experiment_id: int, n: int) -> None:
     from sqlalchemy import create_engine, update
     from sqlalchemy.orm import Session
 
-    from backend.db.models import Experiment, SeriesArray
+    from backend.db.tables import Experiment, SeriesArray
     from backend.settings import Settings
 
     rng = np.random.default_rng(0)

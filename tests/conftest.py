@@ -82,7 +82,7 @@ def _clean_tables(request: pytest.FixtureRequest) -> Iterator[None]:
         return
     from sqlalchemy import delete
 
-    from backend.db.models import Base
+    from backend.db.tables import Base
     from backend.db.session import session_factory
 
     with session_factory()() as session:

@@ -16,7 +16,7 @@ from fastapi.testclient import TestClient
 from sqlalchemy import create_engine, func, select
 from sqlalchemy.orm import Session
 
-from backend.db.models import Experiment, FitResult, Job, SeriesArray, Simulation
+from backend.db.tables import Experiment, FitResult, Job, SeriesArray, Simulation
 from tests.conftest import REPO_ROOT
 from tests.services import create_postgres_database, drop_postgres_database
 from tests.synthetic import metadata_for, slim_tube_log

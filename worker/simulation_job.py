@@ -17,7 +17,7 @@ import numpy as np
 from sqlalchemy import select, update
 
 from backend.db import series_store
-from backend.db.models import Job, Simulation, SimulationSnapshot
+from backend.db.tables import Job, Simulation, SimulationSnapshot
 from worker.job_lifecycle import JobCancelled, JobContext
 from worker.sph.checkpoint import load_checkpoint
 from worker.sph.config import SPHConfig

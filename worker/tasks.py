@@ -17,7 +17,7 @@ from backend.api.schemas.fits import ComparisonRequest, FitRequest, JointFitRequ
 from backend.crud import calibrations as calibrations_crud
 from backend.crud import experiments as experiments_crud
 from backend.db import series_store
-from backend.db.models import Experiment, FitResult, JointFit, ModelComparison, Simulation
+from backend.db.tables import Experiment, FitResult, JointFit, ModelComparison, Simulation
 from backend.db.session import session_factory
 from backend.settings import get_settings
 from worker import watchdog  # noqa: F401 - connects the worker's start-up hooks

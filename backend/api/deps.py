@@ -16,7 +16,7 @@ from fastapi.security import APIKeyCookie, HTTPAuthorizationCredentials, HTTPBea
 from sqlalchemy.orm import Session
 
 from backend.auth import tokens
-from backend.db.models import ApiToken, Role, User
+from backend.db.tables import ApiToken, Role, User
 from backend.db.session import get_session
 from backend.settings import Settings, get_settings
 

@@ -22,7 +22,7 @@ from sqlalchemy import func, literal_column, select
 from sqlalchemy.orm import Session, sessionmaker
 
 from backend.api.series_format import COLUMNS, csv_rows
-from backend.db.models import SeriesArray
+from backend.db.tables import SeriesArray
 
 #: Points per chunk: small enough that formatting one chunk holds the GIL for a few ms.
 CHUNK_POINTS = 16_384

@@ -13,7 +13,7 @@ import hashlib
 import hmac
 import time
 
-from backend.db.models import User
+from backend.db.tables import User
 
 DEVICE_COOKIE = "slimtube_device"
 

@@ -20,7 +20,7 @@ from datetime import datetime, timedelta
 from sqlalchemy import delete, func, select
 from sqlalchemy.orm import Session
 
-from backend.db.models import LoginFailure, utcnow
+from backend.db.tables import LoginFailure, utcnow
 
 
 def _wait(session: Session, column, value: str, max_failures: int, window_s: int) -> int:  # noqa: ANN001

@@ -15,7 +15,7 @@ from datetime import datetime, timedelta
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from backend.db.models import ApiToken, User, utcnow
+from backend.db.tables import ApiToken, User, utcnow
 
 PREFIXES = {"personal": "stp_", "session": "sts_"}
 

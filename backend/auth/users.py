@@ -7,7 +7,7 @@ from sqlalchemy.orm import Session
 
 from backend.api.schemas.text import control_character_problem
 from backend.auth.passwords import hash_password
-from backend.db.models import Role, User
+from backend.db.tables import Role, User
 
 
 def normalise_email(email: str) -> str:

@@ -24,7 +24,7 @@ from backend.crud import jobs as jobs_crud
 from backend.crud import quotas
 from backend.crud import simulations as sims_crud
 from backend.db import series_store
-from backend.db.models import (
+from backend.db.tables import (
     Calibration,
     CalibrationPrediction,
     Experiment,

@@ -17,7 +17,7 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, defer
 
 from backend.db import series_store
-from backend.db.models import (
+from backend.db.tables import (
     Experiment,
     ExperimentAudit,
     FitResult,

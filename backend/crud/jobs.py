@@ -8,7 +8,7 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from backend.crud import quotas
-from backend.db.models import Job, JobStatus, utcnow
+from backend.db.tables import Job, JobStatus, utcnow
 from backend.settings import Settings, get_settings
 
 

@@ -16,7 +16,7 @@ from typing import Any
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
-from backend.db.models import Job, JobStatus, Simulation, User
+from backend.db.tables import Job, JobStatus, Simulation, User
 from backend.settings import Settings
 
 ACTIVE = (JobStatus.queued.value, JobStatus.running.value)

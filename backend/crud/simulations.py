@@ -1,6 +1,6 @@
 """Pore-scale runs and sweeps: cost estimates, limits, submission, identity, reads.
 
-A run is a :class:`~backend.db.models.Simulation` row tied to one ``simulation`` job. Its
+A run is a :class:`~backend.db.tables.Simulation` row tied to one ``simulation`` job. Its
 parameters are stored canonical (defaults filled in), and their SHA-256 finds an identical
 earlier run, which is returned instead of a new one unless the caller asks for a new run.
 """
@@ -21,7 +21,7 @@ from sqlalchemy.orm import Session
 
 from backend.crud import jobs as jobs_crud
 from backend.crud import quotas
-from backend.db.models import Job, JobStatus, Simulation, SimulationSnapshot, Sweep
+from backend.db.tables import Job, JobStatus, Simulation, SimulationSnapshot, Sweep
 from backend.settings import Settings
 from worker.sph.config import SPHConfig, dimensionless_groups, warnings_for
 from worker.sph.geometry import build_geometry

@@ -1,1 +1,1 @@
-"""Database layer: SQLAlchemy 2 models, engine and session, array storage."""
+"""Database layer: SQLAlchemy 2 tables (ORM classes), engine and session, array storage."""

@@ -8,7 +8,7 @@ import numpy as np
 from sqlalchemy import delete, select
 from sqlalchemy.orm import Session
 
-from backend.db.models import SeriesArray, SimulationSeries
+from backend.db.tables import SeriesArray, SimulationSeries
 
 
 def _encode(values: np.ndarray) -> tuple[str, int, bytes]:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from alembic import context
 
-from backend.db.models import Base
+from backend.db.tables import Base
 from backend.db.session import make_engine
 from backend.settings import get_settings
 

@@ -128,7 +128,7 @@ def test_personal_tokens_are_made_only_from_a_session(app, accounts, viewer_clie
     """A token made with a token would outlive its parent's revocation: refused (item 7)."""
     from sqlalchemy import func, select
 
-    from backend.db.models import ApiToken
+    from backend.db.tables import ApiToken
 
     before = db_session.scalar(select(func.count()).select_from(ApiToken))
     refused = viewer_client.post("/api/v1/tokens", json={"name": "child"})

@@ -143,7 +143,7 @@ def test_requests_the_solver_cannot_run_are_422_naming_the_cause(client, experim
 
 
 def test_an_experiment_without_a_rate_is_422(client, experiment, db_session) -> None:
-    from backend.db.models import Experiment
+    from backend.db.tables import Experiment
 
     row = db_session.get(Experiment, experiment["id"])
     row.summary_json = {k: v for k, v in row.summary_json.items() if k != "mean_rate_m3_s"}
@@ -171,7 +171,7 @@ def test_a_failed_sweep_run_fails_the_calibration_naming_it_and_stops_its_runs(
     marked so, as a worker would on a time limit); the next advance fails the calibration
     with the run named, stores no result, and cancels its other unfinished runs."""
     from backend.crud import calibrations as crud
-    from backend.db.models import Job, Simulation
+    from backend.db.tables import Job, Simulation
 
     cal = client.post("/api/v1/calibrations", json={
         "experiment_id": experiment["id"], "vary": VARY, "base_groups": BASE}).json()

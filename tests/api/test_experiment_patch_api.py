@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from sqlalchemy import select
 
-from backend.db.models import FitResult, ModelComparison
+from backend.db.tables import FitResult, ModelComparison
 from tests.synthetic import metadata_for, slim_tube_log
 
 

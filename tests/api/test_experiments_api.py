@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from sqlalchemy import func, select
 
-from backend.db.models import Experiment, RawFile, SeriesArray
+from backend.db.tables import Experiment, RawFile, SeriesArray
 from tests.synthetic import metadata_for, slim_tube_log
 from worker.models import slim_tube
 

@@ -12,7 +12,7 @@ from sqlalchemy.exc import OperationalError
 
 from backend.api import deps
 from backend.api.batch_upload import name_from_filename
-from backend.db.models import Experiment, ExperimentAudit, RawFile, SeriesArray
+from backend.db.tables import Experiment, ExperimentAudit, RawFile, SeriesArray
 from backend.settings import Settings, get_settings
 from tests.spreadsheets import xlsx_bytes
 from tests.synthetic import metadata_for, slim_tube_log

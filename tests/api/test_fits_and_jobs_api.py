@@ -115,7 +115,7 @@ def test_comparison_is_queued_as_one_job(client, experiment) -> None:
 
 
 def test_model_needing_conditions_the_experiment_lacks_is_422(client, experiment, db_session):
-    from backend.db.models import Experiment
+    from backend.db.tables import Experiment
 
     row = db_session.get(Experiment, experiment["id"])
     row.summary_json = {k: v for k, v in row.summary_json.items() if k != "mean_rate_m3_s"}
@@ -171,7 +171,7 @@ def test_parameter_csv_keeps_open_profile_bounds_distinct_from_no_interval() -> 
 def test_comparison_ranks_t_fixed_and_t_free_side_by_side_by_default(client, experiment,
                                                                        db_session) -> None:
     from backend.api.schemas.fits import ComparisonRequest
-    from backend.db.models import Job
+    from backend.db.tables import Job
 
     accepted = client.post(f"/api/v1/experiments/{experiment['id']}/comparisons",
                            json={"models": ["slim_tube", "civan_power_law",

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from backend.db.models import Job
+from backend.db.tables import Job
 from worker.tasks import Curve
 
 

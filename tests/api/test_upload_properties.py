@@ -9,7 +9,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from sqlalchemy import func, select
 
-from backend.db.models import Experiment, SeriesArray
+from backend.db.tables import Experiment, SeriesArray
 
 META = json.dumps({"name": "property", "rate_m3_s": 1.7e-8, "viscosity_pa_s": 1e-3})
 

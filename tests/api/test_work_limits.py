@@ -9,7 +9,7 @@ import pytest
 from fastapi.testclient import TestClient
 from sqlalchemy import func, select
 
-from backend.db.models import Job, Sweep
+from backend.db.tables import Job, Sweep
 from tests.synthetic import metadata_for, slim_tube_log
 
 SMALL = {"geometry": "array", "nx": 1, "ny": 1, "dx": 1.25e-5, "t_end": 2e-3}

@@ -13,7 +13,7 @@ from collections.abc import Iterator
 import pytest
 from sqlalchemy import update
 
-from backend.db.models import Simulation
+from backend.db.tables import Simulation
 from tests.browser.conftest import NARROW, WIDE
 from tests.synthetic import metadata_for, slim_tube_log
 

@@ -10,7 +10,7 @@ from alembic.migration import MigrationContext
 from sqlalchemy import create_engine, inspect
 
 from backend.db.migrate import downgrade, upgrade
-from backend.db.models import Base
+from backend.db.tables import Base
 from tests.services import (
     create_postgres_database,
     drop_postgres_database,

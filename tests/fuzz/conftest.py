@@ -24,7 +24,7 @@ def _store_token(env: dict[str, str], secret: str) -> None:
     from sqlalchemy import create_engine, select
     from sqlalchemy.orm import Session
 
-    from backend.db.models import ApiToken, User
+    from backend.db.tables import ApiToken, User
     from backend.settings import Settings
 
     url = Settings(database_url=env.get("DATABASE_URL"), data_dir=env["DATA_DIR"]).sqlalchemy_url

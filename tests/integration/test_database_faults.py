@@ -14,7 +14,7 @@ import psycopg
 import pytest
 from sqlalchemy import func, select
 
-from backend.db.models import Experiment, RawFile, SeriesArray
+from backend.db.tables import Experiment, RawFile, SeriesArray
 from tests.synthetic import metadata_for, slim_tube_log
 
 pytestmark = pytest.mark.integration

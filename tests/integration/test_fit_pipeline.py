@@ -88,7 +88,7 @@ def test_long_tube_fit_on_pore_volumes(client, worker) -> None:
 
 
 def test_worker_skips_a_job_cancelled_before_delivery(client, worker, db_session) -> None:
-    from backend.db.models import Job
+    from backend.db.tables import Job
     from worker.celery_app import celery_app
 
     raw, truth = slim_tube_log(seed=6)

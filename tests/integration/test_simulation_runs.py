@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from sqlalchemy import select
 
-from backend.db.models import Job, Simulation
+from backend.db.tables import Job, Simulation
 from backend.db.session import session_factory
 from tests.services import WorkerProcess
 from worker.sph.simulation import run

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from backend.db.models import Job
+from backend.db.tables import Job
 from worker.job_lifecycle import JobContext, run_job
 
 

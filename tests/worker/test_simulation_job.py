@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from sqlalchemy import update
 
-from backend.db.models import Job, Simulation, utcnow
+from backend.db.tables import Job, Simulation, utcnow
 from backend.db.session import session_factory
 from worker.job_lifecycle import claim, run_job
 from worker.simulation_job import simulation_body

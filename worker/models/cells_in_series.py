@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from worker.models.validation import require_positive
+from worker.models.arguments import require_positive
 
 # Elements of the (times x cells) block evaluated at once: about 8 MB of float64 per temporary.
 _BLOCK_ELEMENTS = 1_000_000

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from worker.models.validation import require_positive
+from worker.models.arguments import require_positive
 
 # K/K0 never goes below this (a closed core), so that relative (log) errors stay finite.
 K_FLOOR = 1e-9

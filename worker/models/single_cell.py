@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from worker.models.validation import require_positive
+from worker.models.arguments import require_positive
 
 
 def single_cell(

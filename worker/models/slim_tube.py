@@ -12,7 +12,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from worker.models.validation import require_positive
+from worker.models.arguments import require_positive
 
 _LN2 = math.log(2.0)
 

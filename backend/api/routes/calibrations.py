@@ -22,7 +22,7 @@ from backend.api.schemas.calibrations import (
 from backend.api.schemas.common import MAX_ID, Page, ResourceId
 from backend.crud import calibrations as crud
 from backend.crud.simulations import ParameterLimitError
-from backend.db.models import Calibration, CalibrationPrediction, Simulation
+from backend.db.tables import Calibration, CalibrationPrediction, Simulation
 
 router = APIRouter(prefix="/calibrations", tags=["calibrations"])
 

@@ -14,7 +14,7 @@ from backend.api.routes.fits import csv_response, queue, require_conditions, req
 from backend.api.schemas.common import ResourceId
 from backend.api.schemas.fits import ComparisonOut, ComparisonRequest
 from backend.api.schemas.jobs import JobAccepted
-from backend.db.models import ModelComparison
+from backend.db.tables import ModelComparison
 
 router = APIRouter(tags=["comparisons"])
 

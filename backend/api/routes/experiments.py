@@ -45,7 +45,7 @@ from backend.api.series_format import (
 )
 from backend.api.series_stream import SeriesReader
 from backend.crud import experiments as crud
-from backend.db.models import Experiment
+from backend.db.tables import Experiment
 from backend.db.session import session_factory
 from backend.ingest.darcy import FLAG_BITS
 from backend.ingest.errors import IngestError

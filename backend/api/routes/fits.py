@@ -17,7 +17,7 @@ from backend.api.schemas.fits import FitOut, FitRequest
 from backend.api.schemas.jobs import JobAccepted
 from backend.crud import experiments as experiments_crud
 from backend.crud import jobs as jobs_crud
-from backend.db.models import Experiment, FitResult
+from backend.db.tables import Experiment, FitResult
 from worker.models import missing_conditions
 
 router = APIRouter(tags=["fits"])

@@ -12,7 +12,7 @@ from backend.api.schemas.common import MAX_ID, Page, ResourceId
 from backend.api.schemas.jobs import JobOut
 from backend.api.schemas.text import Line
 from backend.crud import jobs as crud
-from backend.db.models import FitResult, Job, JobStatus, JointFit, ModelComparison, Simulation
+from backend.db.tables import FitResult, Job, JobStatus, JointFit, ModelComparison, Simulation
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
 

@@ -19,7 +19,7 @@ from backend.api.routes.fits import (
 from backend.api.schemas.common import MAX_ID, Page, ResourceId
 from backend.api.schemas.fits import JointFitOut, JointFitRequest
 from backend.api.schemas.jobs import JobAccepted
-from backend.db.models import JointFit
+from backend.db.tables import JointFit
 
 router = APIRouter(prefix="/joint-fits", tags=["joint fits"])
 

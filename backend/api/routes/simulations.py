@@ -37,7 +37,7 @@ from backend.crud import jobs as jobs_crud
 from backend.crud import simulations as crud
 from backend.crud.simulations import ParameterLimitError
 from backend.db import series_store
-from backend.db.models import Experiment, JobStatus, Simulation, SimulationSnapshot
+from backend.db.tables import Experiment, JobStatus, Simulation, SimulationSnapshot
 from backend.settings import Settings
 from worker.models import fit_model
 from worker.models.slim_tube import slim_tube

@@ -25,7 +25,7 @@ from backend.api.schemas.simulations import (
     SweepRequest,
 )
 from backend.crud import simulations as crud
-from backend.db.models import Simulation, Sweep
+from backend.db.tables import Simulation, Sweep
 from worker.sph.config import SPHConfig
 
 router = APIRouter(prefix="/sweeps", tags=["sweeps"])

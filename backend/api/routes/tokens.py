@@ -11,7 +11,7 @@ from backend.api.deps import CurrentUser, SessionDep, SettingsDep, SignedInDep, 
 from backend.api.schemas.accounts import TokenCreate, TokenCreated, TokenOut
 from backend.api.schemas.common import ResourceId
 from backend.auth import tokens
-from backend.db.models import ApiToken
+from backend.db.tables import ApiToken
 
 router = APIRouter(prefix="/tokens", tags=["tokens"])
 

@@ -9,7 +9,7 @@ from backend.api.deps import AdminUser, SessionDep
 from backend.api.schemas.accounts import UserCreate, UserOut, UserUpdate
 from backend.api.schemas.common import ResourceId
 from backend.auth.users import create_user as create_user_record
-from backend.db.models import User
+from backend.db.tables import User
 
 router = APIRouter(prefix="/users", tags=["users"])
 

@@ -7,7 +7,7 @@ from datetime import datetime
 from pydantic import BaseModel, ConfigDict, Field
 
 from backend.api.schemas.text import Line
-from backend.db.models import Role
+from backend.db.tables import Role
 
 
 class UserOut(BaseModel):

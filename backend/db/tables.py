@@ -1,4 +1,4 @@
-"""SQLAlchemy 2 models: experiments (with raw file and series), jobs, fit results.
+"""SQLAlchemy 2 tables (ORM classes): experiments (with raw file and series), jobs, fit results.
 
 Long series are stored one row per named array (raw little-endian bytes), never one row
 per point, so a 100,000-point log reads back in a few blob fetches.
