@@ -84,8 +84,8 @@ def serve(host: str = "127.0.0.1", port: int = 8000) -> int:
 def _has_users() -> bool:
     from sqlalchemy import exists, select
 
-    from backend.db.tables import User
     from backend.db.session import session_factory
+    from backend.db.tables import User
 
     with session_factory()() as session:
         return bool(session.scalar(select(exists().where(User.id.is_not(None)))))

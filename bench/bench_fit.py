@@ -10,10 +10,9 @@ from __future__ import annotations
 
 import statistics
 import time
+from pathlib import Path
 
 import numpy as np
-
-from pathlib import Path
 
 from worker.models import fit_model, slim_tube
 from worker.models.literature import load_runs

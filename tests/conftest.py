@@ -82,8 +82,8 @@ def _clean_tables(request: pytest.FixtureRequest) -> Iterator[None]:
         return
     from sqlalchemy import delete
 
-    from backend.db.tables import Base
     from backend.db.session import session_factory
+    from backend.db.tables import Base
 
     with session_factory()() as session:
         for table in reversed(Base.metadata.sorted_tables):
@@ -161,10 +161,10 @@ def anon_client(app) -> Iterator:
 @pytest.fixture
 def idle_queue(settings, monkeypatch) -> None:
     """Send tasks to a queue that no worker consumes, so queued jobs stay queued."""
-    import worker.celery_app as celery_module
+    from backend import queue as queue_module
 
     unconsumed = settings.model_copy(update={"celery_queue": f"{settings.celery_queue}-idle"})
-    monkeypatch.setattr(celery_module, "celery_app", celery_module.make_celery(unconsumed))
+    monkeypatch.setattr(queue_module, "_client", queue_module.make_celery(unconsumed))
 
 
 @pytest.fixture(scope="session")

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tests.unit.models.test_filtration import ALI, C_IN, G, PHI0, TAU, WC, _exact
+from tests.unit.models.test_filtration import ALI, C_IN, PHI0, TAU, WC, G, _exact
 from worker.models import solve_tube, wang_civan
 
 

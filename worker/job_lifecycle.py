@@ -21,8 +21,8 @@ from sqlalchemy import or_, select, update
 from sqlalchemy.exc import OperationalError
 from sqlalchemy.orm import Session
 
-from backend.db.tables import Job, JobStatus, utcnow
 from backend.db.session import session_factory
+from backend.db.tables import Job, JobStatus, utcnow
 from backend.settings import Settings, get_settings
 from worker.provenance import provenance
 

@@ -11,15 +11,15 @@ import numpy as np
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from backend.ingest.darcy import SPIKE
-
-from backend.api.schemas.fits import ComparisonRequest, FitRequest, JointFitRequest
+from backend import queue
 from backend.crud import calibrations as calibrations_crud
 from backend.crud import experiments as experiments_crud
 from backend.db import series_store
-from backend.db.tables import Experiment, FitResult, JointFit, ModelComparison, Simulation
 from backend.db.session import session_factory
+from backend.db.tables import Experiment, FitResult, JointFit, ModelComparison, Simulation
+from backend.ingest.darcy import SPIKE
 from backend.settings import get_settings
+from backend.specs.fits import ComparisonRequest, FitRequest, JointFitRequest
 from worker import watchdog  # noqa: F401 - connects the worker's start-up hooks
 from worker.celery_app import celery_app
 from worker.job_lifecycle import JobContext, retrying
@@ -27,25 +27,25 @@ from worker.models import compare_models, fit_joint, fit_model
 from worker.simulation_job import simulation_body
 
 
-@celery_app.task(name="worker.tasks.run_fit", bind=True, max_retries=5)
+@celery_app.task(name=queue.TASK_FIT, bind=True, max_retries=5)
 def run_fit(self, job_id: int) -> None:  # noqa: ANN001
     """Fit a permeability model to one experiment's K/K0 curve and store the report."""
     retrying(self, job_id, _fit_body)
 
 
-@celery_app.task(name="worker.tasks.run_comparison", bind=True, max_retries=5)
+@celery_app.task(name=queue.TASK_COMPARISON, bind=True, max_retries=5)
 def run_comparison(self, job_id: int) -> None:  # noqa: ANN001
     """Fit several models to one experiment and rank them by AIC."""
     retrying(self, job_id, _comparison_body)
 
 
-@celery_app.task(name="worker.tasks.run_joint_fit", bind=True, max_retries=5)
+@celery_app.task(name=queue.TASK_JOINT_FIT, bind=True, max_retries=5)
 def run_joint_fit(self, job_id: int) -> None:  # noqa: ANN001
     """Fit one model to several experiments with shared parameters."""
     retrying(self, job_id, _joint_fit_body)
 
 
-@celery_app.task(name="worker.tasks.run_simulation", bind=True, max_retries=5)
+@celery_app.task(name=queue.TASK_SIMULATION, bind=True, max_retries=5)
 def run_simulation(self, job_id: int) -> None:  # noqa: ANN001
     """Run (or resume from its last checkpoint) a pore-scale SPH simulation; then move on
     the calibrations and predictions that wait for it."""

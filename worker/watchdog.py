@@ -21,8 +21,8 @@ from sqlalchemy.orm import Session
 
 from backend.crud import calibrations as calibrations_crud
 from backend.crud import jobs as jobs_crud
-from backend.db.tables import Job, JobStatus, utcnow
 from backend.db.session import engine_for, make_engine
+from backend.db.tables import Job, JobStatus, utcnow
 from backend.settings import Settings, get_settings
 from worker.job_lifecycle import last_progress
 

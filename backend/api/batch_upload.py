@@ -22,12 +22,12 @@ from sqlalchemy.exc import OperationalError
 from sqlalchemy.orm import Session
 
 from backend.api.schemas.batch import BatchExperiment, BatchItem, BatchResult
-from backend.api.schemas.text import control_character_problem
 from backend.crud import experiments as crud
 from backend.db.tables import Experiment
 from backend.ingest.errors import IngestError
 from backend.ingest.spreadsheet import spreadsheet_kind
 from backend.ingest.units import MILLIDARCY_M2
+from backend.specs.text import control_character_problem
 
 log = logging.getLogger(__name__)
 

@@ -12,6 +12,10 @@ import io
 import math
 from collections.abc import Iterable, Sequence
 
+from fastapi import Response
+
+from backend.api.content_disposition import attachment
+
 FORMULA_STARTS = ("=", "+", "-", "@", "\t", "\r")
 
 
@@ -36,3 +40,23 @@ def rows_to_csv(header: Sequence[str], rows: Iterable[Sequence[object]]) -> str:
     for row in rows:
         writer.writerow([_cell(v) for v in row])
     return buffer.getvalue()
+
+
+# An empty ci95 cell with ci95_*_bounded "false" is a profile interval open on that side (it runs
+# to the parameter's bound); empty with no interval_method means no interval was reported.
+PARAMETER_CSV_COLUMNS = ("name", "value", "stderr", "ci95_low", "ci95_high", "unit", "fixed",
+                         "identifiable", "interval_method", "ci95_low_bounded", "ci95_high_bounded")
+
+
+def parameters_csv(parameters: list[dict], extra: dict[str, object] | None = None) -> str:
+    """A fit's parameter table as CSV, each row led by the ``extra`` columns."""
+    extra = extra or {}
+    header = (*extra, *PARAMETER_CSV_COLUMNS)
+    return rows_to_csv(header, ([*extra.values(), *(p.get(c) for c in PARAMETER_CSV_COLUMNS)]
+                                for p in parameters))
+
+
+def csv_response(text: str, filename: str) -> Response:
+    """A CSV download named ``filename``."""
+    return Response(text, media_type="text/csv",
+                    headers={"Content-Disposition": attachment(filename)})

@@ -16,8 +16,8 @@ from fastapi.security import APIKeyCookie, HTTPAuthorizationCredentials, HTTPBea
 from sqlalchemy.orm import Session
 
 from backend.auth import tokens
-from backend.db.tables import ApiToken, Role, User
 from backend.db.session import get_session
+from backend.db.tables import ApiToken, Role, User
 from backend.settings import Settings, get_settings
 
 SESSION_COOKIE = "slimtube_session"

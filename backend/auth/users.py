@@ -5,9 +5,9 @@ from __future__ import annotations
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from backend.api.schemas.text import control_character_problem
 from backend.auth.passwords import hash_password
 from backend.db.tables import Role, User
+from backend.specs.text import control_character_problem
 
 
 def normalise_email(email: str) -> str:

@@ -34,6 +34,7 @@ from backend.db.tables import (
 )
 from backend.ingest.darcy import SPIKE
 from backend.settings import Settings
+from backend.specs.simulations import SimilarityGroups, SPHParameters
 from worker.models.calibration import (
     CalibrationError,
     fit_target,
@@ -112,8 +113,6 @@ def target_for(session: Session, experiment: Experiment, error_model: str,
 
 def parameters_for(groups: dict[str, Any]) -> dict[str, Any]:
     """Canonical solver parameters for groups (``ValueError`` naming what is wrong)."""
-    from backend.api.schemas.simulations import SimilarityGroups, SPHParameters
-
     try:
         spec = SimilarityGroups.model_validate(groups)
         return SPHParameters.model_validate(spec.parameters()).normalised()

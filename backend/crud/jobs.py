@@ -7,6 +7,7 @@ from typing import Any
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
+from backend import queue
 from backend.crud import quotas
 from backend.db.tables import Job, JobStatus, utcnow
 from backend.settings import Settings, get_settings
@@ -45,14 +46,7 @@ def new_job(session: Session, *, kind: str, task_name: str, parameters: dict[str
 
 def publish(job: Job) -> str:
     """Hand a committed job to the broker; returns the Celery task id."""
-    from worker.celery_app import celery_app  # the broker is only needed when submitting
-
-    result = celery_app.send_task(
-        job.task_name, args=[job.id], **(job.task_options or {}),
-        retry=True,
-        retry_policy={"max_retries": 2, "interval_start": 0.0, "interval_step": 0.3},
-    )
-    return result.id
+    return queue.publish(job.task_name, job.id, job.task_options)
 
 
 def publish_or_remove(session: Session, jobs: list[Job], rows: list[Any]) -> None:

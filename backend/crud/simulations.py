@@ -19,6 +19,7 @@ from typing import Any
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
+from backend import queue
 from backend.crud import jobs as jobs_crud
 from backend.crud import quotas
 from backend.db.tables import Job, JobStatus, Simulation, SimulationSnapshot, Sweep
@@ -26,7 +27,7 @@ from backend.settings import Settings
 from worker.sph.config import SPHConfig, dimensionless_groups, warnings_for
 from worker.sph.geometry import build_geometry
 
-TASK_NAME = "worker.tasks.run_simulation"
+TASK_NAME = queue.TASK_SIMULATION
 #: Runs whose measured speed sets the estimate (the most recent finished ones).
 THROUGHPUT_SAMPLE = 20
 #: Wall time allowed beyond the solver's own for compilation, start-up and storing results.

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from alembic import context
 
-from backend.db.tables import Base
 from backend.db.session import make_engine
+from backend.db.tables import Base
 from backend.settings import get_settings
 
 config = context.config

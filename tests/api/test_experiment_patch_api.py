@@ -8,7 +8,6 @@ import json
 
 import numpy as np
 import pytest
-from sqlalchemy import select
 
 from backend.db.tables import FitResult, ModelComparison
 from tests.synthetic import metadata_for, slim_tube_log

@@ -76,11 +76,11 @@ def test_queued_job_can_be_read_and_cancelled(client, experiment) -> None:
 
 def test_broker_unreachable_gives_503_and_no_orphan_job(client, experiment, settings,
                                                         monkeypatch) -> None:
-    import worker.celery_app as celery_module
+    from backend import queue as queue_module
 
     # A real Celery app whose broker port has nothing listening.
     unreachable = settings.model_copy(update={"broker_url": "redis://127.0.0.1:9/0"})
-    monkeypatch.setattr(celery_module, "celery_app", celery_module.make_celery(unreachable))
+    monkeypatch.setattr(queue_module, "_client", queue_module.make_celery(unreachable))
     response = client.post(f"/api/v1/experiments/{experiment['id']}/fits",
                            json={"model": "slim_tube"})
     assert response.status_code == 503
@@ -153,7 +153,7 @@ def test_bad_joint_fit_requests(client, experiment, ids, extra, status, fragment
 
 
 def test_parameter_csv_keeps_open_profile_bounds_distinct_from_no_interval() -> None:
-    from backend.api.routes.fits import parameters_csv
+    from backend.api.csv_export import parameters_csv
 
     text = parameters_csv([
         {"name": "beta", "value": 3.2e4, "stderr": 4e4, "ci95_low": 9e3, "ci95_high": None,
@@ -170,8 +170,8 @@ def test_parameter_csv_keeps_open_profile_bounds_distinct_from_no_interval() -> 
 
 def test_comparison_ranks_t_fixed_and_t_free_side_by_side_by_default(client, experiment,
                                                                        db_session) -> None:
-    from backend.api.schemas.fits import ComparisonRequest
     from backend.db.tables import Job
+    from backend.specs.fits import ComparisonRequest
 
     accepted = client.post(f"/api/v1/experiments/{experiment['id']}/comparisons",
                            json={"models": ["slim_tube", "civan_power_law",

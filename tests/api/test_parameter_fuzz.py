@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from backend.api.deps import _settings, get_current_user
-from backend.api.schemas.simulations import SimilarityGroups, SPHParameters
+from backend.specs.simulations import SimilarityGroups, SPHParameters
 
 FLOAT_MAX = 1e300  # unbounded ranges: any finite positive value
 

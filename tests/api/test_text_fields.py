@@ -8,8 +8,8 @@ import json
 import pytest
 from sqlalchemy import func, select
 
-from backend.api.schemas.text import control_character_problem, first_control_character
 from backend.db.tables import ApiToken, Experiment, Job, Sweep, User
+from backend.specs.text import control_character_problem, first_control_character
 from tests.synthetic import metadata_for, slim_tube_log
 
 NUL = "\x00"

@@ -14,7 +14,6 @@ import pytest
 
 from tests.services import ApiServer, create_postgres_database, drop_postgres_database, run_cli
 
-
 # Known before collection: schemathesis signs in cases it builds while collecting tests.
 FUZZ_TOKEN = "stp_" + secrets.token_urlsafe(32)
 

@@ -43,10 +43,10 @@ TIME_LIMIT_MIN_S = 3600
 def queue(real_services, migrated, settings, monkeypatch, tmp_path) -> Iterator[dict]:
     """A queue of this test's own, consumed by the workers it starts (as in
     test_simulation_runs.py), with generous run time limits."""
-    import worker.celery_app as celery_module
+    from backend import queue as queue_module
 
     name = f"{settings.celery_queue}-cal-{uuid.uuid4().hex[:8]}"
-    monkeypatch.setattr(celery_module, "celery_app", celery_module.make_celery(
+    monkeypatch.setattr(queue_module, "_client", queue_module.make_celery(
         settings.model_copy(update={"celery_queue": name})))
     monkeypatch.setattr(settings, "sph_time_limit_min_s", float(TIME_LIMIT_MIN_S))
     env = {**os.environ, "CELERY_QUEUE": name, "JOB_HEARTBEAT_S": "0.5",

@@ -88,8 +88,8 @@ def test_long_tube_fit_on_pore_volumes(client, worker) -> None:
 
 
 def test_worker_skips_a_job_cancelled_before_delivery(client, worker, db_session) -> None:
+    from backend import queue
     from backend.db.tables import Job
-    from worker.celery_app import celery_app
 
     raw, truth = slim_tube_log(seed=6)
     experiment = upload(client, raw, metadata_for(truth)).json()
@@ -97,7 +97,7 @@ def test_worker_skips_a_job_cancelled_before_delivery(client, worker, db_session
               parameters={"model": "slim_tube"}, experiment_id=experiment["id"])
     db_session.add(job)
     db_session.commit()
-    celery_app.send_task("worker.tasks.run_fit", args=[job.id])
+    queue.publish(queue.TASK_FIT, job.id)
     # One worker, one job at a time, in order: once the next job is done, the cancelled
     # one has been delivered and dropped.
     url = client.post(f"/api/v1/experiments/{experiment['id']}/fits",

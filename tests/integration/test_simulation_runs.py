@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 from sqlalchemy import select
 
-from backend.db.tables import Job, Simulation
 from backend.db.session import session_factory
+from backend.db.tables import Job, Simulation
 from tests.services import WorkerProcess
 from worker.sph.simulation import run
 
@@ -32,10 +32,10 @@ FINAL = ("succeeded", "failed", "cancelled")
 def queue(real_services, migrated, settings, monkeypatch, tmp_path) -> Iterator[dict]:
     """A queue of this test's own: the app publishes to it; workers started with the
     returned environment consume it, with second-scale heartbeats and checkpoints."""
-    import worker.celery_app as celery_module
+    from backend import queue as queue_module
 
     name = f"{settings.celery_queue}-sph-{uuid.uuid4().hex[:8]}"
-    monkeypatch.setattr(celery_module, "celery_app", celery_module.make_celery(
+    monkeypatch.setattr(queue_module, "_client", queue_module.make_celery(
         settings.model_copy(update={"celery_queue": name})))
     env = {**os.environ, "CELERY_QUEUE": name, "JOB_HEARTBEAT_S": "0.5",
            "JOB_STALE_AFTER_S": "3", "SPH_PROGRESS_EVERY_S": "0.2",

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 from sqlalchemy import update
 
-from backend.db.tables import Job, Simulation, utcnow
 from backend.db.session import session_factory
+from backend.db.tables import Job, Simulation, utcnow
 from worker.job_lifecycle import claim, run_job
 from worker.simulation_job import simulation_body
 from worker.sph.postprocess import fit_single_cell

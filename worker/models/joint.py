@@ -27,10 +27,26 @@ from scipy.optimize import least_squares
 from scipy.special import stdtrit
 
 from worker.models.fitting import (
-    ERROR_MODELS, LOSSES, ParameterEstimate, _checked_conditions, _correlation, _covariance,
-    _f_scale, _FitPlan, _identifiability_scale, _json_array, _json_float, _on_bound,
-    _parameter_scales, _Residuals, _resolve_model, _robust_weights, _safe_curve,
-    _validated_data, bind_conditions, fit_model,
+    ERROR_MODELS,
+    LOSSES,
+    ParameterEstimate,
+    _checked_conditions,
+    _correlation,
+    _covariance,
+    _f_scale,
+    _FitPlan,
+    _identifiability_scale,
+    _json_array,
+    _json_float,
+    _on_bound,
+    _parameter_scales,
+    _Residuals,
+    _resolve_model,
+    _robust_weights,
+    _safe_curve,
+    _validated_data,
+    bind_conditions,
+    fit_model,
 )
 from worker.models.registry import Model
 

@@ -8,10 +8,9 @@ from typing import Annotated, Any, Literal
 from fastapi import APIRouter, HTTPException, Query, Response, status
 from sqlalchemy import func, select
 
-from backend.api.csv_export import rows_to_csv
+from backend.api.csv_export import csv_response, rows_to_csv
 from backend.api.deps import CurrentUser, SessionDep, SettingsDep, StaffUser, may_manage
-from backend.api.routes.experiments import get_or_404 as get_experiment_or_404
-from backend.api.routes.fits import csv_response
+from backend.api.lookups import experiment_or_404
 from backend.api.schemas.calibrations import (
     CalibrationAccepted,
     CalibrationOut,
@@ -58,7 +57,7 @@ def calibration_out(session: SessionDep, cal: Calibration) -> CalibrationOut:
                "experiment": f"/api/v1/experiments/{cal.experiment_id}"})
 
 
-def get_or_404(session: SessionDep, calibration_id: int) -> Calibration:
+def calibration_or_404(session: SessionDep, calibration_id: int) -> Calibration:
     cal = session.get(Calibration, calibration_id)
     if cal is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"calibration {calibration_id} not found")
@@ -79,7 +78,7 @@ def create_calibration(session: SessionDep, settings: SettingsDep, user: StaffUs
     workers invert the chart, run the confirming simulation and store the prediction. A
     request that cannot be calibrated (no fit-able curve, a point the solver cannot run) is
     a 422 naming the cause, and nothing is stored."""
-    experiment = get_experiment_or_404(session, request.experiment_id)
+    experiment = experiment_or_404(session, request.experiment_id)
     try:
         cal = crud.submit(session, settings, experiment, request.stored(), owner_id=user.id)
     except (crud.CalibrationInputError, ParameterLimitError) as exc:
@@ -148,7 +147,7 @@ def get_calibration(
     format: Annotated[Literal["json", "csv"], Query()] = "json",
     table: Annotated[Literal["summary", "points", "curve"], Query()] = "summary",
 ) -> CalibrationOut | Response:
-    cal = get_or_404(session, calibration_id)
+    cal = calibration_or_404(session, calibration_id)
     if format == "json":
         return calibration_out(session, cal)
     if table == "summary":
@@ -175,7 +174,7 @@ def get_calibration(
 def cancel_calibration(session: SessionDep, user: StaffUser,
                        calibration_id: ResourceId) -> CalibrationOut:
     """Stop: the calibration's own runs are cancelled, runs it reused are left alone."""
-    cal = get_or_404(session, calibration_id)
+    cal = calibration_or_404(session, calibration_id)
     if not may_manage(user, cal.owner_id):
         raise HTTPException(status.HTTP_403_FORBIDDEN, "only its owner or an admin may cancel "
                             "this calibration")
@@ -195,13 +194,13 @@ def create_prediction(session: SessionDep, settings: SettingsDep, user: StaffUse
     """The calibration's groups at another rate of the same fluid and medium (V_cr/U divided
     by the rate ratio), one pore-scale run, and (21) with its tau mapped through the
     calibrated length scale; beside the experiment's measured curve when one is named."""
-    cal = get_or_404(session, calibration_id)
+    cal = calibration_or_404(session, calibration_id)
     if cal.status != "succeeded":
         raise HTTPException(status.HTTP_409_CONFLICT, f"calibration {cal.id} is {cal.status}; "
                             "predictions start from a calibration that succeeded")
     experiment = None
     if request.experiment_id is not None:
-        experiment = get_experiment_or_404(session, request.experiment_id)
+        experiment = experiment_or_404(session, request.experiment_id)
     try:
         row = crud.submit_prediction(session, settings, cal, rate_m3_s=request.rate_m3_s,
                                      experiment=experiment, owner_id=user.id)
@@ -216,7 +215,7 @@ def create_prediction(session: SessionDep, settings: SettingsDep, user: StaffUse
             operation_id="list_calibration_predictions")
 def list_predictions(session: SessionDep, _user: CurrentUser,
                      calibration_id: ResourceId) -> list[CalibrationPredictionOut]:
-    cal = get_or_404(session, calibration_id)
+    cal = calibration_or_404(session, calibration_id)
     rows = session.scalars(select(CalibrationPrediction)
                            .where(CalibrationPrediction.calibration_id == cal.id)
                            .order_by(CalibrationPrediction.id))

@@ -7,14 +7,16 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, HTTPException, Query, Response, status
 from sqlalchemy import select
 
-from backend.api.csv_export import rows_to_csv
+from backend import queue
+from backend.api.csv_export import csv_response, rows_to_csv
 from backend.api.deps import CurrentUser, SessionDep, StaffUser
-from backend.api.routes.experiments import get_or_404
-from backend.api.routes.fits import csv_response, queue, require_conditions, require_segment
+from backend.api.lookups import experiment_or_404
 from backend.api.schemas.common import ResourceId
-from backend.api.schemas.fits import ComparisonOut, ComparisonRequest
+from backend.api.schemas.fits import ComparisonOut
 from backend.api.schemas.jobs import JobAccepted
+from backend.api.submission import accept_job, require_conditions, require_segment
 from backend.db.tables import ModelComparison
+from backend.specs.fits import ComparisonRequest
 
 router = APIRouter(tags=["comparisons"])
 
@@ -27,11 +29,11 @@ RANKING_CSV_COLUMNS = ("rank", "label", "model", "status", "aic", "aicc", "bic",
 def create_comparison(session: SessionDep, user: StaffUser, experiment_id: ResourceId,
                       request: ComparisonRequest, response: Response) -> JobAccepted:
     """Queue a comparison: every listed model fitted to the same curve, ranked by AIC."""
-    experiment = get_or_404(session, experiment_id)
+    experiment = experiment_or_404(session, experiment_id)
     for i, spec in enumerate(request.specs):
         require_conditions(experiment, spec.model, request.x_unit, f"models[{i}]")
     require_segment(experiment, request.segment)
-    return queue(session, response, kind="comparison", task="worker.tasks.run_comparison",
+    return accept_job(session, response, kind="comparison", task=queue.TASK_COMPARISON,
                  parameters=request.model_dump(mode="json"), owner_id=user.id,
                  experiment_id=experiment.id)
 
@@ -40,7 +42,7 @@ def create_comparison(session: SessionDep, user: StaffUser, experiment_id: Resou
             operation_id="list_experiment_comparisons")
 def list_comparisons(session: SessionDep, _user: CurrentUser,
                      experiment_id: ResourceId) -> list[ComparisonOut]:
-    experiment = get_or_404(session, experiment_id)
+    experiment = experiment_or_404(session, experiment_id)
     rows = session.scalars(select(ModelComparison)
                            .where(ModelComparison.experiment_id == experiment.id)
                            .order_by(ModelComparison.id)).all()

@@ -24,6 +24,7 @@ from backend.api import batch_upload
 from backend.api.content_disposition import attachment
 from backend.api.csv_export import rows_to_csv
 from backend.api.deps import AdminUser, CurrentUser, SessionDep, SettingsDep, StaffUser, may_manage
+from backend.api.lookups import experiment_or_404
 from backend.api.schemas.batch import BatchResult
 from backend.api.schemas.common import MAX_ID, IsoDate, Page, ResourceId
 from backend.api.schemas.experiments import (
@@ -35,7 +36,6 @@ from backend.api.schemas.experiments import (
     PermeabilitySeries,
     PreviewRows,
 )
-from backend.api.schemas.text import Line, control_character_problem, first_control_character
 from backend.api.series_format import (
     COLUMNS,
     DEFAULT_COLUMNS,
@@ -45,11 +45,12 @@ from backend.api.series_format import (
 )
 from backend.api.series_stream import SeriesReader
 from backend.crud import experiments as crud
-from backend.db.tables import Experiment
 from backend.db.session import session_factory
+from backend.db.tables import Experiment
 from backend.ingest.darcy import FLAG_BITS
 from backend.ingest.errors import IngestError
 from backend.ingest.units import MILLIDARCY_M2
+from backend.specs.text import Line, control_character_problem, first_control_character
 
 router = APIRouter(prefix="/experiments", tags=["experiments"])
 
@@ -90,13 +91,6 @@ def to_list_item(experiment: Experiment) -> ExperimentListItem:
         pvi_end=experiment.pvi_end,
         mean_rate_m3_s=experiment.summary_json.get("mean_rate_m3_s"),
         owner_id=experiment.owner_id, url=f"/api/v1/experiments/{experiment.id}")
-
-
-def get_or_404(session: SessionDep, experiment_id: ResourceId) -> Experiment:
-    experiment = session.get(Experiment, experiment_id)
-    if experiment is None:
-        raise HTTPException(status.HTTP_404_NOT_FOUND, f"experiment {experiment_id} not found")
-    return experiment
 
 
 def _parse_metadata_field(text: str | None) -> dict[str, Any]:
@@ -315,7 +309,7 @@ def list_experiments(
 
 @router.get("/{experiment_id:int}", response_model=ExperimentOut, operation_id="get_experiment")
 def get_experiment(session: SessionDep, _user: CurrentUser, experiment_id: ResourceId) -> ExperimentOut:
-    return to_out(get_or_404(session, experiment_id), session)
+    return to_out(experiment_or_404(session, experiment_id), session)
 
 
 @router.patch(
@@ -332,7 +326,7 @@ def update_experiment(session: SessionDep, user: StaffUser, experiment_id: Resou
     Staff correct their own experiments, admins anyone's. A change that leaves the metadata
     as used unchanged records nothing.
     """
-    experiment = get_or_404(session, experiment_id)
+    experiment = experiment_or_404(session, experiment_id)
     if not may_manage(user, experiment.owner_id):
         raise HTTPException(status.HTTP_403_FORBIDDEN,
                             f"experiment {experiment_id} belongs to another user; only an admin may correct it")
@@ -368,7 +362,7 @@ def get_permeability(
     """Per-point series: time, pore volumes injected, dP, rate, K (m2, mD), K/K0, flags.
 
     Streamed in chunks (bounded memory, whatever the length of the log)."""
-    experiment = get_or_404(session, experiment_id)
+    experiment = experiment_or_404(session, experiment_id)
     try:
         names = select_columns(columns)
     except ValueError as exc:
@@ -396,7 +390,7 @@ def get_permeability(
                operation_id="delete_experiment")
 def delete_experiment(session: SessionDep, _admin: AdminUser, experiment_id: ResourceId) -> Response:
     """Delete an experiment with its raw file, series, jobs and fits (admins only)."""
-    crud.delete_experiment(session, get_or_404(session, experiment_id).id)
+    crud.delete_experiment(session, experiment_or_404(session, experiment_id).id)
     return Response(status_code=status.HTTP_204_NO_CONTENT)
 
 
@@ -404,7 +398,7 @@ def delete_experiment(session: SessionDep, _admin: AdminUser, experiment_id: Res
             responses={200: {"content": {"application/octet-stream": {}}}})
 def get_raw_file(session: SessionDep, _user: CurrentUser, experiment_id: ResourceId) -> Response:
     """The uploaded file, byte for byte (its SHA-256 is in the experiment's record)."""
-    experiment = get_or_404(session, experiment_id)
+    experiment = experiment_or_404(session, experiment_id)
     raw = crud.raw_file(session, experiment.id)
     return Response(raw.content, media_type="application/octet-stream", headers={
         "Content-Disposition": attachment(experiment.raw_filename),

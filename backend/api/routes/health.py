@@ -5,6 +5,7 @@ from __future__ import annotations
 from fastapi import APIRouter, Response, status
 from sqlalchemy import text
 
+from backend import queue
 from backend.api.deps import SessionDep, SettingsDep
 
 router = APIRouter(tags=["health"])
@@ -18,10 +19,7 @@ def health(session: SessionDep, settings: SettingsDep, response: Response) -> di
     except Exception as exc:  # report, do not raise: this is the diagnostic endpoint
         checks["database"] = f"unreachable: {type(exc).__name__}"
     try:
-        from worker.celery_app import celery_app
-
-        with celery_app.connection_for_write() as conn:
-            conn.ensure_connection(max_retries=1, timeout=2)
+        queue.check_broker()
     except Exception as exc:
         checks["broker"] = f"unreachable: {type(exc).__name__}"
     if any(v != "ok" for v in checks.values()):

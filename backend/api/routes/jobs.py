@@ -5,33 +5,16 @@ from __future__ import annotations
 from typing import Annotated
 
 from fastapi import APIRouter, HTTPException, Query, status
-from sqlalchemy import select
 
 from backend.api.deps import CurrentUser, SessionDep, SettingsDep, StaffUser, may_manage
 from backend.api.schemas.common import MAX_ID, Page, ResourceId
 from backend.api.schemas.jobs import JobOut
-from backend.api.schemas.text import Line
+from backend.api.submission import job_out
 from backend.crud import jobs as crud
-from backend.db.tables import FitResult, Job, JobStatus, JointFit, ModelComparison, Simulation
+from backend.db.tables import Job, JobStatus
+from backend.specs.text import Line
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
-
-
-# Where each kind of job leaves its result.
-RESULTS = {"fit": (FitResult, "fits"), "comparison": (ModelComparison, "comparisons"),
-           "joint_fit": (JointFit, "joint-fits"), "simulation": (Simulation, "simulations")}
-
-
-def job_out(session: SessionDep, job: Job) -> JobOut:
-    out = JobOut.model_validate(job)
-    # A run's page exists from submission on; other results once the job has succeeded.
-    if job.kind in RESULTS and (job.status == JobStatus.succeeded.value
-                                or job.kind == "simulation"):
-        table, collection = RESULTS[job.kind]
-        result_id = session.scalar(select(table.id).where(table.job_id == job.id))
-        if result_id is not None:
-            out.result_url = f"/api/v1/{collection}/{result_id}"
-    return out
 
 
 def get_job_or_404(session: SessionDep, job_id: ResourceId) -> Job:

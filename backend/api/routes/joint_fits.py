@@ -7,19 +7,16 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, HTTPException, Query, Response, status
 from sqlalchemy import func, select
 
+from backend import queue
+from backend.api.csv_export import csv_response, parameters_csv
 from backend.api.deps import CurrentUser, SessionDep, StaffUser
-from backend.api.routes.experiments import get_or_404
-from backend.api.routes.fits import (
-    csv_response,
-    parameters_csv,
-    queue,
-    require_conditions,
-    require_segment,
-)
+from backend.api.lookups import experiment_or_404
 from backend.api.schemas.common import MAX_ID, Page, ResourceId
-from backend.api.schemas.fits import JointFitOut, JointFitRequest
+from backend.api.schemas.fits import JointFitOut
 from backend.api.schemas.jobs import JobAccepted
+from backend.api.submission import accept_job, require_conditions, require_segment
 from backend.db.tables import JointFit
+from backend.specs.fits import JointFitRequest
 
 router = APIRouter(prefix="/joint-fits", tags=["joint fits"])
 
@@ -33,10 +30,10 @@ def create_joint_fit(session: SessionDep, user: StaffUser, request: JointFitRequ
         if not 1 <= experiment_id <= MAX_ID:
             raise HTTPException(422, {"message": f"experiment_ids[{i}]: {experiment_id} is not "
                                       "an experiment id", "field": f"experiment_ids[{i}]"})
-        experiment = get_or_404(session, experiment_id)
+        experiment = experiment_or_404(session, experiment_id)
         require_conditions(experiment, request.model, request.x_unit, f"experiment_ids[{i}]")
         require_segment(experiment, request.segment)
-    return queue(session, response, kind="joint_fit", task="worker.tasks.run_joint_fit",
+    return accept_job(session, response, kind="joint_fit", task=queue.TASK_JOINT_FIT,
                  parameters=request.model_dump(mode="json"), owner_id=user.id)
 
 

@@ -13,12 +13,11 @@ from fastapi.exceptions import RequestValidationError
 from pydantic import ValidationError
 
 from backend.api.content_disposition import attachment
+from backend.api.csv_export import csv_response
 from backend.api.deps import CurrentUser, SessionDep, SettingsDep, StaffUser, may_manage
-from backend.api.routes.experiments import get_or_404 as get_experiment_or_404
-from backend.api.routes.fits import csv_response
+from backend.api.lookups import experiment_or_404
 from backend.api.schemas.common import MAX_ID, Page, ResourceId
 from backend.api.schemas.simulations import (
-    SERVICE_FIELDS,
     CellFitOut,
     EstimateOut,
     PredictionOut,
@@ -28,10 +27,7 @@ from backend.api.schemas.simulations import (
     SimulationRequest,
     SnapshotInfo,
     SnapshotOut,
-    SPHParameters,
-    parameter_table,
 )
-from backend.api.schemas.text import Line, Text
 from backend.api.series_format import to_csv
 from backend.crud import jobs as jobs_crud
 from backend.crud import simulations as crud
@@ -39,6 +35,8 @@ from backend.crud.simulations import ParameterLimitError
 from backend.db import series_store
 from backend.db.tables import Experiment, JobStatus, Simulation, SimulationSnapshot
 from backend.settings import Settings
+from backend.specs.simulations import SERVICE_FIELDS, SPHParameters, parameter_table
+from backend.specs.text import Line, Text
 from worker.models import fit_model
 from worker.models.slim_tube import slim_tube
 from worker.sph.config import SPHConfig, config_toml
@@ -82,7 +80,7 @@ def simulation_out(sim: Simulation) -> SimulationOut:
                "config": f"{base}/config.toml"})
 
 
-def get_or_404(session: SessionDep, simulation_id: ResourceId) -> Simulation:
+def simulation_or_404(session: SessionDep, simulation_id: ResourceId) -> Simulation:
     sim = session.get(Simulation, simulation_id)
     if sim is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"simulation {simulation_id} not found")
@@ -243,7 +241,7 @@ def list_simulations(
 def get_simulation(session: SessionDep, _user: CurrentUser,
                    simulation_id: ResourceId) -> SimulationOut:
     """Status, progress, simulated time, speed, ETA, dimensionless groups, warnings."""
-    return simulation_out(get_or_404(session, simulation_id))
+    return simulation_out(simulation_or_404(session, simulation_id))
 
 
 @router.get("/{simulation_id:int}/config.toml", operation_id="get_simulation_config",
@@ -253,7 +251,7 @@ def get_config_file(session: SessionDep, _user: CurrentUser,
                     simulation_id: ResourceId) -> Response:
     """The run's parameters as the TOML file ``python -m worker.sph run`` takes, so a run
     started in the browser can be repeated on a workstation."""
-    sim = get_or_404(session, simulation_id)
+    sim = simulation_or_404(session, simulation_id)
     header = [f"simulation {sim.id}" + (f": {sim.name}" if sim.name else ""),
               "run with: python -m worker.sph run this-file.toml -o out/"]
     if sim.groups:
@@ -271,7 +269,7 @@ def get_config_file(session: SessionDep, _user: CurrentUser,
 def cancel_simulation(session: SessionDep, user: StaffUser,
                       simulation_id: ResourceId) -> SimulationOut:
     """Stop a run within a few seconds; what was computed is kept (status ``cancelled``)."""
-    sim = get_or_404(session, simulation_id)
+    sim = simulation_or_404(session, simulation_id)
     if not may_manage(user, sim.owner_id):
         raise HTTPException(status.HTTP_403_FORBIDDEN, f"simulation {simulation_id} belongs "
                             "to another user; only an admin may cancel it")
@@ -288,7 +286,7 @@ def rerun_simulation(session: SessionDep, settings: SettingsDep, user: StaffUser
                      simulation_id: ResourceId, request: RerunRequest,
                      response: Response) -> SimulationAccepted:
     """A new run with the parent's parameters and the given changes, linked to its parent."""
-    parent = get_or_404(session, simulation_id)
+    parent = simulation_or_404(session, simulation_id)
     merged = {**parent.parameters, **request.changes}
     if "t_end" in request.changes and "snapshot_times" not in request.changes:
         merged["snapshot_times"] = None  # re-spread the default snapshots over the new t_end
@@ -310,7 +308,7 @@ def get_series(session: SessionDep, _user: CurrentUser, request: Request,
                format: Annotated[Literal["json", "csv"] | None,
                                  Query(description="Overrides Accept")] = None) -> Response:
     """The run's time series so far (written every few seconds while it runs)."""
-    sim = get_or_404(session, simulation_id)
+    sim = simulation_or_404(session, simulation_id)
     stored = series_store.load_simulation_series(session, sim.id)
     series = {c: stored[c] for c in ordered_columns(stored)}
     if format == "csv" or (format is None and "text/csv" in request.headers.get("accept", "")):
@@ -326,7 +324,7 @@ def get_series(session: SessionDep, _user: CurrentUser, request: Request,
             operation_id="list_simulation_snapshots")
 def list_snapshots(session: SessionDep, _user: CurrentUser,
                    simulation_id: ResourceId) -> list[SnapshotInfo]:
-    sim = get_or_404(session, simulation_id)
+    sim = simulation_or_404(session, simulation_id)
     return [SnapshotInfo(index=s.index, t=s.t, n_particles=s.n_particles, deposits=s.deposits,
                          url=f"/api/v1/simulations/{sim.id}/snapshots/{s.index}")
             for s in crud.snapshots(session, sim.id)]
@@ -343,7 +341,7 @@ def get_snapshot(
     velocity: Annotated[bool, Query(description="Include vx, vy")] = False,
 ) -> Response:
     """Particles of one snapshot for plotting (positions, kind, C/C_in, speed)."""
-    sim = get_or_404(session, simulation_id)
+    sim = simulation_or_404(session, simulation_id)
     snap = session.get(SimulationSnapshot, (sim.id, index))
     if snap is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND,
@@ -429,7 +427,7 @@ def finished_cell_fit(sim: Simulation) -> dict[str, Any]:
 def get_cell_fit(session: SessionDep, _user: CurrentUser,
                  simulation_id: ResourceId) -> CellFitOut:
     """The single-cell model (15) fitted to K(t)/K_init: K_fin/K_init and tau, with intervals."""
-    sim = get_or_404(session, simulation_id)
+    sim = simulation_or_404(session, simulation_id)
     report = finished_cell_fit(sim)
     scale = time_scale_s(sim)
     tau = _estimate_entry(report, "tau")
@@ -453,9 +451,9 @@ def get_prediction(
 ) -> PredictionOut:
     """The slim-tube curve (21) from the run's cell fit and the experiment's T, beside the
     measured K/K0 (both on at most 2,000 points of the experiment's time axis)."""
-    sim = get_or_404(session, simulation_id)
+    sim = simulation_or_404(session, simulation_id)
     report = finished_cell_fit(sim)
-    exp: Experiment = get_experiment_or_404(session, experiment)
+    exp: Experiment = experiment_or_404(session, experiment)
     k_fin = _estimate_entry(report, "k_fin_ratio")["value"]
     tau = _estimate_entry(report, "tau")["value"]
     alpha = next((p["value"] for p in report["parameters"] if p["name"] == "alpha"), 3.0)

@@ -17,15 +17,10 @@ from backend.api.routes.simulations import (
     validated_parameters,
 )
 from backend.api.schemas.common import MAX_ID, Page, ResourceId
-from backend.api.schemas.simulations import (
-    SERVICE_FIELDS,
-    SimilarityGroups,
-    SweepOut,
-    SweepPoint,
-    SweepRequest,
-)
+from backend.api.schemas.simulations import SweepOut, SweepPoint, SweepRequest
 from backend.crud import simulations as crud
 from backend.db.tables import Simulation, Sweep
+from backend.specs.simulations import SERVICE_FIELDS, SimilarityGroups
 from worker.sph.config import SPHConfig
 
 router = APIRouter(prefix="/sweeps", tags=["sweeps"])
@@ -69,7 +64,7 @@ def sweep_out(session: SessionDep, sweep: Sweep) -> SweepOut:
                     status_counts=dict(Counter(p.status for p in points)), points=points)
 
 
-def get_or_404(session: SessionDep, sweep_id: ResourceId) -> Sweep:
+def sweep_or_404(session: SessionDep, sweep_id: ResourceId) -> Sweep:
     sweep = session.get(Sweep, sweep_id)
     if sweep is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"sweep {sweep_id} not found")
@@ -154,4 +149,4 @@ def list_sweeps(session: SessionDep, settings: SettingsDep, _user: CurrentUser,
 def get_sweep(session: SessionDep, _user: CurrentUser, sweep_id: ResourceId) -> SweepOut:
     """Per point: the varied values, the run's status, its groups, K_fin/K_init and tau (in
     s and in S / U): over V_cr_over_U and C_cr_ratio, the design chart of the deposition."""
-    return sweep_out(session, get_or_404(session, sweep_id))
+    return sweep_out(session, sweep_or_404(session, sweep_id))

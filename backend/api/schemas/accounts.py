@@ -6,8 +6,8 @@ from datetime import datetime
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from backend.api.schemas.text import Line
 from backend.db.tables import Role
+from backend.specs.text import Line
 
 
 class UserOut(BaseModel):

@@ -7,8 +7,8 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from backend.api.schemas.fits import ErrorModel
-from backend.api.schemas.text import Line
+from backend.specs.fits import ErrorModel
+from backend.specs.text import Line
 from worker.sph.presets import PAPER_FIGURE7
 
 CalibrationGroup = Literal["V_cr_over_U", "C_cr_ratio"]

@@ -8,7 +8,6 @@ import pytest
 from backend.ingest.darcy import (
     FLAG_BITS,
     LOGGING_GAP,
-    MISSING_VALUE,
     NONPOSITIVE_DP,
     PRESSURE_OVER_LIMIT,
     RATE_CHANGE,

@@ -6,9 +6,18 @@ import math
 import numpy as np
 import pytest
 
-from worker.models import (MODELS, Conditions, cake_filtration, check_fit_options,
-                           civan_power_law, fit_model, get_model, gradual_pore_blocking,
-                           missing_conditions, single_pore_blocking)
+from worker.models import (
+    MODELS,
+    Conditions,
+    cake_filtration,
+    check_fit_options,
+    civan_power_law,
+    fit_model,
+    get_model,
+    gradual_pore_blocking,
+    missing_conditions,
+    single_pore_blocking,
+)
 
 TUBE = Conditions(length_m=0.265, area_m2=5.147e-4, porosity=0.35, rate_m3_s=120e-6 / 3600)
 

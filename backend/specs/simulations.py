@@ -1,0 +1,226 @@
+"""Pore-scale run parameters as a job specifies them: the solver's parameters and the
+dimensionless groups, validated (shared by the API, which accepts them, and by calibrations,
+which turn groups into runs).
+
+The parameter model is generated from :class:`worker.sph.config.SPHConfig`, so its defaults
+are the solver's (Table 3, repaired) and a field added to the solver appears here; units,
+ranges and descriptions come from :mod:`worker.sph.parameters`. Run-control fields the
+service decides itself (threads, checkpoint and progress cadence) are not exposed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, create_model, field_validator, model_validator
+
+from worker.sph.config import (
+    DENSITY_DIFFUSIONS,
+    DRIVES,
+    GEOMETRIES,
+    INTEGRATORS,
+    PAIR_VISCOSITIES,
+    WALL_CONDITIONS,
+    SPHConfig,
+)
+from worker.sph.parameters import CHOICES, DEFAULT_SNAPSHOTS, GROUPS, PARAMETERS, Parameter
+from worker.sph.similarity import SimilaritySpec
+
+#: Set by the service, never by a request (a CLI file that sets them is accepted: they are
+#: ignored with a warning, see :func:`split_service_fields`).
+SERVICE_FIELDS = frozenset({"checkpoint_every", "chunk_steps", "threads"})
+MAX_SNAPSHOTS = 200
+#: Smallest grain diameter / spacing of an array run (as the D_over_S group's range).
+MIN_D_OVER_S = 0.05
+
+
+def _field_definitions() -> dict[str, Any]:
+    hints = typing.get_type_hints(SPHConfig)
+    defaults = SPHConfig()
+    fields: dict[str, Any] = {}
+    for f in dataclasses.fields(SPHConfig):
+        if f.name in SERVICE_FIELDS:
+            continue
+        spec = PARAMETERS.get(f.name, Parameter("", "see docs/sph.md"))
+        annotation = hints[f.name]
+        if f.name == "geometry":
+            annotation = Literal[GEOMETRIES]  # type: ignore[valid-type]
+        elif f.name == "integrator":
+            annotation = Literal[INTEGRATORS]  # type: ignore[valid-type]
+        elif f.name == "drive":
+            annotation = Literal[DRIVES]  # type: ignore[valid-type]
+        elif f.name == "deposit_pair_viscosity":
+            annotation = Literal[PAIR_VISCOSITIES]  # type: ignore[valid-type]
+        elif f.name == "wall_condition":
+            annotation = Literal[WALL_CONDITIONS]  # type: ignore[valid-type]
+        elif f.name == "density_diffusion":
+            annotation = Literal[DENSITY_DIFFUSIONS]  # type: ignore[valid-type]
+        elif f.name == "snapshot_times":
+            annotation = list[float] | None
+        default = None if f.name == "snapshot_times" else getattr(defaults, f.name)
+        unit = f" [{spec.unit}]" if spec.unit else ""
+        fields[f.name] = (annotation, Field(
+            default=default, description=spec.description + unit, ge=spec.ge, gt=spec.gt,
+            le=spec.le, json_schema_extra={"unit": spec.unit}))
+    return fields
+
+
+class _ParametersBase(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    @field_validator("snapshot_times", check_fields=False)
+    @classmethod
+    def _snapshot_times(cls, value: list[float] | None) -> list[float] | None:
+        if value is None:
+            return None
+        if len(value) > MAX_SNAPSHOTS:
+            raise ValueError(f"at most {MAX_SNAPSHOTS} snapshot times")
+        if any(t < 0 for t in value):
+            raise ValueError("snapshot times are injection times and must be >= 0")
+        return sorted(set(value))
+
+    @model_validator(mode="after")
+    def _consistent(self) -> _ParametersBase:
+        """The solver's own cross-field checks (D < S, a given dt within the stability
+        limits, ...), then the snapshot range."""
+        config = self.solver_config()
+        config.validate()  # ValueError -> 422 naming the fields
+        if config.geometry == "array" and not config.D >= MIN_D_OVER_S * config.S:
+            raise ValueError(f"need D >= {MIN_D_OVER_S} S (a grain this small is not resolved; "
+                             f"the D_over_S group's range), got D={config.D}, S={config.S}")
+        try:
+            config.time_step()  # a given dt must not exceed the stability limits
+        except ArithmeticError as exc:  # e.g. mu / rho0 underflowing to a zero viscosity
+            raise ValueError(f"the time step cannot be computed from mu, rho0, c, dx, h_factor "
+                             f"and Cr ({exc or type(exc).__name__}): values too extreme for "
+                             f"floating point") from None
+        times = getattr(self, "snapshot_times")
+        if times and times[-1] > self.t_end * (1 + 1e-12):  # type: ignore[attr-defined]
+            raise ValueError(f"snapshot_times: {times[-1]} is after t_end = "
+                             f"{self.t_end}")  # type: ignore[attr-defined]
+        return self
+
+    def normalised(self) -> dict[str, Any]:
+        """Canonical parameters: defaults filled in, snapshot times made explicit."""
+        data = self.model_dump()
+        if not data["snapshot_times"]:
+            t_end = data["t_end"]
+            data["snapshot_times"] = [t_end * k / (DEFAULT_SNAPSHOTS - 1)
+                                      for k in range(DEFAULT_SNAPSHOTS)]
+        return data
+
+    def solver_config(self, **service: Any) -> SPHConfig:
+        data = self.model_dump()
+        data["snapshot_times"] = data["snapshot_times"] or []
+        return SPHConfig(**data, **service)
+
+
+SPHParameters = create_model(  # type: ignore[call-overload]
+    "SPHParameters", __base__=_ParametersBase,
+    __doc__="Solver parameters, SI units; defaults are the paper's Table 3 (repaired).",
+    **_field_definitions())
+
+
+def parameter_table() -> list[dict[str, Any]]:
+    """Every parameter with its default, unit, range and description (for forms and docs)."""
+    rows = []
+    for name, info in SPHParameters.model_fields.items():
+        spec = PARAMETERS.get(name, Parameter("", "see docs/sph.md"))
+        rows.append({"name": name, "default": info.default, "unit": spec.unit,
+                     "description": spec.description, "minimum": spec.ge if spec.ge is not None
+                     else spec.gt, "exclusive_minimum": spec.gt is not None,
+                     "maximum": spec.le, "type": _type_name(info.annotation),
+                     "choices": CHOICES.get(name)})
+    return rows
+
+
+def _type_name(annotation: Any) -> str:
+    text = str(annotation)
+    for name in ("bool", "int", "float"):
+        if annotation is getattr(__builtins__, name, None) or text == f"<class '{name}'>":
+            return name
+    if "list" in text:
+        return "list[float]"
+    if "float" in text:
+        return "float | null"
+    return "string"
+
+
+#: SPHConfig fields a groups request may also set (run layout and output).
+GROUP_PASS_THROUGH = {"nx": (int, 4, Parameter("", "grain cells along the flow", ge=1, le=64)),
+                      "ny": (int, 1, Parameter("", "grain cells across the flow", ge=1, le=64)),
+                      "reentrainment": (bool, True, Parameter("", "release under shear")),
+                      "series_every": (int, 20, Parameter("steps", "steps between samples",
+                                                              ge=1, le=100_000)),
+                      **{name: (kind, getattr(SPHConfig(), name), PARAMETERS[name])
+                         for name, kind in (("deposition_every", int), ("stop_when_steady", bool),
+                                            ("steady_tolerance", float),
+                                            ("steady_window", float))}}
+
+
+def _group_fields() -> dict[str, Any]:
+    defaults = SimilaritySpec()
+    hints = typing.get_type_hints(SimilaritySpec)
+    fields: dict[str, Any] = {}
+    for f in dataclasses.fields(SimilaritySpec):
+        if f.name == "extra":
+            continue
+        spec = GROUPS[f.name]
+        unit = f" [{spec.unit}]" if spec.unit else ""
+        default = getattr(defaults, f.name)
+        if f.name == "snapshot_times":
+            fields[f.name] = (list[float], Field(default_factory=list, max_length=MAX_SNAPSHOTS,
+                                                 description=spec.description + unit))
+            continue
+        fields[f.name] = (hints[f.name], Field(default=default, description=spec.description + unit,
+                                               ge=spec.ge, gt=spec.gt, le=spec.le))
+    for name, (kind, default, spec) in GROUP_PASS_THROUGH.items():
+        fields[name] = (kind, Field(default=default, description=spec.description,
+                                    ge=spec.ge, gt=spec.gt, le=spec.le))
+    return fields
+
+
+class _GroupsBase(BaseModel):
+    """A deposition run by its dimensionless groups (:class:`worker.sph.similarity.SimilaritySpec`,
+    whose defaults these are); the service chooses the dimensional values (U from Re, c from the
+    Mach and density limits). Times are in units of S / U."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _cli_keys(cls, data: Any) -> Any:
+        """A CLI file's run-control keys are the service's to decide: dropped here."""
+        if isinstance(data, dict):
+            return {k: v for k, v in data.items() if k not in SERVICE_FIELDS}
+        return data
+
+    def spec(self) -> SimilaritySpec:
+        data = self.model_dump()
+        extra = {k: data.pop(k) for k in GROUP_PASS_THROUGH}
+        return SimilaritySpec(**data, extra=extra)
+
+    def parameters(self) -> dict[str, Any]:
+        """The dimensional solver parameters these groups give (service fields removed)."""
+        try:
+            cfg = self.spec().to_config()
+        except (ValueError, ArithmeticError) as exc:   # extreme groups overflow or vanish
+            raise ValueError(f"groups: {exc or type(exc).__name__}") from None
+        out = cfg.to_dict()
+        for k in SERVICE_FIELDS:
+            out.pop(k, None)
+        return out
+
+
+SimilarityGroups = create_model(  # type: ignore[call-overload]
+    "SimilarityGroups", __base__=_GroupsBase, __doc__=_GroupsBase.__doc__, **_group_fields())
+
+
+def split_service_fields(parameters: Any) -> tuple[Any, list[str]]:
+    """Remove the service's own fields from a parameter mapping (a CLI file may set them)."""
+    if not isinstance(parameters, dict):
+        return parameters, []
+    ignored = sorted(k for k in parameters if k in SERVICE_FIELDS)
+    return {k: v for k, v in parameters.items() if k not in SERVICE_FIELDS}, ignored
