@@ -94,3 +94,54 @@ def test_the_rules_catch_a_wrong_import(importer: str, imported: str) -> None:
 ])
 def test_the_rules_allow_the_layers(importer: str, imported: str) -> None:
     assert _forbidden(importer, imported) is None
+
+
+def _package_graph(package: str) -> dict[str, set[str]]:
+    """Module -> modules of ``package`` it imports (``from pkg import mod`` counts as mod)."""
+    folder = ROOT / package.replace(".", "/")
+    modules = {_module(p) for p in folder.glob("**/*.py")}
+    graph: dict[str, set[str]] = {}
+    for path in folder.glob("**/*.py"):
+        targets = set()
+        for _line, name in _imports(path):
+            while name and name not in modules:
+                name = name.rpartition(".")[0]
+            if name and name != package:
+                targets.add(name)
+        graph[_module(path)] = targets - {_module(path)}
+    return graph
+
+
+def _cycle(graph: dict[str, set[str]]) -> list[str] | None:
+    state: dict[str, int] = {}
+    stack: list[str] = []
+
+    def visit(node: str) -> list[str] | None:
+        state[node] = 1
+        stack.append(node)
+        for nxt in sorted(graph.get(node, ())):
+            if state.get(nxt) == 1:
+                return stack[stack.index(nxt):] + [nxt]
+            if nxt not in state and (found := visit(nxt)):
+                return found
+        stack.pop()
+        state[node] = 2
+        return None
+
+    for node in sorted(graph):
+        if node not in state and (found := visit(node)):
+            return found
+    return None
+
+
+@pytest.mark.parametrize("package", ["worker.models", "worker.sph"])
+def test_no_import_cycles_inside_the_numerics(package: str) -> None:
+    """Package ``__init__`` re-exports aside, modules import each other one way (no lazy
+    imports to dodge a circle)."""
+    graph = {m: {t for t in ts if t != package} for m, ts in _package_graph(package).items()
+             if m != package}
+    assert _cycle(graph) is None
+
+
+def test_conditions_is_a_leaf() -> None:
+    assert _package_graph("worker.models")["worker.models.conditions"] == set()

@@ -8,7 +8,7 @@ its unit. Models resolved along the tube take the experiment's :class:`Condition
 from worker.models.cells_in_series import cells_in_series
 from worker.models.civan import cake_filtration, civan_power_law, gradual_pore_blocking, single_pore_blocking
 from worker.models.comparison import ComparisonResult, ComparisonRow, compare_models, with_t_variants
-from worker.models.conditions import Conditions, missing_conditions, pore_volumes
+from worker.models.conditions import Conditions, pore_volumes
 from worker.models.filtration import deep_bed_filtration, solve_tube, wang_civan
 from worker.models.fitting import (
                                  LOSSES,
@@ -19,7 +19,7 @@ from worker.models.fitting import (
                                  fit_model,
 )
 from worker.models.joint import JointDataset, JointDatasetResult, JointFitResult, fit_joint
-from worker.models.registry import MODELS, Model, Parameter, get_model, propose_initial
+from worker.models.registry import MODELS, Model, Parameter, get_model, missing_conditions, propose_initial
 from worker.models.single_cell import single_cell
 from worker.models.slim_tube import log_cosh, long_tube, slim_tube
 

@@ -3,8 +3,8 @@
 Models that resolve the tube (deep-bed filtration, Wang-Civan) or convert between time and pore
 volumes injected take a :class:`Conditions`; each registered model declares the fields it needs
 (``Model.required_conditions``, plus ``Model.required_conditions_time`` when x is in seconds),
-and :func:`missing_conditions` says which of those an experiment lacks, so a service can reject
-the fit at submission.
+and :func:`worker.models.registry.missing_conditions` says which of those an experiment lacks,
+so a service can reject the fit at submission. A leaf: it imports nothing of the model library.
 """
 
 from __future__ import annotations
@@ -118,25 +118,3 @@ def pore_volumes(x: Any, x_unit: str, conditions: Conditions | None) -> Any:
             raise ValueError("conditions: x in seconds needs conditions to convert to PV")
         return x / conditions.seconds_per_pore_volume
     raise ValueError(f"x_unit must be 's' or 'PV' for this model, got {x_unit!r}")
-
-
-def missing_conditions(model: Any, conditions: Conditions | dict | None,
-                       x_unit: str | None = None) -> list[str]:
-    """Names of the conditions ``model`` needs that ``conditions`` lacks (empty: all there).
-
-    ``model`` is a :class:`~worker.models.registry.Model` or a registered name. With ``x_unit``
-    "s" (or ``None``, the strict reading: either unit may be used) the fields a model needs to map
-    seconds onto its internal pore-volume clock are required as well.
-    """
-    from worker.models.registry import Model, get_model
-
-    if not isinstance(model, Model):
-        model = get_model(model)
-    if conditions is None:
-        conditions = Conditions()
-    elif not isinstance(conditions, Conditions):
-        conditions = Conditions.from_mapping(conditions)
-    needed = list(model.required_conditions)
-    if x_unit != "PV":
-        needed += [n for n in model.required_conditions_time if n not in needed]
-    return [name for name in needed if not conditions.has(name)]

@@ -44,9 +44,9 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.special import stdtrit
 
-from worker.models.conditions import Conditions, missing_conditions
+from worker.models.conditions import Conditions
 from worker.models.profile import ProfileError, ProfileInterval, profile_interval
-from worker.models.registry import Model, Parameter, get_model, propose_initial
+from worker.models.registry import Model, Parameter, get_model, missing_conditions, propose_initial
 
 LOSSES = ("linear", "soft_l1", "huber", "cauchy", "arctan")
 INTERVAL_METHODS = ("auto", "wald", "profile")

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from worker.models.conditions import pore_volumes
+
 # Plateau estimates are clipped here: a final level of ~1 means "no decline seen yet", and a start
 # at exactly 1 would make every other parameter invisible to the optimiser.
 _K_GUESS_RANGE = (0.005, 0.95)
@@ -115,8 +117,6 @@ def civan_power_law_starts(x: np.ndarray, y: np.ndarray) -> list[dict[str, float
 
 
 def _pv_span(x, y, conditions, x_unit):
-    from worker.models.conditions import pore_volumes
-
     tau = np.asarray(pore_volumes(np.asarray(x, dtype=float), x_unit, conditions))
     shape = DeclineShape(tau, y)
     tau_end = max(float(np.max(tau)) - shape.x_onset, 1e-6)

@@ -15,6 +15,7 @@ import numpy as np
 
 from worker.models import civan, initial_guesses
 from worker.models.cells_in_series import cells_in_series
+from worker.models.conditions import Conditions
 from worker.models.filtration import deep_bed_filtration, wang_civan
 from worker.models.single_cell import single_cell, single_cell_jacobian
 from worker.models.slim_tube import long_tube, long_tube_jacobian, slim_tube, slim_tube_jacobian
@@ -92,8 +93,6 @@ class Model:
         unknown = self.fixed_by_default - set(self.parameter_names)
         if unknown:
             raise ValueError(f"model {self.name}: fixed_by_default names unknown {sorted(unknown)}")
-        from worker.models.conditions import Conditions
-
         known = set(Conditions.__dataclass_fields__)
         bad = set(self.required_conditions + self.required_conditions_time) - known
         if bad:
@@ -342,3 +341,23 @@ def propose_initial(
 def _inside(value: float, lower: float, upper: float) -> float:
     """``value`` clipped into ``[lower, upper]`` (the optimiser nudges it off a bound itself)."""
     return min(max(value, lower), upper)
+
+
+def missing_conditions(model: Model | str, conditions: Conditions | dict | None,
+                       x_unit: str | None = None) -> list[str]:
+    """Names of the conditions ``model`` needs that ``conditions`` lacks (empty: all there).
+
+    ``model`` is a :class:`~worker.models.registry.Model` or a registered name. With ``x_unit``
+    "s" (or ``None``, the strict reading: either unit may be used) the fields a model needs to map
+    seconds onto its internal pore-volume clock are required as well.
+    """
+    if not isinstance(model, Model):
+        model = get_model(model)
+    if conditions is None:
+        conditions = Conditions()
+    elif not isinstance(conditions, Conditions):
+        conditions = Conditions.from_mapping(conditions)
+    needed = list(model.required_conditions)
+    if x_unit != "PV":
+        needed += [n for n in model.required_conditions_time if n not in needed]
+    return [name for name in needed if not conditions.has(name)]
