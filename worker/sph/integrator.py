@@ -1,4 +1,5 @@
-"""Particle state and the explicit time step: velocity Verlet (default) or midpoint.
+"""Particle state and the explicit time step: midpoint (the default) or velocity Verlet
+(what runs by groups use, ``worker/sph/similarity.py``).
 
 ``integrator = "verlet"`` (kick-drift-kick, one fused fluid pass per step; the accelerations
 of the last pass are part of the state, ``State.ax, ay``)::
@@ -402,48 +403,59 @@ class Solver:
         cfg, s = self.cfg, self.state
         g = self.geom
         ptr, idx = self.nlist.ptr, self.nlist.idx
-        _prepare(x, y, rho, s.kind, s.mass, s.P, cfg.rho0, self.c2, g.gtype, g.gparams,
-                 self.vol, self.sd)
-        wall_prepare(x, y, vx, vy, self.vol, s.kind, self.sd, ptr, idx, self.Lx, self.Ly,
-                     self.h, g.dx, cfg.wall_extrapolation_cap, cfg.rho0, self.drive.g, 0.0,
-                     s.nsx, s.nsy, self.vwx, self.vwy, self.base, self.den,
-                     self.fluid_share, self.vbx, self.vby)
+        _prepare(x=x, y=y, rho=rho, kind=s.kind, mass=s.mass, P=s.P, rho0=cfg.rho0, c2=self.c2,
+                 gtype=g.gtype, gp=g.gparams, vol=self.vol, sd=self.sd)
+        wall_prepare(x=x, y=y, vx=vx, vy=vy, vol=self.vol, kind=s.kind, sd=self.sd, ptr=ptr,
+                     idx=idx, Lx=self.Lx, Ly=self.Ly, h=self.h, dx=g.dx,
+                     cap=cfg.wall_extrapolation_cap, rho0=cfg.rho0, gx=self.drive.g, gy=0.0,
+                     nstore_x=s.nsx, nstore_y=s.nsy, vwx=self.vwx, vwy=self.vwy, base=self.base,
+                     den=self.den, fluid_share=self.fluid_share, vbx=self.vbx, vby=self.vby)
         if cfg.wall_condition == "surface":
             kappa = 2.0 / cfg.D if cfg.geometry == "array" else 0.0
-            wall_fit_velocity(x, y, vx, vy, s.P, self.vol, s.kind, self.sd, s.nsx, s.nsy, ptr,
-                              idx, self.Lx, self.Ly, self.h, kappa, cfg.mu, cfg.rho0,
-                              self.drive.g, 0.0, FIT_COND_MIN, self.fit_coef, self.fit_n)
-            wall_fit_apply(x, y, s.kind, self.sd, s.nsx, s.nsy, ptr, idx, self.Lx, self.Ly,
-                           self.h, kappa, self.fit_coef, self.fit_n, FIT_OWN_DEPTH * g.dx,
-                           self.vwx, self.vwy)
+            wall_fit_velocity(x=x, y=y, vx=vx, vy=vy, P=s.P, vol=self.vol, kind=s.kind,
+                              sd=self.sd, nsx=s.nsx, nsy=s.nsy, ptr=ptr, idx=idx, Lx=self.Lx,
+                              Ly=self.Ly, h=self.h, kappa=kappa, mu=cfg.mu, rho0=cfg.rho0,
+                              gx=self.drive.g, gy=0.0, cond_min=FIT_COND_MIN, coef=self.fit_coef,
+                              nfit_out=self.fit_n)
+            wall_fit_apply(x=x, y=y, kind=s.kind, sd=self.sd, nsx=s.nsx, nsy=s.nsy, ptr=ptr,
+                           idx=idx, Lx=self.Lx, Ly=self.Ly, h=self.h, kappa=kappa,
+                           coef=self.fit_coef, nfit=self.fit_n, d_own=FIT_OWN_DEPTH * g.dx,
+                           vwx=self.vwx, vwy=self.vwy)
 
     def _wall_pressure(self, x, y) -> None:
         cfg, s = self.cfg, self.state
         ptr, idx = self.nlist.ptr, self.nlist.idx
         P, Pt = s.P, self.Ptmp
         for _ in range(cfg.wall_iterations):
-            wall_pressure_sweep(x, y, P, Pt, self.vol, s.kind, ptr, idx, self.Lx, self.Ly,
-                                self.h, self.base, self.den, self.fluid_share)
+            wall_pressure_sweep(x=x, y=y, P=P, Pout=Pt, vol=self.vol, kind=s.kind, ptr=ptr,
+                                idx=idx, Lx=self.Lx, Ly=self.Ly, h=self.h, base=self.base,
+                                den=self.den, fluid_share=self.fluid_share)
             P, Pt = Pt, P
         if P is not s.P:
             s.P[:] = P
         if cfg.wall_condition == "surface" and WALL_FIT_PRESSURE:
-            wall_fit_pressure(x, y, s.P, self.vol, s.kind, self.sd, s.nsx, s.nsy, ptr, idx,
-                              self.Lx, self.Ly, self.h, cfg.mu, cfg.rho0, self.drive.g, 0.0,
-                              self.fit_coef, self.fit_n, FIT_COND_MIN, self.fit_pcoef)
-            wall_fit_pressure_apply(x, y, s.P, s.kind, self.sd, s.nsx, s.nsy, ptr, idx,
-                                    self.Lx, self.Ly, self.h, self.fit_n,
-                                    FIT_OWN_DEPTH * self.geom.dx, self.fit_pcoef)
+            wall_fit_pressure(x=x, y=y, P=s.P, vol=self.vol, kind=s.kind, sd=self.sd, nsx=s.nsx,
+                              nsy=s.nsy, ptr=ptr, idx=idx, Lx=self.Lx, Ly=self.Ly, h=self.h,
+                              mu=cfg.mu, rho0=cfg.rho0, gx=self.drive.g, gy=0.0,
+                              coef=self.fit_coef, nfit=self.fit_n, cond_min=FIT_COND_MIN,
+                              pcoef=self.fit_pcoef)
+            wall_fit_pressure_apply(x=x, y=y, P=s.P, kind=s.kind, sd=self.sd, nsx=s.nsx,
+                                    nsy=s.nsy, ptr=ptr, idx=idx, Lx=self.Lx, Ly=self.Ly, h=self.h,
+                                    nfit=self.fit_n, d_own=FIT_OWN_DEPTH * self.geom.dx,
+                                    pcoef=self.fit_pcoef)
 
     def _fluid_pass(self, x, y, vx, vy, rho, C, drho) -> None:
         cfg, s = self.cfg, self.state
         if self.antuono and not self.verlet:   # (Verlet: this pass's drho is not used)
-            density_gradient(x, y, rho, self.vol, s.kind, self.nlist.ptr, self.nlist.idx,
-                             self.Lx, self.Ly, self.h, self.gradrho)
-        fluid_rates(x, y, vx, vy, rho, C, s.P, self.vol, s.kind, self.vwx, self.vwy,
-                    self.nlist.ptr, self.nlist.idx, self.Lx, self.Ly, self.h, cfg.c, cfg.mu,
-                    cfg.deposit_pair_viscosity_ratio, cfg.Dc, self.drive.g, 0.0, cfg.delta,
-                    self.ax, self.ay, drho, self.dC, self.dmin, self.grads, self.gradrho)
+            density_gradient(x=x, y=y, rho=rho, vol=self.vol, kind=s.kind, ptr=self.nlist.ptr,
+                             idx=self.nlist.idx, Lx=self.Lx, Ly=self.Ly, h=self.h,
+                             out=self.gradrho)
+        fluid_rates(x=x, y=y, vx=vx, vy=vy, rho=rho, C=C, P=s.P, vol=self.vol, kind=s.kind,
+                    vwx=self.vwx, vwy=self.vwy, ptr=self.nlist.ptr, idx=self.nlist.idx,
+                    Lx=self.Lx, Ly=self.Ly, h=self.h, c=cfg.c, mu=cfg.mu,
+                    mu_pair=cfg.deposit_pair_viscosity_ratio, Dc=cfg.Dc, gx=self.drive.g, gy=0.0,
+                    delta=cfg.delta, ax=self.ax, ay=self.ay, drho=drho, dC=self.dC,
+                    dmin=self.dmin, grads=self.grads, gradrho=self.gradrho)
 
     def rates(self, x, y, vx, vy, rho, C) -> None:
         """Wall pass (extrapolation, Neumann sweeps) then the fluid pass, into self.ax..dC."""
@@ -461,35 +473,40 @@ class Solver:
     def _step_verlet(self) -> None:
         cfg, s = self.cfg, self.state
         dt = self.dt
-        _kick_drift(s.x, s.y, s.vx, s.vy, s.C, s.kind, s.ax, s.ay, 0.5 * dt, dt, self.Lx,
-                    self.Ly, self.drive.g, self.injecting, cfg.C_in)
+        _kick_drift(x=s.x, y=s.y, vx=s.vx, vy=s.vy, C=s.C, kind=s.kind, ax=s.ax, ay=s.ay,
+                    hdt=0.5 * dt, dt=dt, Lx=self.Lx, Ly=self.Ly, gx=self.drive.g,
+                    inject=self.injecting, C_in=cfg.C_in)
         self.nlist.update(s.x, s.y)
         self._wall_pass(s.x, s.y, s.vx, s.vy, s.rho)
         if self.antuono:
-            density_gradient(s.x, s.y, s.rho, self.vol, s.kind, self.nlist.ptr,
-                             self.nlist.idx, self.Lx, self.Ly, self.h, self.gradrho)
-        continuity_rates(s.x, s.y, self.vwx, self.vwy, s.rho, self.vol, s.kind,
-                         self.nlist.ptr, self.nlist.idx, self.Lx, self.Ly, self.h, cfg.c,
-                         cfg.delta, self.drho, self.gradrho)
-        _drift_density(s.rho, s.P, s.kind, self.drho, dt, cfg.rho0, self.c2)
+            density_gradient(x=s.x, y=s.y, rho=s.rho, vol=self.vol, kind=s.kind,
+                             ptr=self.nlist.ptr, idx=self.nlist.idx, Lx=self.Lx, Ly=self.Ly,
+                             h=self.h, out=self.gradrho)
+        continuity_rates(x=s.x, y=s.y, vwx=self.vwx, vwy=self.vwy, rho=s.rho, vol=self.vol,
+                         kind=s.kind, ptr=self.nlist.ptr, idx=self.nlist.idx, Lx=self.Lx,
+                         Ly=self.Ly, h=self.h, c=cfg.c, delta=cfg.delta, drho=self.drho,
+                         gradrho=self.gradrho)
+        _drift_density(rho=s.rho, P=s.P, kind=s.kind, drho=self.drho, dt=dt, rho0=cfg.rho0,
+                       c2=self.c2)
         self._wall_pressure(s.x, s.y)
         self._fluid_pass(s.x, s.y, s.vx, s.vy, s.rho, s.C, self.drho)   # its drho: unused
-        _kick(s.vx, s.vy, s.C, s.rho, s.P, s.kind, s.ax, s.ay, self.dC, 0.5 * dt, dt,
-              cfg.rho0, self.c2)
+        _kick(vx=s.vx, vy=s.vy, C=s.C, rho=s.rho, P=s.P, kind=s.kind, ax=s.ax, ay=s.ay,
+              dC=self.dC, hdt=0.5 * dt, dt=dt, rho0=cfg.rho0, c2=self.c2)
 
     def _step_midpoint(self) -> None:
         cfg, s = self.cfg, self.state
         dt = self.dt
         inject = self.injecting
         self.rates(s.x, s.y, s.vx, s.vy, s.rho, s.C)
-        _predict(s.x, s.y, s.vx, s.vy, s.rho, s.C, s.kind, self.ax, self.ay, self.drho,
-                 self.dC, 0.5 * dt, self.Lx, self.Ly, self.xh, self.yh, self.vxh, self.vyh,
-                 self.rhoh, self.Ch)
+        _predict(x=s.x, y=s.y, vx=s.vx, vy=s.vy, rho=s.rho, C=s.C, kind=s.kind, ax=self.ax,
+                 ay=self.ay, drho=self.drho, dC=self.dC, hdt=0.5 * dt, Lx=self.Lx, Ly=self.Ly,
+                 xh=self.xh, yh=self.yh, vxh=self.vxh, vyh=self.vyh, rhoh=self.rhoh, Ch=self.Ch)
         self.nlist.update(self.xh, self.yh)
         self.rates(self.xh, self.yh, self.vxh, self.vyh, self.rhoh, self.Ch)
-        _correct(s.x, s.y, s.vx, s.vy, s.rho, s.C, s.P, s.kind, self.vxh, self.vyh,
-                 self.ax, self.ay, self.drho, self.dC, dt, self.Lx, self.Ly, self.drive.g,
-                 inject, cfg.C_in, cfg.rho0, self.c2)
+        _correct(x=s.x, y=s.y, vx=s.vx, vy=s.vy, rho=s.rho, C=s.C, P=s.P, kind=s.kind,
+                 vxh=self.vxh, vyh=self.vyh, ax=self.ax, ay=self.ay, drho=self.drho, dC=self.dC,
+                 dt=dt, Lx=self.Lx, Ly=self.Ly, gx=self.drive.g, inject=inject, C_in=cfg.C_in,
+                 rho0=cfg.rho0, c2=self.c2)
 
     def _finish_step(self) -> None:
         """Shifting, the volume constraint, the neighbour check and the deposition rules."""
@@ -498,15 +515,18 @@ class Solver:
         inject = self.injecting
         if cfg.shift_A > 0.0:
             umax = _max_fluid_speed(s.vx, s.vy, s.kind)
-            _shift(s.x, s.y, s.vx, s.vy, s.rho, s.P, s.kind, self.grads, cfg.shift_A, self.h,
-                   dt, umax, self.Lx, self.Ly, self.c2, cfg.rho0, 0.05 * self.h)
+            _shift(x=s.x, y=s.y, vx=s.vx, vy=s.vy, rho=s.rho, P=s.P, kind=s.kind,
+                   grads=self.grads, A=cfg.shift_A, h=self.h, dt=dt, umax=umax, Lx=self.Lx,
+                   Ly=self.Ly, c2=self.c2, rho0=cfg.rho0, cap=0.05 * self.h)
         if cfg.volume_correction:
-            _volume_correction(s.rho, s.P, s.kind, s.mass, cfg.rho0, self.c2)
+            _volume_correction(rho=s.rho, P=s.P, kind=s.kind, mass=s.mass, rho0=cfg.rho0,
+                               c2=self.c2)
         self.nlist.update(s.x, s.y)
         s.step += 1
         self.drive.update(self.superficial_velocity(), dt)
         if self.relax_steps and self.deposits_made:
-            relax_new_deposits(s.kind, s.vx, s.vy, s.changed_at, s.step, self.relax_steps)
+            relax_new_deposits(kind=s.kind, vx=s.vx, vy=s.vy, changed_at=s.changed_at,
+                               step=s.step, relax_steps=self.relax_steps)
         if cfg.deposition and inject and s.step % cfg.deposition_every == 0:
             self._deposit()
         if cfg.sort_every and s.step % cfg.sort_every == 0:
@@ -530,9 +550,10 @@ class Solver:
         ptr, idx = self.nlist.ptr, self.nlist.idx
         if cfg.reentrainment:
             # from the last wall pass (corrector stage), before this step's new deposits
-            release_candidates(s.kind, self.fluid_share, self.vbx, self.vby,
-                               cfg.release_exposure, cfg.v_release, s.changed_at, s.step,
-                               self.min_age_steps, self.flag)
+            release_candidates(kind=s.kind, fluid_share=self.fluid_share, vbx=self.vbx,
+                               vby=self.vby, exposure=cfg.release_exposure,
+                               V_release=cfg.v_release, changed_at=s.changed_at, step=s.step,
+                               min_age_steps=self.min_age_steps, flag=self.flag)
             rel = np.flatnonzero(self.flag)
             if rel.size:
                 s.kind[rel] = KIND_FLUID
@@ -540,21 +561,23 @@ class Solver:
                 s.vx[rel] = self.vbx[rel]
                 s.vy[rel] = self.vby[rel]
                 self.deposits_released += int(rel.size)
-        nearest_solid(s.x, s.y, s.kind, s.C, cfg.C_cr, ptr, idx, self.Lx, self.Ly,
-                      cfg.capture_factor * self.h, self.dmin)
-        deposition_candidates(s.kind, s.vx, s.vy, s.C, self.dmin, cfg.C_cr, cfg.V_cr,
-                              cfg.capture_factor * self.h, s.changed_at, s.step,
-                              self.recapture_steps, self.flag, self.p_capture)
+        nearest_solid(x=s.x, y=s.y, kind=s.kind, C=s.C, C_cr=cfg.C_cr, ptr=ptr, idx=idx,
+                      Lx=self.Lx, Ly=self.Ly, h=cfg.capture_factor * self.h, dmin=self.dmin)
+        deposition_candidates(kind=s.kind, vx=s.vx, vy=s.vy, C=s.C, dmin=self.dmin, C_cr=cfg.C_cr,
+                              V_cr=cfg.V_cr, capture=cfg.capture_factor * self.h,
+                              changed_at=s.changed_at, step=s.step,
+                              recapture_steps=self.recapture_steps, flag=self.flag,
+                              p_capture=self.p_capture)
         if self.deposits_made and cfg.enclosed_share > 0.0:
-            enclosed_fluid(s.x, s.y, self.vol, s.kind, ptr, idx, self.Lx, self.Ly, self.h,
-                           cfg.enclosed_share, self.pocket)
+            enclosed_fluid(x=s.x, y=s.y, vol=self.vol, kind=s.kind, ptr=ptr, idx=idx, Lx=self.Lx,
+                           Ly=self.Ly, h=self.h, share_min=cfg.enclosed_share, flag=self.pocket)
             self.pocket &= ~self.flag
             self.deposits_enclosed += int(self.pocket.sum())
             self.flag |= self.pocket          # the mask of new deposits, for their normals
         if cfg.seal_pockets and self.flag.any():
             # new deposits may have closed a pore: its fluid joins the deposit
-            if sealed_pockets(s.x, s.y, s.kind, ptr, idx, self.Lx, self.Ly,
-                              1.5 * self.geom.dx, self.pocket):
+            if sealed_pockets(x=s.x, y=s.y, kind=s.kind, ptr=ptr, idx=idx, Lx=self.Lx, Ly=self.Ly,
+                              reach=1.5 * self.geom.dx, flag=self.pocket):
                 self.pocket &= ~self.flag
                 self.deposits_sealed += int(self.pocket.sum())
                 self.flag |= self.pocket
@@ -565,6 +588,6 @@ class Solver:
             if not self.relax_steps:   # else the velocity ramps to zero (relax_new_deposits)
                 s.vx[new] = 0.0
                 s.vy[new] = 0.0
-            fluid_normals(s.x, s.y, self.vol, s.kind, ptr, idx, self.Lx, self.Ly, self.h,
-                          s.nsx, s.nsy, self.flag)
+            fluid_normals(x=s.x, y=s.y, vol=self.vol, kind=s.kind, ptr=ptr, idx=idx, Lx=self.Lx,
+                          Ly=self.Ly, h=self.h, nx_out=s.nsx, ny_out=s.nsy, mask=self.flag)
             self.deposits_made += int(new.size)

@@ -46,10 +46,17 @@ def wendland_f(r: float, h: float) -> float:
 
 
 def kernel_values(r: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
-    """Vectorised ``(W, F)`` for tests and plots (NumPy, not jitted)."""
+    """``(W, F)`` at the distances ``r`` (any shape), from the scalar kernels above."""
     r = np.asarray(r, dtype=float)
-    q = r / h
-    a = np.clip(1.0 - q, 0.0, None)
-    w = 7.0 / (np.pi * h * h) * a**4 * (1.0 + 4.0 * q)
-    f = -140.0 / (np.pi * h**4) * a**3
+    w, f = _kernel_arrays(r.ravel(), h)
+    return w.reshape(r.shape), f.reshape(r.shape)
+
+
+@njit(cache=True)
+def _kernel_arrays(r, h):
+    w = np.empty_like(r)
+    f = np.empty_like(r)
+    for k in range(r.size):
+        w[k] = wendland_w(r[k], h)
+        f[k] = wendland_f(r[k], h)
     return w, f

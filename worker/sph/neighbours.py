@@ -28,6 +28,14 @@ def min_image(d: float, L: float) -> float:
     return d
 
 
+@njit(cache=True, inline="always")
+def separation(xi: float, yi: float, xj: float, yj: float, Lx: float, Ly: float):
+    """Minimum-image ``r_i - r_j`` of two particles and its squared length."""
+    rx = min_image(xi - xj, Lx)
+    ry = min_image(yi - yj, Ly)
+    return rx, ry, rx * rx + ry * ry
+
+
 @njit(cache=True)
 def _bin(x, y, Lx, Ly, ncx, ncy):
     n = x.size

@@ -38,11 +38,15 @@ import numpy as np
 from numba import njit, prange
 
 from worker.sph.kernel import FAST, KIND_DEPOSIT, KIND_FLUID, KIND_WALL, wendland_f, wendland_w
-from worker.sph.neighbours import min_image
+from worker.sph.neighbours import separation
 
 #: Eigenvalue range of Bhat inside which (7) is used; outside it, Brookshaw's Laplacian.
 BHAT_MIN = 0.3
 BHAT_MAX = 3.0
+#: What :func:`bhat` found: (7) with Bhat, Brookshaw's fallback, or no solution of (8).
+BHAT_USED = 0
+BHAT_BROOKSHAW = 1
+BHAT_SINGULAR = 2
 
 
 @njit(cache=True, inline="always")
@@ -58,6 +62,71 @@ def _solve3(a11, a12, a13, a21, a22, a23, a31, a32, a33, b1, b2, b3):
     x3 = (a11 * (a22 * b3 - b2 * a32) - a12 * (a21 * b3 - b2 * a31)
           + b1 * (a21 * a32 - a22 * a31)) / det
     return x1, x2, x3, True
+
+
+@njit(cache=True, inline="always")
+def add_moment(m11, m12, m22, s, rx, ry):
+    """One neighbour's term ``s r r`` of the moment matrix ``M`` of (6)."""
+    return m11 + s * (rx * rx), m12 + s * (rx * ry), m22 + s * (ry * ry)
+
+
+@njit(cache=True, inline="always")
+def renormalisation(m11, m12, m22):
+    """``L = -M^-1`` of (6) (the paper's B) and whether ``M`` is invertible."""
+    det = m11 * m22 - m12 * m12
+    if not det > 0.0:
+        return 0.0, 0.0, 0.0, False
+    return -m22 / det, m12 / det, -m11 / det, True
+
+
+@njit(cache=True, inline="always")
+def renormalised(L11, L12, L22, g1, g2):
+    """The renormalised gradient ``L g`` of the kernel sum ``g = sum w F (f_j - f_i) r``, (5)."""
+    return L11 * g1 + L12 * g2, L12 * g1 + L22 * g2
+
+
+@njit(cache=True, inline="always")
+def bhat(L11, L12, L22, p111, p112, p122, p222, q111, q112, q122, q222,
+         t1111, t1112, t1122, t1222, t2222):
+    """``Bhat`` of the consistent Laplacian from the 3 x 3 system (8), and how to use it.
+
+    ``sum_ab Bhat_ab A_abcd = -delta_cd`` with ``A = T + P L Q``. Returns ``(b11, b12, b22,
+    status)``: ``BHAT_USED``; ``BHAT_BROOKSHAW`` (``Bhat`` the identity) where its
+    eigenvalues leave ``[BHAT_MIN, BHAT_MAX]``; ``BHAT_SINGULAR`` where (8) has no solution.
+
+    On a full support Bhat is close to the identity (then (7) is Brookshaw's form plus the
+    first-order correction); in a lopsided support (a fluid particle among deposits) it can
+    turn indefinite or large, the weights of (7) change sign and the viscous term amplifies
+    instead of damping: the caller falls back to Brookshaw's ``2 sum w F (u_i - u_j)``, first
+    order but always dissipative.
+    """
+    pl111 = p111 * L11 + p112 * L12
+    pl112 = p111 * L12 + p112 * L22
+    pl121 = p112 * L11 + p122 * L12
+    pl122 = p112 * L12 + p122 * L22
+    pl221 = p122 * L11 + p222 * L12
+    pl222 = p122 * L12 + p222 * L22
+    # A[ab][cd], cd in (11, 12, 22); Q_1cd = (q111, q112, q122), Q_2cd = (q112, q122, q222)
+    A1111 = t1111 + pl111 * q111 + pl112 * q112
+    A1112 = t1112 + pl111 * q112 + pl112 * q122
+    A1122 = t1122 + pl111 * q122 + pl112 * q222
+    A1211 = t1112 + pl121 * q111 + pl122 * q112
+    A1212 = t1122 + pl121 * q112 + pl122 * q122
+    A1222 = t1222 + pl121 * q122 + pl122 * q222
+    A2211 = t1122 + pl221 * q111 + pl222 * q112
+    A2212 = t1222 + pl221 * q112 + pl222 * q122
+    A2222 = t2222 + pl221 * q122 + pl222 * q222
+    b11, b12, b22, ok = _solve3(A1111, 2.0 * A1211, A2211,
+                                A1112, 2.0 * A1212, A2212,
+                                A1122, 2.0 * A1222, A2222,
+                                -1.0, 0.0, -1.0)
+    if not ok:
+        return 1.0, 0.0, 1.0, BHAT_SINGULAR
+    half_tr = 0.5 * (b11 + b22)
+    rad = math.sqrt(0.25 * (b11 - b22) * (b11 - b22) + b12 * b12)
+    if half_tr - rad < BHAT_MIN or half_tr + rad > BHAT_MAX:
+        return 1.0, 0.0, 1.0, BHAT_BROOKSHAW
+    return b11, b12, b22, BHAT_USED
 
 
 @njit(cache=True, parallel=True, fastmath=FAST)
@@ -135,13 +204,10 @@ def fluid_rates(x, y, vx, vy, rho, C, P, vol, kind, vwx, vwy, ptr, idx,
         dm2 = np.inf
         for k in range(ptr[i], ptr[i + 1]):
             j = idx[k]
-            rx = min_image(xi - x[j], Lx)
-            ry = min_image(yi - y[j], Ly)
-            r2 = rx * rx + ry * ry
+            rx, ry, r2 = separation(xi, yi, x[j], y[j], Lx, Ly)
             if r2 >= h2:
                 continue
-            r = math.sqrt(r2)
-            s = vol[j] * wendland_f(r, h)
+            s = vol[j] * wendland_f(math.sqrt(r2), h)
             s2 = s / r2
             kj = kind[j]
             if kj == KIND_FLUID:
@@ -162,12 +228,10 @@ def fluid_rates(x, y, vx, vy, rho, C, P, vol, kind, vwx, vwy, ptr, idx,
                 dm2 = min(dm2, r2)
             gs1 += s * rx
             gs2 += s * ry
+            m11, m12, m22 = add_moment(m11, m12, m22, s, rx, ry)
             xx = rx * rx
             xy = rx * ry
             yy = ry * ry
-            m11 += s * xx
-            m12 += s * xy
-            m22 += s * yy
             a = s2 * xx
             b = s2 * xy
             e = s2 * yy
@@ -218,8 +282,8 @@ def fluid_rates(x, y, vx, vy, rho, C, P, vol, kind, vwx, vwy, ptr, idx,
         dmin[i] = math.sqrt(dm2)
         grads[i, 6] = gs1
         grads[i, 7] = gs2
-        det = m11 * m22 - m12 * m12
-        if not det > 0.0:
+        L11, L12, L22, invertible = renormalisation(m11, m12, m22)
+        if not invertible:
             grads[i, 0:6] = 0.0
             # too few neighbours for the renormalisation: body force only
             ax[i] = gx
@@ -227,65 +291,26 @@ def fluid_rates(x, y, vx, vy, rho, C, P, vol, kind, vwx, vwy, ptr, idx,
             drho[i] = 0.0
             dC[i] = 0.0
             continue
-        L11 = -m22 / det
-        L12 = m12 / det
-        L22 = -m11 / det
         # gradients (5)
-        dvx1 = L11 * gvx1 + L12 * gvx2
-        dvx2 = L12 * gvx1 + L22 * gvx2
-        dvy1 = L11 * gvy1 + L12 * gvy2
-        dvy2 = L12 * gvy1 + L22 * gvy2
-        dp1 = L11 * gp1 + L12 * gp2
-        dp2 = L12 * gp1 + L22 * gp2
-        dc1 = L11 * gc1 + L12 * gc2
-        dc2 = L12 * gc1 + L22 * gc2
+        dvx1, dvx2 = renormalised(L11, L12, L22, gvx1, gvx2)
+        dvy1, dvy2 = renormalised(L11, L12, L22, gvy1, gvy2)
+        dp1, dp2 = renormalised(L11, L12, L22, gp1, gp2)
+        dc1, dc2 = renormalised(L11, L12, L22, gc1, gc2)
         grads[i, 0] = dvx1
         grads[i, 1] = dvx2
         grads[i, 2] = dvy1
         grads[i, 3] = dvy2
         grads[i, 4] = dp1
         grads[i, 5] = dp2
-        # Bhat from (8): sum_ab Bhat_ab A_abcd = -delta_cd, A = T + P L Q
-        pl111 = p111 * L11 + p112 * L12
-        pl112 = p111 * L12 + p112 * L22
-        pl121 = p112 * L11 + p122 * L12
-        pl122 = p112 * L12 + p122 * L22
-        pl221 = p122 * L11 + p222 * L12
-        pl222 = p122 * L12 + p222 * L22
-        # A[ab][cd], cd in (11, 12, 22); Q_1cd = (q111, q112, q122), Q_2cd = (q112, q122, q222)
-        A1111 = t1111 + pl111 * q111 + pl112 * q112
-        A1112 = t1112 + pl111 * q112 + pl112 * q122
-        A1122 = t1122 + pl111 * q122 + pl112 * q222
-        A1211 = t1112 + pl121 * q111 + pl122 * q112
-        A1212 = t1122 + pl121 * q112 + pl122 * q122
-        A1222 = t1222 + pl121 * q122 + pl122 * q222
-        A2211 = t1122 + pl221 * q111 + pl222 * q112
-        A2212 = t1222 + pl221 * q112 + pl222 * q122
-        A2222 = t2222 + pl221 * q122 + pl222 * q222
-        b11, b12, b22, ok = _solve3(A1111, 2.0 * A1211, A2211,
-                                    A1112, 2.0 * A1212, A2212,
-                                    A1122, 2.0 * A1222, A2222,
-                                    -1.0, 0.0, -1.0)
-        if not ok:
+        b11, b12, b22, status = bhat(L11, L12, L22, p111, p112, p122, p222, q111, q112,
+                                     q122, q222, t1111, t1112, t1122, t1222, t2222)
+        if status == BHAT_SINGULAR:
             ax[i] = gx - dp1 / rhoi
             ay[i] = gy - dp2 / rhoi
             drho[i] = -rhoi * (dvx1 + dvy2)
             dC[i] = 0.0
             continue
-        # On a full support Bhat is close to the identity (then (7) is Brookshaw's form
-        # plus the first-order correction). In a lopsided support (a fluid particle among
-        # deposits) it can turn indefinite or large, the weights of (7) change sign and the
-        # viscous term amplifies instead of damping: fall back to Brookshaw's
-        # 2 sum w F (u_i - u_j), first order but always dissipative.
-        half_tr = 0.5 * (b11 + b22)
-        rad = math.sqrt(0.25 * (b11 - b22) * (b11 - b22) + b12 * b12)
-        if half_tr - rad < BHAT_MIN or half_tr + rad > BHAT_MAX:
-            b11 = 1.0
-            b12 = 0.0
-            b22 = 1.0
-            corr = 0.0
-        else:
-            corr = 1.0
+        corr = 1.0 if status == BHAT_USED else 0.0
         # Laplacians (7): Bhat : (S - 2 P . grad)
         e111 = corr * (p111 + (mu_dep_rel - 1.0) * d111)
         e112 = corr * (p112 + (mu_dep_rel - 1.0) * d112)
@@ -321,8 +346,6 @@ def continuity_rates(x, y, vwx, vwy, rho, vol, kind, ptr, idx, Lx, Ly, h, c, del
     """
     n = x.size
     h2 = h * h
-    inv_h = 1.0 / h
-    cf = -140.0 / (math.pi * h2 * h2)
     for i in prange(n):
         if kind[i] != KIND_FLUID:
             drho[i] = 0.0
@@ -342,32 +365,24 @@ def continuity_rates(x, y, vwx, vwy, rho, vol, kind, ptr, idx, Lx, Ly, h, c, del
         dd = 0.0
         for k in range(ptr[i], ptr[i + 1]):
             j = idx[k]
-            rx = min_image(xi - x[j], Lx)
-            ry = min_image(yi - y[j], Ly)
-            r2 = rx * rx + ry * ry
+            rx, ry, r2 = separation(xi, yi, x[j], y[j], Lx, Ly)
             if r2 >= h2:
                 continue
-            q = 1.0 - math.sqrt(r2) * inv_h     # wendland_f with the constants hoisted
-            s = vol[j] * (cf * (q * q * q))
+            s = vol[j] * wendland_f(math.sqrt(r2), h)
             if kind[j] == KIND_FLUID:
                 dd += s * (rho[j] - rhoi + 0.5 * ((gradrho[i, 0] + gradrho[j, 0]) * rx
                                                   + (gradrho[i, 1] + gradrho[j, 1]) * ry))
-            m11 += s * (rx * rx)
-            m12 += s * (rx * ry)
-            m22 += s * (ry * ry)
+            m11, m12, m22 = add_moment(m11, m12, m22, s, rx, ry)
             du = vwx[j] - vxi
             dv = vwy[j] - vyi
             gvx1 += s * du * rx
             gvx2 += s * du * ry
             gvy1 += s * dv * rx
             gvy2 += s * dv * ry
-        det = m11 * m22 - m12 * m12
-        if not det > 0.0:
+        L11, L12, L22, invertible = renormalisation(m11, m12, m22)
+        if not invertible:
             drho[i] = 0.0
             continue
-        L11 = -m22 / det
-        L12 = m12 / det
-        L22 = -m11 / det
         div = (L11 * gvx1 + L12 * gvx2) + (L12 * gvy1 + L22 * gvy2)
         drho[i] = -rhoi * div - 2.0 * delta * h * c * dd
 
@@ -401,23 +416,18 @@ def density_gradient(x, y, rho, vol, kind, ptr, idx, Lx, Ly, h, out):
             j = idx[k]
             if kind[j] != KIND_FLUID:
                 continue
-            rx = min_image(x[i] - x[j], Lx)
-            ry = min_image(y[i] - y[j], Ly)
-            r2 = rx * rx + ry * ry
+            rx, ry, r2 = separation(x[i], y[i], x[j], y[j], Lx, Ly)
             if r2 >= h2:
                 continue
             s = vol[j] * wendland_f(math.sqrt(r2), h)
-            m11 += s * rx * rx
-            m12 += s * rx * ry
-            m22 += s * ry * ry
+            m11, m12, m22 = add_moment(m11, m12, m22, s, rx, ry)
             dr = rho[j] - rho[i]
             g1 += s * dr * rx
             g2 += s * dr * ry
-        det = m11 * m22 - m12 * m12
-        if not det > 0.0:
+        L11, L12, L22, invertible = renormalisation(m11, m12, m22)
+        if not invertible:
             continue
-        out[i, 0] = (-m22 * g1 + m12 * g2) / det
-        out[i, 1] = (m12 * g1 - m11 * g2) / det
+        out[i, 0], out[i, 1] = renormalised(L11, L12, L22, -g1, -g2)
 
 
 @njit(cache=True, parallel=True)
@@ -429,9 +439,7 @@ def shepard_sum(x, y, vol, ptr, idx, Lx, Ly, h, out):
         acc = vol[i] * wendland_w(0.0, h)
         for k in range(ptr[i], ptr[i + 1]):
             j = idx[k]
-            rx = min_image(x[i] - x[j], Lx)
-            ry = min_image(y[i] - y[j], Ly)
-            r2 = rx * rx + ry * ry
+            _rx, _ry, r2 = separation(x[i], y[i], x[j], y[j], Lx, Ly)
             if r2 < h2:
                 acc += vol[j] * wendland_w(math.sqrt(r2), h)
         out[i] = acc

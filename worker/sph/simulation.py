@@ -144,6 +144,186 @@ def run_summary(cfg: SPHConfig, geom, solver: Solver, recorder: SeriesRecorder,
     }
 
 
+def _as_config(config: SPHConfig | dict | str | Path) -> SPHConfig:
+    if isinstance(config, (str, Path)):
+        return config_from_file(config)
+    if isinstance(config, dict):
+        return SPHConfig.from_dict(config)
+    config.validate()
+    return config
+
+
+def _nan_if_none(v: float | None) -> float:
+    return v if v is not None else float("nan")
+
+
+class _Run:
+    """One run's solver and outputs: the steps the time loop of :func:`run` calls (sampling,
+    snapshots, checkpoints, restore, the steady verdict), each a method of its own."""
+
+    def __init__(self, cfg: SPHConfig, out: Path | None) -> None:
+        self.cfg = cfg
+        self.out = out
+        self.geom = build_geometry(cfg)
+        self.recorder = SeriesRecorder(
+            cfg.mu, cfg.rho0, cfg.c, self.geom.Lx * self.geom.Ly,
+            cell_length=cfg.S if cfg.geometry == "array" else self.geom.Lx,
+            n_cells=cfg.nx if cfg.geometry == "array" else 1, U_target=cfg.target_velocity)
+        self.snap_times = sorted(float(t) for t in cfg.snapshot_times)
+        self.next_snap = 0
+        self.checkpoints: list[Path] = []
+        self.snapshots: list[Path] = []
+        self.steady = SteadyCriterion(cfg.steady_tolerance, cfg.steady_window,
+                                      cfg.steady_min_time, with_deposits=cfg.deposition) \
+            if cfg.stop_when_steady else None
+        self.verdict: SteadyVerdict | None = None
+        self.solver: Solver
+
+    def start(self) -> None:
+        """A fresh run: the initial state, its sample and the snapshots due at t = 0."""
+        self.solver = Solver(self.cfg, self.geom, State.initial(self.cfg, self.geom))
+        self.sample()
+        self.take_snapshots()
+
+    def restore(self, checkpoint: Path) -> None:
+        """Continue from ``checkpoint``: state, series so far, snapshot cursor, counters, drive."""
+        state, extra, saved_cfg = load_checkpoint(checkpoint)
+        bad = physics_mismatch(saved_cfg, self.cfg.to_dict())
+        if bad:
+            raise ValueError(f"checkpoint was made with different physics: {bad}")
+        if state.x.size != self.geom.n_total:
+            raise ValueError("checkpoint particle count does not match the geometry")
+        k_init = float(extra["K_init"])
+        u_init = float(extra.get("U_init", np.nan))
+        self.recorder.load(extra["series"], None if math.isnan(k_init) else k_init,
+                           None if math.isnan(u_init) else u_init)
+        self.next_snap = int(extra["next_snapshot"])
+        solver = self.solver = Solver(self.cfg, self.geom, state)
+        (solver.deposits_made, solver.deposits_released, solver.deposits_enclosed,
+         solver.deposits_sealed) = (*(int(v) for v in extra["counters"]), 0, 0, 0)[:4]
+        if extra.get("drive") is not None:
+            solver.drive.load(extra["drive"])
+
+    def checkpoint(self) -> None:
+        """Save the state and everything :meth:`restore` needs (once per step at most)."""
+        step = self.solver.state.step
+        if self.out is None or (self.checkpoints and
+                                self.checkpoints[-1].stem == f"ckpt_{step:09d}"):
+            return
+        solver, recorder = self.solver, self.recorder
+        path = self.out / "checkpoints" / f"ckpt_{step:09d}.npz"
+        save_checkpoint(path, solver.state, {
+            "series": recorder.as_array(), "K_init": _nan_if_none(recorder.K_init),
+            "U_init": _nan_if_none(recorder.U_init),
+            "next_snapshot": self.next_snap,
+            "counters": np.array([solver.deposits_made, solver.deposits_released,
+                                  solver.deposits_enclosed, solver.deposits_sealed]),
+            "drive": solver.drive.state_array()},
+            self.cfg.to_dict())
+        self.checkpoints.append(path)
+
+    def dimensionless(self, t: float) -> float:
+        u_ref = self.recorder.U_ref
+        return t * u_ref / self.recorder.cell_length if u_ref else float("nan")
+
+    def take_snapshots(self, final: bool = False) -> None:
+        """Snapshots due by now; ``final``: the run stopped early, so one more of the last
+        state stands for those it will not reach."""
+        solver = self.solver
+        due = self.snap_times
+        while self.next_snap < len(due) and (
+                final or solver.injection_time >= due[self.next_snap] - 1e-12 * max(1.0, solver.dt)):
+            if self.out is not None:
+                p = self.out / "snapshots" / f"snap_{self.next_snap:04d}.npz"
+                write_snapshot(p, solver.injection_time, solver.state, self.cfg.C_in,
+                               self.geom.Lx, self.geom.Ly,
+                               t_dimensionless=self.dimensionless(solver.injection_time))
+                self.snapshots.append(p)
+            self.next_snap = len(due) if final else self.next_snap + 1
+
+    def record_k_init(self) -> None:
+        """K_init from the first state after the spin-up."""
+        if self.recorder.K_init is None and self.solver.state.step >= self.solver.n_spinup_steps:
+            self.recorder.set_k_init(self.solver.state, self.solver.drive.g)
+
+    def sample(self) -> None:
+        self.record_k_init()
+        solver = self.solver
+        u = solver.superficial_velocity()
+        self.recorder.sample(solver.injection_time, solver.state, solver.drive.g,
+                             solver.drive.tracking_error(u))
+
+    def levelled(self) -> bool:
+        """Steady mode's verdict on the series so far (always False outside steady mode)."""
+        if self.steady is None or not self.solver.injection_time > 0:
+            return False
+        columns = self.recorder.columns
+        self.verdict = self.steady.judge_rows(self.recorder.rows, columns.index("t"),
+                                              columns.index("K"), columns.index("deposits"))
+        return self.verdict.levelled
+
+    def advance(self, chunk_end: int) -> bool:
+        """Step to ``chunk_end`` with the outputs due on the way; True when steady mode stops."""
+        cfg, solver = self.cfg, self.solver
+        state = solver.state
+        while state.step < chunk_end:
+            self.record_k_init()
+            solver.step()
+            stopped = False
+            if state.step % cfg.series_every == 0 or state.step == solver.n_steps:
+                self.sample()
+                stopped = self.levelled()
+            self.take_snapshots(final=stopped)
+            if cfg.checkpoint_every and state.step % cfg.checkpoint_every == 0:
+                self.checkpoint()
+            if stopped:
+                return True
+        return False
+
+    def check_finite(self) -> None:
+        """Raise :class:`RunUnstable` (with the last finite sample) once the state has NaNs."""
+        state, solver = self.solver.state, self.solver
+        if np.isfinite(state.vx).all() and np.isfinite(state.rho).all():
+            return
+        finite = [r for r in self.recorder.rows if math.isfinite(r[1])]
+        last = finite[-1] if finite else None
+        detail = (f"; last finite sample: t U/S = {last[10]:.3g}, K/K_init = {last[2]:.3g}, "
+                  f"max density variation {last[5]:.3g}, Mach {last[6]:.3g}, "
+                  f"deposits {last[3]:.0f}") if last else ""
+        raise RunUnstable(
+            f"the run went unstable (non-finite velocities or densities) by step "
+            f"{state.step} of {solver.n_steps}{detail}: raise the sound speed c (or "
+            "lower V_cr/U, which narrows the throats less)")
+
+    def result(self, status: str, stopped_steady: bool, wall: float, steps_done: int) -> RunResult:
+        """Summary (with the steady verdict and the speed), written with the series."""
+        cfg, solver, recorder = self.cfg, self.solver, self.recorder
+        series_arr = recorder.as_array()
+        series = recorder.as_dict()
+        summary = run_summary(cfg, self.geom, solver, recorder, series)
+        verdict = self.verdict
+        n = self.geom.n_total
+        summary.update({
+            "status": status,
+            "steady": None if self.steady is None else {
+                "reached": stopped_steady, "tolerance": cfg.steady_tolerance,
+                "window": cfg.steady_window,
+                "t_stop": solver.injection_time if stopped_steady else None,
+                "K_spread": verdict.K_spread if verdict else None,
+                "deposit_spread": verdict.deposit_spread if verdict else None,
+                "window_samples": verdict.samples if verdict else 0},
+            "wall_time_s": wall,
+            "particle_steps_per_second": steps_done * n / wall if wall > 0 else None,
+        })
+        if self.out is not None:
+            self.out.mkdir(parents=True, exist_ok=True)
+            write_series(self.out, series_arr, recorder.columns)
+            (self.out / "summary.json").write_text(json.dumps(json_safe(summary), indent=2))
+        return RunResult(status=status, series=series, summary=summary, state=solver.state,
+                         out_dir=self.out, checkpoints=self.checkpoints,
+                         snapshots=self.snapshots)
+
+
 def run(config: SPHConfig | dict | str | Path, out_dir: str | Path | None = None, *,
         restart_from: str | Path | None = None,
         progress: ProgressCallback | None = None,
@@ -159,174 +339,37 @@ def run(config: SPHConfig | dict | str | Path, out_dir: str | Path | None = None
     Files: ``summary.json``, ``series.csv``/``series.npz``, ``snapshots/snap_NNNN.npz`` and
     ``checkpoints/ckpt_SSSSSSSSS.npz`` (formats in :mod:`snapshots` and :mod:`checkpoint`).
     """
-    if isinstance(config, (str, Path)):
-        cfg = config_from_file(config)
-    elif isinstance(config, dict):
-        cfg = SPHConfig.from_dict(config)
-    else:
-        cfg = config
-        cfg.validate()
-    out = Path(out_dir) if out_dir is not None else None
+    cfg = _as_config(config)
     numba.set_num_threads(max(1, min(cfg.threads, numba.config.NUMBA_NUM_THREADS)))
-
-    geom = build_geometry(cfg)
-    n_cells = cfg.nx if cfg.geometry == "array" else 1
-    recorder = SeriesRecorder(cfg.mu, cfg.rho0, cfg.c, geom.Lx * geom.Ly,
-                              cell_length=cfg.S if cfg.geometry == "array" else geom.Lx,
-                              n_cells=n_cells, U_target=cfg.target_velocity)
-    next_snap = 0
-    counters = (0, 0, 0, 0)
-    drive_state = None
-    if restart_from is not None:
-        state, extra, saved_cfg = load_checkpoint(Path(restart_from))
-        bad = physics_mismatch(saved_cfg, cfg.to_dict())
-        if bad:
-            raise ValueError(f"checkpoint was made with different physics: {bad}")
-        if state.x.size != geom.n_total:
-            raise ValueError("checkpoint particle count does not match the geometry")
-        k_init = float(extra["K_init"])
-        u_init = float(extra.get("U_init", np.nan))
-        recorder.load(extra["series"], None if math.isnan(k_init) else k_init,
-                      None if math.isnan(u_init) else u_init)
-        next_snap = int(extra["next_snapshot"])
-        counters = (*(int(v) for v in extra["counters"]), 0, 0, 0)[:4]
-        drive_state = extra.get("drive")
-    else:
-        state = State.initial(cfg, geom)
-    solver = Solver(cfg, geom, state)
-    (solver.deposits_made, solver.deposits_released, solver.deposits_enclosed,
-     solver.deposits_sealed) = counters
-    if drive_state is not None:
-        solver.drive.load(drive_state)
-    snap_times = sorted(float(t) for t in cfg.snapshot_times)
-    checkpoints: list[Path] = []
-    snapshots: list[Path] = []
-
-    def nan_if_none(v: float | None) -> float:
-        return v if v is not None else float("nan")
-
-    def checkpoint() -> None:
-        if out is None or (checkpoints and checkpoints[-1].stem == f"ckpt_{state.step:09d}"):
-            return
-        path = out / "checkpoints" / f"ckpt_{state.step:09d}.npz"
-        save_checkpoint(path, state, {
-            "series": recorder.as_array(), "K_init": nan_if_none(recorder.K_init),
-            "U_init": nan_if_none(recorder.U_init),
-            "next_snapshot": next_snap,
-            "counters": np.array([solver.deposits_made, solver.deposits_released,
-                                  solver.deposits_enclosed, solver.deposits_sealed]),
-            "drive": solver.drive.state_array()},
-            cfg.to_dict())
-        checkpoints.append(path)
-
-    def dimensionless(t: float) -> float:
-        u_ref = recorder.U_ref
-        return t * u_ref / recorder.cell_length if u_ref else float("nan")
-
-    def maybe_snapshots(final: bool = False) -> None:
-        """Snapshots due by now; ``final``: the run stopped early, so one more of the last
-        state stands for those it will not reach."""
-        nonlocal next_snap
-        while next_snap < len(snap_times) and (final or solver.injection_time >=
-                                               snap_times[next_snap] - 1e-12 * max(1.0, solver.dt)):
-            if out is not None:
-                p = out / "snapshots" / f"snap_{next_snap:04d}.npz"
-                write_snapshot(p, solver.injection_time, state, cfg.C_in, geom.Lx, geom.Ly,
-                               t_dimensionless=dimensionless(solver.injection_time))
-                snapshots.append(p)
-            next_snap = len(snap_times) if final else next_snap + 1
-
-    def maybe_k_init() -> None:
-        if recorder.K_init is None and state.step >= solver.n_spinup_steps:
-            recorder.set_k_init(state, solver.drive.g)
-
-    def sample() -> None:
-        maybe_k_init()
-        u = solver.superficial_velocity()
-        recorder.sample(solver.injection_time, state, solver.drive.g,
-                        solver.drive.tracking_error(u))
-
-    steady = SteadyCriterion(cfg.steady_tolerance, cfg.steady_window, cfg.steady_min_time,
-                             with_deposits=cfg.deposition) if cfg.stop_when_steady else None
-    columns = recorder.columns
-    verdict: SteadyVerdict | None = None
-
-    def levelled() -> bool:
-        nonlocal verdict
-        verdict = steady.judge_rows(recorder.rows, columns.index("t"), columns.index("K"),
-                                    columns.index("deposits"))
-        return verdict.levelled
-
+    job = _Run(cfg, Path(out_dir) if out_dir is not None else None)
     if restart_from is None:
-        sample()
-        maybe_snapshots()
-
+        job.start()
+    else:
+        job.restore(Path(restart_from))
+    solver, state = job.solver, job.solver.state
     status = "finished"
     stopped_steady = False
     t_wall = time.perf_counter()
     steps_done = 0
-    n = geom.n_total
-    while state.step < solver.n_steps and not stopped_steady:
-        chunk_end = min(state.step + cfg.chunk_steps, solver.n_steps)
+    while state.step < solver.n_steps:
         t_chunk = time.perf_counter()
         step_before = state.step
-        while state.step < chunk_end:
-            maybe_k_init()
-            solver.step()
-            if state.step % cfg.series_every == 0 or state.step == solver.n_steps:
-                sample()
-                stopped_steady = steady is not None and solver.injection_time > 0 and levelled()
-            maybe_snapshots(final=stopped_steady)
-            if cfg.checkpoint_every and state.step % cfg.checkpoint_every == 0:
-                checkpoint()
-            if stopped_steady:
-                break
+        stopped_steady = job.advance(min(state.step + cfg.chunk_steps, solver.n_steps))
         steps_chunk = state.step - step_before
         steps_done += steps_chunk
-        if not (np.isfinite(state.vx).all() and np.isfinite(state.rho).all()):
-            finite = [r for r in recorder.rows if math.isfinite(r[1])]
-            last = finite[-1] if finite else None
-            detail = (f"; last finite sample: t U/S = {last[10]:.3g}, K/K_init = {last[2]:.3g}, "
-                      f"max density variation {last[5]:.3g}, Mach {last[6]:.3g}, "
-                      f"deposits {last[3]:.0f}") if last else ""
-            raise RunUnstable(
-                f"the run went unstable (non-finite velocities or densities) by step "
-                f"{state.step} of {solver.n_steps}{detail}: raise the sound speed c (or "
-                "lower V_cr/U, which narrows the throats less)")
+        job.check_finite()
         elapsed = time.perf_counter() - t_chunk
-        rate = steps_chunk * n / elapsed if elapsed > 0 else float("inf")
+        rate = steps_chunk * job.geom.n_total / elapsed if elapsed > 0 else float("inf")
         if progress is not None:
             progress(1.0 if stopped_steady else state.step / solver.n_steps,
                      solver.injection_time, rate)
         if stopped_steady:
             break
-        if on_chunk is not None and on_chunk(recorder) and state.step < solver.n_steps:
-            checkpoint()
+        if on_chunk is not None and on_chunk(job.recorder) and state.step < solver.n_steps:
+            job.checkpoint()
         if should_cancel is not None and state.step < solver.n_steps and should_cancel():
             status = "cancelled"
             if not (cfg.checkpoint_every and state.step % cfg.checkpoint_every == 0):
-                checkpoint()
+                job.checkpoint()
             break
-    wall = time.perf_counter() - t_wall
-
-    series_arr = recorder.as_array()
-    series = recorder.as_dict()
-    summary = run_summary(cfg, geom, solver, recorder, series)
-    summary.update({
-        "status": status,
-        "steady": None if steady is None else {
-            "reached": stopped_steady, "tolerance": cfg.steady_tolerance,
-            "window": cfg.steady_window,
-            "t_stop": solver.injection_time if stopped_steady else None,
-            "K_spread": verdict.K_spread if verdict else None,
-            "deposit_spread": verdict.deposit_spread if verdict else None,
-            "window_samples": verdict.samples if verdict else 0},
-        "wall_time_s": wall,
-        "particle_steps_per_second": steps_done * n / wall if wall > 0 else None,
-    })
-    if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-        write_series(out, series_arr, recorder.columns)
-        (out / "summary.json").write_text(json.dumps(json_safe(summary), indent=2))
-    return RunResult(status=status, series=series, summary=summary, state=state, out_dir=out,
-                     checkpoints=checkpoints, snapshots=snapshots)
+    return job.result(status, stopped_steady, time.perf_counter() - t_wall, steps_done)

@@ -33,9 +33,9 @@ def write_snapshot(path: Path, t: float, state, C_in: float, Lx: float, Ly: floa
                    t_dimensionless: float = float("nan")) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     speed = np.hypot(state.vx, state.vy)
-    np.savez_compressed(path, t=t, t_dimensionless=t_dimensionless, x=state.x, y=state.y, kind=state.kind, vx=state.vx,
-                        vy=state.vy, speed=speed, c_ratio=state.C / C_in, pressure=state.P,
-                        Lx=Lx, Ly=Ly)
+    np.savez_compressed(path, t=t, t_dimensionless=t_dimensionless, x=state.x, y=state.y,
+                        kind=state.kind, vx=state.vx, vy=state.vy, speed=speed,
+                        c_ratio=state.C / C_in, pressure=state.P, Lx=Lx, Ly=Ly)
 
 
 def write_series(out_dir: Path, series: np.ndarray,
