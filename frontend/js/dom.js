@@ -36,6 +36,18 @@ export function fmt(value, digits = 4) {
   return String(Number(v.toPrecision(digits)));
 }
 
+/** A 95 % interval "low … high"; an end the data do not bound is null (open on that side),
+ *  and `unbounded` stands for both ends null. */
+export function intervalText(low, high, unbounded = "not identifiable") {
+  if (low === null && high === null) return unbounded;
+  if (low === null) return `≤ ${fmt(high, 4)} (open below)`;
+  if (high === null) return `≥ ${fmt(low, 4)} (open above)`;
+  return `${fmt(low, 4)} … ${fmt(high, 4)}`;
+}
+
+/** One term of a definition list (<dl class="summary">): <div><dt>term</dt><dd>value</dd></div>. */
+export const definition = (term, value) => h("div", {}, h("dt", {}, term), h("dd", {}, value));
+
 /** A table: headers (strings or elements) and rows (arrays of cells). */
 export function table(headers, rows, attrs = {}) {
   return h("table", attrs,

@@ -1,5 +1,7 @@
 // Plotly helpers: WebGL traces for long series, and a timed draw the tests and bench read.
 export const PLOT_CONFIG = { responsive: true, displaylogo: false, scrollZoom: false };
+/** A horizontal legend above the plot area. */
+export const TOP_LEGEND = { orientation: "h", x: 0, y: 1, yanchor: "bottom" };
 
 /** Draw with Plotly.react and resolve after the next frame; the time (ms) is kept on the div. */
 export async function draw(div, traces, layout) {

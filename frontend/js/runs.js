@@ -1,11 +1,19 @@
 // Shared by the pore-scale run pages: statuses, durations, and where an API error belongs.
-import { h } from "./dom.js";
+import { definition, fmt, h } from "./dom.js";
 
 export const FINAL = new Set(["succeeded", "failed", "cancelled"]);
 export const STATUSES = ["queued", "running", "succeeded", "failed", "cancelled"];
 
 /** A status as a small coloured badge (text first: colour is never the only cue). */
 export const badge = (status) => h("span", { class: `badge badge-${status}`, dataset: { status } }, status);
+
+/** The terms of a dimensionless-groups list: each group by its label, ∞ for null. */
+export const groupTerms = (groups, labels) =>
+  Object.entries(groups).map(([k, v]) => definition(labels[k] ?? k, v === null ? "∞" : fmt(v, 3)));
+
+/** A box listing warnings (nothing when there are none). */
+export const warningsBox = (id, warnings) =>
+  (warnings.length ? h("div", { class: "warnings", id }, h("ul", {}, warnings.map((w) => h("li", {}, w)))) : null);
 
 /** Seconds as "42 s", "3 min 20 s", "2 h 5 min"; "" for null. */
 export function duration(seconds) {

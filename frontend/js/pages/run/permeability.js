@@ -1,0 +1,71 @@
+// Run page, permeability section: K(t)/K_init with the fitted single-cell curve, the time axis,
+// the fit's table and the deposits per cell.
+import { fmt, h, statusLine } from "../../dom.js";
+import { draw, TOP_LEGEND } from "../../plot.js";
+import { FINAL } from "../../runs.js";
+import { drawCells } from "./cells.js";
+import { drawSlider } from "./snapshots.js";
+import { onAxis, timeAxisSelect, timeScale } from "./time-axis.js";
+
+export function permeabilitySection(page) {
+  const ui = page.ui;
+  ui.timeAxis = timeAxisSelect(page.sim);
+  ui.kPlot = h("div", { id: "k-plot", class: "plot", role: "img", "aria-label": "K(t)/K_init of the run with the fitted single-cell curve" });
+  ui.kStatus = statusLine({ id: "k-status" });
+  ui.cellFitBox = h("div", { id: "cell-fit" });
+  ui.cellPlot = h("div", { id: "cell-deposits-plot", class: "plot", role: "img", "aria-label": "Deposits per grain cell against time" });
+  ui.onsetBox = h("p", { class: "hint", id: "cell-onsets" });
+  ui.timeAxis.addEventListener("change", () => { drawK(page); drawSlider(page); });
+  return h("section", { "aria-labelledby": "k-h" }, h("h3", { id: "k-h" }, "Permeability K(t)/K_init"),
+    h("div", { class: "field inline-field" }, h("label", { for: "time-axis" }, "Time axis"), ui.timeAxis),
+    ui.kPlot, ui.kStatus,
+    h("h4", {}, "Single-cell fit (15)"), ui.cellFitBox,
+    h("h4", {}, "Deposits per grain cell"), ui.cellPlot,
+    ui.onsetBox);
+}
+
+/** Draw K/K_init (and the fit), its status line, then the deposits per cell. */
+export async function drawK(page) {
+  const { ui } = page;
+  const d = page.series?.data ?? {};
+  const t = d.t ?? [], k = d.K_ratio ?? [];
+  const ts = timeScale(page);
+  const traces = kTraces(page, t, k, ts);
+  ui.kPlot.dataset.axis = ui.timeAxis.value;
+  await draw(ui.kPlot, traces, kLayout(t, k, ts));
+  const soFar = FINAL.has(page.sim.status) ? "" : " so far (updated while the run goes)";
+  ui.kStatus.set(`${page.series?.n_samples ?? 0} samples${soFar}.${steadyNote(page, ts)}`);
+  await drawCells(page, t, ts);
+}
+
+function kTraces(page, t, k, ts) {
+  const traces = [{ type: "scattergl", mode: "lines+markers", name: "K/K_init (run)", x: t.map((v) => v * ts.f), y: k,
+    marker: { size: 3, color: "#1f4e9c" }, line: { color: "#1f4e9c", width: 1.5 } }];
+  const fit = page.cellFit?.report;
+  if (fit?.curve?.x?.length) {
+    traces.push({ type: "scatter", mode: "lines", name: "single-cell fit (15)", x: fit.curve.x.map((v) => v * ts.f), y: fit.curve.y,
+      line: { color: "#d62728", width: 2, dash: "dash" } });
+  }
+  return traces;
+}
+
+function kLayout(t, k, ts) {
+  const anyK = k.some((v) => v !== null && Number.isFinite(v));
+  const empty = t.length ? "K/K_init starts at injection (t = 0)" : "No samples yet";
+  return {
+    margin: { t: 40, r: 16, b: 48, l: 64 }, legend: TOP_LEGEND,
+    xaxis: { title: { text: ts.label }, zeroline: true },
+    yaxis: { title: { text: "K/K_init" }, rangemode: "tozero" },
+    annotations: anyK ? [] : [{ text: empty, showarrow: false, xref: "paper", yref: "paper", x: 0.5, y: 0.5 }],
+  };
+}
+
+/** Steady mode's outcome: where the run stopped, or that it reached t_end still moving. */
+function steadyNote(page, ts) {
+  const st = page.sim.summary?.steady;
+  if (!st) return "";
+  if (st.reached) {
+    return ` Steady mode: levelled off at ${onAxis(page, st.t_stop, ts)} (K spread ${fmt(100 * st.K_spread, 2)} % over the last ${fmt(100 * st.window, 2)} % of the run), before t_end.`;
+  }
+  return ` Steady mode: not levelled off by t_end (K spread ${fmt(100 * st.K_spread, 2)} % > ${fmt(100 * st.tolerance, 2)} %).`;
+}

@@ -1,0 +1,48 @@
+// Run page, summary: the run's facts, dimensionless groups, warnings and all its parameters.
+import { definition as dt, fmt, h, table } from "../../dom.js";
+import { groupTerms, ms, warningsBox } from "../../runs.js";
+
+const GROUP_LABELS = { U: "U (m/s)", Re: "Re", Pe: "Pe", Ma: "Ma", V_cr_over_U: "V_cr / U", cell_Reynolds: "cell Re" };
+const timestamp = (iso) => iso.slice(0, 19).replace("T", " ");
+
+/** The (empty) summary box; drawSummary fills it. */
+export function summarySection(page) {
+  page.ui.summaryBox = h("div", { id: "run-summary" });
+  return page.ui.summaryBox;
+}
+
+export function drawSummary(page) {
+  const sim = page.sim;
+  page.ui.summaryBox.replaceChildren(...[factsList(sim), groupsList(sim), warningsBox("run-warnings", sim.warnings),
+    parametersDetails(sim.parameters)].filter(Boolean));
+}
+
+function geometryText(p) {
+  return p.geometry === "array" ? `array ${p.nx} × ${p.ny}, D ${fmt(p.D * 1e6, 4)} µm, S ${fmt(p.S * 1e6, 4)} µm`
+    : `channel ${fmt(p.channel_width * 1e6, 4)} µm × ${fmt(p.channel_length * 1e6, 4)} µm`;
+}
+
+function factsList(sim) {
+  const p = sim.parameters;
+  const e = sim.estimate ?? {};
+  return h("dl", { class: "summary inline", id: "run-facts" },
+    dt("Geometry", geometryText(p)), dt("dx", `${fmt(p.dx * 1e6, 4)} µm`), dt("Particles", String(sim.n_particles)),
+    dt("Steps", String(sim.n_steps)), dt("dt (s)", fmt(e.dt_s, 4)), dt("Injection time", ms(sim.t_end_s)),
+    dt("Spin-up", ms(p.spinup_time)), dt("μ (Pa s)", fmt(p.mu, 4)), dt("V_cr (m/s)", fmt(p.V_cr, 4)),
+    dt("C_cr/C_in", fmt(p.C_cr_ratio, 3)), dt("Created", timestamp(sim.created_at ?? "")),
+    sim.finished_at ? dt("Finished", timestamp(sim.finished_at)) : null,
+    sim.deliveries > 1 ? dt("Deliveries", String(sim.deliveries)) : null,
+    sim.resumed_from_steps.length ? dt("Resumed from step", sim.resumed_from_steps.join(", ")) : null);
+}
+
+function groupsList(sim) {
+  const groups = sim.dimensionless_groups ?? {};
+  if (!Object.keys(groups).length) return null;
+  return h("dl", { class: "summary inline", id: "run-groups", "aria-label": "Dimensionless groups" }, groupTerms(groups, GROUP_LABELS));
+}
+
+function parametersDetails(p) {
+  const rows = Object.entries(p).map(([k, v]) => [k, Array.isArray(v) ? v.map((x) => fmt(x, 4)).join(", ") : String(v)]);
+  return h("details", {}, h("summary", {}, "All parameters"), h("div", { class: "table-wrap" },
+    table(["Parameter", "Value"], rows, { class: "compact", id: "run-parameters" })));
+}
