@@ -131,7 +131,7 @@ def _estimate(session: Session, settings: Settings, parameters: dict[str, Any]) 
             "particles, more than this installation accepts",
             f"<= {settings.sph_max_particle_steps:.3g} particle-steps: a larger dt, a shorter "
             "t_end or a coarser dx")
-    n_steps = math.ceil(cfg.spinup_time / dt - 1e-9) + math.ceil(cfg.t_end / dt - 1e-9)
+    _spinup, n_steps = cfg.step_counts(dt)
     measured = measured_throughput(session)
     cost = Cost(n_particles=geometry.n_total, n_fluid=geometry.n_fluid, n_steps=n_steps, dt=dt,
                 throughput=measured or settings.sph_throughput * cfg.threads,

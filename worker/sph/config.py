@@ -278,6 +278,13 @@ class SPHConfig:
             return self.dt
         return limit
 
+    def step_counts(self, dt: float | None = None) -> tuple[int, int]:
+        """``(spin-up steps, all steps)`` of a run stepping at ``dt`` (default
+        :meth:`time_step`): the spin-up, then ``t_end`` of injection, each rounded up."""
+        dt = self.time_step() if dt is None else dt
+        spinup = math.ceil(self.spinup_time / dt - 1e-9)
+        return spinup, spinup + math.ceil(self.t_end / dt - 1e-9)
+
     @property
     def C_cr(self) -> float:
         return self.C_cr_ratio * self.C_in

@@ -370,8 +370,7 @@ class Solver:
         self.relax_steps = cfg.capture_relax_steps(self.dt)
         self.p_capture = (min(1.0, cfg.deposition_every * self.dt / cfg.capture_time)
                           if cfg.capture_time else 1.0)
-        self.n_spinup_steps = math.ceil(cfg.spinup_time / self.dt - 1e-9)
-        self.n_steps = self.n_spinup_steps + math.ceil(cfg.t_end / self.dt - 1e-9)
+        self.n_spinup_steps, self.n_steps = cfg.step_counts(self.dt)
         self.deposits_made = 0
         self.deposits_released = 0
         self.deposits_enclosed = 0
