@@ -243,7 +243,8 @@ def _numeric_slow(
     rows: list[str], lines: np.ndarray, delimiter: str, idx: list[int], names: list[str], decimal: str
 ) -> np.ndarray:
     out = np.empty((len(rows), len(idx)))
-    expected = "a number" + (" with a decimal comma" if decimal == "," else "") + f", or a missing value ({MARKERS_TEXT})"
+    comma = " with a decimal comma" if decimal == "," else ""
+    expected = f"a number{comma}, or a missing value ({MARKERS_TEXT})"
     for r, line in enumerate(rows):
         cells = _split(line, delimiter)
         for k, i in enumerate(idx):
@@ -254,7 +255,8 @@ def _numeric_slow(
             elif is_missing(cell):
                 out[r, k] = np.nan
             else:
-                raise IngestError(f"not a number: {cell!r}", line=int(lines[r]), column=names[k], expected=expected)
+                raise IngestError(f"not a number: {cell!r}", line=int(lines[r]), column=names[k],
+                                  expected=expected)
     return out
 
 
@@ -286,7 +288,8 @@ def _numeric_columns(
                 )
             except (ValueError, IndexError):
                 values = None
-            if values is not None and (values.shape != (len(rows), len(idx)) or not np.isfinite(values).all()):
+            complete = values is not None and values.shape == (len(rows), len(idx))
+            if values is not None and not (complete and np.isfinite(values).all()):
                 values = None  # the slow path tells missing markers from infinities
     if values is None:
         values = _numeric_slow(rows, lines, delimiter, idx, names, decimal)
@@ -294,7 +297,8 @@ def _numeric_columns(
     if bad.any():
         r, k = np.argwhere(bad)[0]
         raise IngestError(
-            f"not a finite number: {values[r, k]!r}", line=int(lines[r]), column=names[k], expected="a finite number"
+            f"not a finite number: {values[r, k]!r}", line=int(lines[r]), column=names[k],
+            expected="a finite number",
         )
     return values
 
@@ -330,35 +334,31 @@ def _check_ragged(
     return not quoted and bool((counts == counts[0]).all())
 
 
-def parse_log(raw: bytes, *, units: Mapping[str, str] | None = None) -> ParsedLog:
-    """Parse an uploaded log into SI arrays.
-
-    ``units`` gives unit hints for columns whose header carries none (``pressure_unit``,
-    ``time_unit``, ``rate_unit``) and ``date_order`` (``DMY``/``MDY``) for ambiguous dates.
-    A unit written in the column header wins over a hint; a hint wins over the file's own
-    metadata block. Raises IngestError only.
-    """
+def _decoded_lines(raw: bytes) -> tuple[list[str], str]:
+    """Decode the upload; its lines (any line ending) and the encoding name."""
     if not isinstance(raw, (bytes, bytearray, memoryview)):
         raise IngestError("upload must be bytes", field="file")
-    units = dict(units or {})
     raw = bytes(raw)
     if not raw.strip():
         raise IngestError("empty file", field="file", expected="a slim-tube pressure log")
     text, encoding = decode(raw)
     if not text.strip():
         raise IngestError("empty file", field="file", expected="a slim-tube pressure log")
-    lines = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
+    return text.replace("\r\n", "\n").replace("\r", "\n").split("\n"), encoding
 
+
+def _content_positions(lines: list[str]) -> list[int]:
+    """0-based positions of the lines that are neither blank nor comments."""
     content = [i for i, line in enumerate(lines) if _is_content(line)]
     if not content:
-        raise IngestError("the file holds only comments and blank lines", field="file", expected="a table of data")
-    delimiter = _sniff_delimiter([lines[i] for i in content])
+        raise IngestError("the file holds only comments and blank lines", field="file",
+                          expected="a table of data")
+    return content
 
-    header_pos = first_data = None
-    for k, i in enumerate(content):
-        if _is_data_row(_split(lines[i], delimiter)):
-            first_data = k
-            break
+
+def _header_index(lines: list[str], content: list[int], delimiter: str) -> int:
+    """Index into ``content`` of the header: the line before the first data row."""
+    first_data = next((k for k, i in enumerate(content) if _is_data_row(_split(lines[i], delimiter))), None)
     if first_data is None:
         raise IngestError(
             "no data rows found",
@@ -372,31 +372,41 @@ def parse_log(raw: bytes, *, units: Mapping[str, str] | None = None) -> ParsedLo
             field="header",
             expected=f"a header row naming the columns, e.g. {_HEADER_EXAMPLE}",
         )
-    header_pos = content[first_data - 1]
-    header_line = header_pos + 1
+    return first_data - 1
 
+
+def _metadata(
+    lines: list[str], positions: list[int], delimiter: str
+) -> tuple[dict[str, str], dict[str, int]]:
+    """The metadata block above the header: ``key -> value`` and ``key -> 1-based line``."""
     header: dict[str, str] = {}
     header_lines: dict[str, int] = {}
-    for i in content[: first_data - 1]:
+    for i in positions:
         if not _is_content(lines[i], delimiter):
             continue
         key, value = _split_metadata(lines[i].strip(), delimiter)
         header[key] = value
         header_lines[key] = i + 1
+    return header, header_lines
 
-    raw_cells = _split(_strip_line(lines[header_pos], delimiter), delimiter)
+
+def _header_cells(line: str, delimiter: str) -> list[ColumnHeader]:
+    """The header row's cells (trailing empty cells dropped), read into names and units."""
+    raw_cells = _split(_strip_line(line, delimiter), delimiter)
     while raw_cells and not raw_cells[-1].strip():
         raw_cells.pop()
-    cells = [read_header(c) for c in raw_cells]
+    return [read_header(c) for c in raw_cells]
 
+
+def _body_rows(lines: list[str], header_pos: int, delimiter: str) -> tuple[list[str], np.ndarray]:
+    """The data rows below the header (stripped) and their 1-based line numbers."""
     body_pos = [i for i in range(header_pos + 1, len(lines)) if _is_content(lines[i], delimiter)]
     rows = [_strip_line(lines[i], delimiter) for i in body_pos]
-    source_line = np.array(body_pos, dtype=np.int64) + 1
-    first_row = _split(rows[0], delimiter) if rows else []
-    roles = _assign_roles(cells, first_row)
-    names = [c.text for c in cells]
-    found = ", ".join(repr(n) for n in names)
+    return rows, np.array(body_pos, dtype=np.int64) + 1
 
+
+def _require_time_and_pressure(roles: list[Role], names: list[str], header_line: int) -> None:
+    found = ", ".join(repr(n) for n in names)
     if Role.TIME not in roles:
         raise IngestError(
             "no recognisable time column",
@@ -419,14 +429,22 @@ def parse_log(raw: bytes, *, units: Mapping[str, str] | None = None) -> ParsedLo
             ),
         )
 
-    t_idx = roles.index(Role.TIME)
-    # Judge the time column by its first written cell (a missing first time says nothing).
-    time_cells = (_split(r, delimiter) for r in rows[:_SAMPLE_LINES])
-    first_time = next((c[t_idx] for c in time_cells if t_idx < len(c) and not is_missing(c[t_idx])), "")
-    clock = bool(first_time) and not _NUMBER_RE.match(first_time.strip())
-    used = [i for i, r in enumerate(roles) if r in (*PRESSURE_ROLES, Role.RATE) or (r == Role.TIME and not clock)]
-    date_idx = roles.index(Role.DATE) if clock and Role.DATE in roles else None
 
+def _first_time(rows: list[str], delimiter: str, t_idx: int) -> str:
+    """The first written time cell (a missing first time says nothing about the column)."""
+    time_cells = (_split(r, delimiter) for r in rows[:_SAMPLE_LINES])
+    return next((c[t_idx] for c in time_cells if t_idx < len(c) and not is_missing(c[t_idx])), "")
+
+
+def _detected_columns(
+    cells: list[ColumnHeader],
+    roles: list[Role],
+    used: list[int],
+    units: Mapping[str, str],
+    header: dict[str, str],
+    header_line: int,
+) -> list[DetectedColumn]:
+    """Every header column with its role; the used ones with their unit, factor and reference."""
     columns: list[DetectedColumn] = []
     for i, (cell, role) in enumerate(zip(cells, roles)):
         if i in used:
@@ -437,7 +455,10 @@ def parse_log(raw: bytes, *, units: Mapping[str, str] | None = None) -> ParsedLo
             columns.append(DetectedColumn(cell.text, i, role.value, token, factor, source, ref))
         else:
             columns.append(DetectedColumn(cell.text, i, role.value))
+    return columns
 
+
+def _require_rows(rows: list[str], header_line: int) -> None:
     if len(rows) < MIN_ROWS:
         raise IngestError(
             f"only {len(rows)} data row{'s' if len(rows) != 1 else ''}",
@@ -445,70 +466,151 @@ def parse_log(raw: bytes, *, units: Mapping[str, str] | None = None) -> ParsedLo
             field="rows",
             expected=f"at least {MIN_ROWS} data rows after the header",
         )
-    needed = max(used + [t_idx] + ([date_idx] if date_idx is not None else [])) + 1
-    uniform = _check_ragged(rows, source_line, delimiter, len(cells), needed, header_line)
-    sample = rows[:_SAMPLE_LINES] + rows[-_SAMPLE_LINES:]
-    decimal = _decimal_separator([_split(r, delimiter) for r in sample], delimiter)
 
-    values = _numeric_columns(rows, source_line, delimiter, used, [names[i] for i in used], decimal, uniform)
-    by_role = {roles[i]: values[:, k] * columns[i].si_factor for k, i in enumerate(used)}  # type: ignore[operator]
-    gaps = np.isnan(values)
-    missing = gaps.any(axis=1)
-    missing_cells = {names[i]: int(gaps[:, k].sum()) for k, i in enumerate(used) if gaps[:, k].any()}
 
-    warnings: list[str] = []
-    start_time = None
-    date_order = None
-    time_kind = "elapsed"
-    if clock:
-        split_rows = [_split(r, delimiter) for r in rows]
-        stamps = [c[t_idx] if t_idx < len(c) else "" for c in split_rows]
-        if date_idx is not None and is_time_of_day(first_time):
-            stamps = [f"{c[date_idx].strip()} {s.strip()}" for c, s in zip(split_rows, stamps)]
-        written = np.array([not is_missing(s) for s in stamps])
-        if written.sum() < 2:
-            raise IngestError("fewer than two logged times", column=names[t_idx], line=header_line,
-                              expected="a timestamp on most rows (a missing one is filled between its neighbours)")
-        ct = parse_clock([s for s, w in zip(stamps, written) if w], source_line[written], names[t_idx],
-                         units.get("date_order"))
-        start_time, time_kind, date_order = ct.start_time, ct.kind, ct.date_order
-        time_s = np.full(len(rows), np.nan)
-        time_s[written] = ct.elapsed_s
-        if not written.all():
-            time_s = fill_time(time_s)
-            missing = missing | ~written
-            missing_cells[names[t_idx]] = int((~written).sum())
-        warnings += ct.warnings
-    else:
-        time_s = by_role[Role.TIME]
-        if np.count_nonzero(~np.isnan(time_s)) < 2:
-            raise IngestError("fewer than two logged times", column=names[t_idx], line=header_line,
-                              expected="a time on most rows (a missing time is filled between its neighbours)")
+@dataclass
+class _TimeAxis:
+    """Seconds per row, how they were written, and the rows whose time was missing."""
+
+    time_s: np.ndarray
+    kind: str = "elapsed"
+    start_time: datetime | None = None
+    date_order: str | None = None
+    filled: np.ndarray | None = None
+    warnings: list[str] = field(default_factory=list)
+
+
+def _clock_axis(
+    rows: list[str],
+    source_line: np.ndarray,
+    delimiter: str,
+    t_idx: int,
+    date_idx: int | None,
+    first_time: str,
+    name: str,
+    header_line: int,
+    date_order: str | None,
+) -> _TimeAxis:
+    """Timestamps (a time of day joined to its date column) to seconds from the first row."""
+    split_rows = [_split(r, delimiter) for r in rows]
+    stamps = [c[t_idx] if t_idx < len(c) else "" for c in split_rows]
+    if date_idx is not None and is_time_of_day(first_time):
+        stamps = [f"{c[date_idx].strip()} {s.strip()}" for c, s in zip(split_rows, stamps)]
+    written = np.array([not is_missing(s) for s in stamps])
+    if written.sum() < 2:
+        raise IngestError(
+            "fewer than two logged times", column=name, line=header_line,
+            expected="a timestamp on most rows (a missing one is filled between its neighbours)",
+        )
+    ct = parse_clock([s for s, w in zip(stamps, written) if w], source_line[written], name, date_order)
+    time_s = np.full(len(rows), np.nan)
+    time_s[written] = ct.elapsed_s
+    filled = None
+    if not written.all():
         time_s = fill_time(time_s)
+        filled = ~written
+    return _TimeAxis(time_s, ct.kind, ct.start_time, ct.date_order, filled, list(ct.warnings))
 
+
+def _elapsed_axis(time_s: np.ndarray, name: str, header_line: int) -> _TimeAxis:
+    """Elapsed times as logged, their gaps filled between neighbours."""
+    if np.count_nonzero(~np.isnan(time_s)) < 2:
+        raise IngestError("fewer than two logged times", column=name, line=header_line,
+                          expected="a time on most rows (a missing time is filled between its neighbours)")
+    return _TimeAxis(fill_time(time_s))
+
+
+def _require_monotone_time(time_s: np.ndarray, source_line: np.ndarray, name: str) -> None:
     back = np.flatnonzero(np.diff(time_s) < 0)
     if back.size:
         i = int(back[0]) + 1
         raise IngestError(
             f"time goes backwards: {time_s[i]:g} s after {time_s[i - 1]:g} s",
             line=int(source_line[i]),
-            column=names[t_idx],
+            column=name,
             expected="times that never decrease",
         )
 
-    p_in, p_out = by_role.get(Role.P_IN), by_role.get(Role.P_OUT)
-    if p_in is not None and p_out is not None:
-        ref_in = columns[roles.index(Role.P_IN)].reference
-        ref_out = columns[roles.index(Role.P_OUT)].reference
-        if ref_in and ref_out and ref_in != ref_out:
-            if ref_in == "gauge":
-                p_in = p_in + ATM_PA
-            else:
-                p_out = p_out + ATM_PA
-            warnings.append("inlet and outlet differ in gauge/absolute; gauge side raised by 1 atm")
+
+def _same_reference(
+    p_in: np.ndarray | None,
+    p_out: np.ndarray | None,
+    ref_in: str | None,
+    ref_out: str | None,
+    warnings: list[str],
+) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """Inlet and outlet on one reference: a gauge side raised by 1 atm when the other is absolute."""
+    if p_in is not None and p_out is not None and ref_in and ref_out and ref_in != ref_out:
+        if ref_in == "gauge":
+            p_in = p_in + ATM_PA
+        else:
+            p_out = p_out + ATM_PA
+        warnings.append("inlet and outlet differ in gauge/absolute; gauge side raised by 1 atm")
+    return p_in, p_out
+
+
+def parse_log(raw: bytes, *, units: Mapping[str, str] | None = None) -> ParsedLog:
+    """Parse an uploaded log into SI arrays.
+
+    ``units`` gives unit hints for columns whose header carries none (``pressure_unit``,
+    ``time_unit``, ``rate_unit``) and ``date_order`` (``DMY``/``MDY``) for ambiguous dates.
+    A unit written in the column header wins over a hint; a hint wins over the file's own
+    metadata block. Raises IngestError only.
+    """
+    # Layout: lines, delimiter, metadata block, header row, data rows.
+    lines, encoding = _decoded_lines(raw)
+    units = dict(units or {})
+    content = _content_positions(lines)
+    delimiter = _sniff_delimiter([lines[i] for i in content])
+    header_at = _header_index(lines, content, delimiter)
+    header_pos = content[header_at]
+    header_line = header_pos + 1
+    header, header_lines = _metadata(lines, content[:header_at], delimiter)
+    cells = _header_cells(lines[header_pos], delimiter)
+    rows, source_line = _body_rows(lines, header_pos, delimiter)
+
+    # Columns: roles, which are used, their units.
+    roles = _assign_roles(cells, _split(rows[0], delimiter) if rows else [])
+    names = [c.text for c in cells]
+    _require_time_and_pressure(roles, names, header_line)
+    t_idx = roles.index(Role.TIME)
+    first_time = _first_time(rows, delimiter, t_idx)
+    clock = bool(first_time) and not _NUMBER_RE.match(first_time.strip())
+    used = [i for i, r in enumerate(roles)
+            if r in (*PRESSURE_ROLES, Role.RATE) or (r == Role.TIME and not clock)]
+    date_idx = roles.index(Role.DATE) if clock and Role.DATE in roles else None
+    columns = _detected_columns(cells, roles, used, units, header, header_line)
+
+    # Values: row checks, decimal separator, numbers in SI, missing cells.
+    _require_rows(rows, header_line)
+    needed = max(used + [t_idx] + ([date_idx] if date_idx is not None else [])) + 1
+    uniform = _check_ragged(rows, source_line, delimiter, len(cells), needed, header_line)
+    sample = rows[:_SAMPLE_LINES] + rows[-_SAMPLE_LINES:]
+    decimal = _decimal_separator([_split(r, delimiter) for r in sample], delimiter)
+    values = _numeric_columns(rows, source_line, delimiter, used, [names[i] for i in used], decimal, uniform)
+    by_role = {roles[i]: values[:, k] * columns[i].si_factor for k, i in enumerate(used)}  # type: ignore[operator]
+    gaps = np.isnan(values)
+    missing = gaps.any(axis=1)
+    missing_cells = {names[i]: int(gaps[:, k].sum()) for k, i in enumerate(used) if gaps[:, k].any()}
+
+    # Time axis, then the pressures on one reference.
+    if clock:
+        axis = _clock_axis(rows, source_line, delimiter, t_idx, date_idx, first_time, names[t_idx],
+                           header_line, units.get("date_order"))
+        if axis.filled is not None:
+            missing = missing | axis.filled
+            missing_cells[names[t_idx]] = int(axis.filled.sum())
+    else:
+        axis = _elapsed_axis(by_role[Role.TIME], names[t_idx], header_line)
+    _require_monotone_time(axis.time_s, source_line, names[t_idx])
+    warnings = axis.warnings
+    reference = {role: columns[roles.index(role)].reference
+                 for role in (Role.P_IN, Role.P_OUT) if role in roles}
+    p_in, p_out = _same_reference(by_role.get(Role.P_IN), by_role.get(Role.P_OUT), reference.get(Role.P_IN),
+                                  reference.get(Role.P_OUT), warnings)
 
     return ParsedLog(
-        time_s=np.ascontiguousarray(time_s, dtype=np.float64),
+        time_s=np.ascontiguousarray(axis.time_s, dtype=np.float64),
         p_in_pa=p_in,
         p_out_pa=p_out,
         dp_pa=by_role.get(Role.DP),
@@ -519,12 +621,12 @@ def parse_log(raw: bytes, *, units: Mapping[str, str] | None = None) -> ParsedLo
         delimiter=delimiter,
         decimal_separator=decimal,
         encoding=encoding,
-        start_time=start_time,
+        start_time=axis.start_time,
         n_rows=len(rows),
         header_line=header_line,
         header_lines=header_lines,
-        time_kind=time_kind,
-        date_order=date_order,
+        time_kind=axis.kind,
+        date_order=axis.date_order,
         warnings=warnings,
         missing=missing,
         missing_cells=missing_cells,
