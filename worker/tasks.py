@@ -24,6 +24,7 @@ from worker import watchdog  # noqa: F401 - connects the worker's start-up hooks
 from worker.celery_app import celery_app
 from worker.job_lifecycle import JobContext, retrying
 from worker.models import compare_models, fit_joint, fit_model
+from worker.models.points import usable_mask
 from worker.simulation_job import simulation_body
 
 
@@ -99,7 +100,7 @@ class Curve:
             pore_volume = self.conditions.get("pore_volume_m3")
             if x_variable == "time" and pore_volume and info["rate_m3_s"]:
                 self.transit_time = pore_volume / info["rate_m3_s"]
-        usable = keep & np.isfinite(x) & np.isfinite(y) & (y > 0)
+        usable = keep & usable_mask(x, y)
         self.experiment = experiment
         self.x, self.y = x[usable], y[usable]
         self.excluded_points = int((~usable).sum())

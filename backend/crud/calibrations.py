@@ -21,7 +21,7 @@ from sqlalchemy.orm import Session
 
 from backend.crud import experiments as experiments_crud
 from backend.crud import jobs as jobs_crud
-from backend.crud import quotas
+from backend.crud import quotas, reports
 from backend.crud import simulations as sims_crud
 from backend.db import series_store
 from backend.db.tables import (
@@ -45,6 +45,7 @@ from worker.models.calibration import (
     predicted_curve,
     rmse,
 )
+from worker.models.points import usable_mask
 
 ACTIVE = ("sweeping", "confirming", "running")
 #: What one inversion gives (kept with each earlier confirming run).
@@ -72,7 +73,7 @@ def measured_curve(session: Session, experiment: Experiment,
     """Usable (time s, K/K0) points: finite, K/K0 > 0, spikes left out unless asked."""
     series = series_store.load(session, experiment.id, ["time_s", "k_over_k0", "flags"])
     t, y = series["time_s"], series["k_over_k0"]
-    keep = np.isfinite(t) & np.isfinite(y) & (y > 0)
+    keep = usable_mask(t, y)
     if not include_spikes and "flags" in series:
         keep &= (series["flags"] & SPIKE) == 0
     return t[keep], y[keep]
@@ -211,7 +212,7 @@ def _cell_values(sim: Simulation) -> dict[str, Any] | None:
     scale = (sim.summary or {}).get("time_scale_s")
     if not scale:
         return None
-    p = {q["name"]: q for q in fit["parameters"]}
+    p = reports.parameters_by_name(fit)
 
     def star(name: str) -> dict[str, float | None]:
         e = p[name]

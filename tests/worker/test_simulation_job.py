@@ -18,6 +18,7 @@ from backend.db.session import session_factory
 from backend.db.tables import Job, Simulation, utcnow
 from worker.job_lifecycle import claim, run_job
 from worker.simulation_job import simulation_body
+from worker.sph.config import SPHConfig
 from worker.sph.postprocess import fit_single_cell
 from worker.sph.simulation import run
 from worker.watchdog import requeue_stale_jobs
@@ -80,6 +81,14 @@ def test_a_run_stores_series_snapshots_summary_and_cell_fit(client, fast, tmp_pa
     assert np.allclose(np.hypot(full["fields"]["vx"], full["fields"]["vy"]),
                        full["fields"]["speed"], rtol=1e-5)  # float32 on the wire
     assert 0 <= min(full["fields"]["x"]) and max(full["fields"]["x"]) < full["Lx"]
+    # The solid to draw: the one grain of the 1 x 1 array, holding every wall particle.
+    cfg = SPHConfig.from_dict(done["parameters"])
+    assert full["solid"] == {"geometry": "array", "plates": [],
+                             "grains": [{"x": cfg.S / 2, "y": cfg.S / 2, "radius": cfg.D / 2}]}
+    kind, x, y = (np.array(full["fields"][k]) for k in ("kind", "x", "y"))
+    walls = kind == 1
+    assert walls.any() and (np.hypot(x[walls] - cfg.S / 2, y[walls] - cfg.S / 2)
+                            <= cfg.D / 2 * (1 + 1e-6)).all()
     few = client.get(snapshots[-1]["url"], params={"max_particles": 50}).json()
     assert few["n_returned"] == 50 and set(few["fields"]) == {"x", "y", "kind", "c_ratio",
                                                              "speed"}

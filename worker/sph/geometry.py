@@ -96,28 +96,85 @@ class Geometry:
         }
 
 
+@dataclass(frozen=True)
+class Grain:
+    """A solid disc of the array: centre (m) and radius (m)."""
+
+    x: float
+    y: float
+    radius: float
+
+
+@dataclass(frozen=True)
+class Plate:
+    """A solid band across the whole domain (the channel's wall), ``y_low <= y < y_high`` (m)."""
+
+    y_low: float
+    y_high: float
+
+
+@dataclass(frozen=True)
+class SolidLayout:
+    """Where the solid is, as the signed distance sees it: the grains of an array, or the plate of
+    a channel (one of the two lists is empty), in a domain ``[0, Lx) x [0, Ly)``."""
+
+    geometry: str
+    Lx: float
+    Ly: float
+    grains: list[Grain]
+    plates: list[Plate]
+
+
+@dataclass(frozen=True)
+class _Domain:
+    Nx: int
+    Ny: int
+    Lx: float
+    Ly: float
+    gtype: int
+    gparams: np.ndarray
+    porosity: float
+
+
+def _domain(cfg: SPHConfig) -> _Domain:
+    """The lattice size, domain and analytic solid of a configuration."""
+    dx = cfg.dx_effective
+    if cfg.geometry == "array":
+        n_cell = round(cfg.S / dx)
+        return _Domain(Nx=cfg.nx * n_cell, Ny=cfg.ny * n_cell, Lx=cfg.nx * cfg.S, Ly=cfg.ny * cfg.S,
+                       gtype=GEOM_ARRAY, gparams=np.array([cfg.S, cfg.D / 2.0]),
+                       porosity=1.0 - math.pi * cfg.D ** 2 / (4.0 * cfg.S ** 2))
+    H = cfg.channel_width
+    depth = cfg.wall_depth_factor * cfg.h
+    n_solid = math.ceil((2.0 * depth + cfg.h) / dx - 1e-9)
+    Ny = round(H / dx) + n_solid
+    Nx = max(1, round(cfg.channel_length / dx))
+    Lx, Ly = Nx * dx, Ny * dx
+    return _Domain(Nx=Nx, Ny=Ny, Lx=Lx, Ly=Ly, gtype=GEOM_CHANNEL, gparams=np.array([H, Ly]),
+                   porosity=H / Ly)
+
+
+def solid_layout(cfg: SPHConfig) -> SolidLayout:
+    """The solid of a configuration without laying out its particles: grain ``(i, j)`` of the
+    array is centred at ``((i + 1/2) S, (j + 1/2) S)`` with radius ``D / 2``; the channel's
+    plate fills ``channel_width <= y < Ly``."""
+    cfg.validate()
+    d = _domain(cfg)
+    if d.gtype == GEOM_ARRAY:
+        S, R = float(d.gparams[0]), float(d.gparams[1])
+        grains = [Grain((i + 0.5) * S, (j + 0.5) * S, R) for i in range(cfg.nx) for j in range(cfg.ny)]
+        return SolidLayout(cfg.geometry, d.Lx, d.Ly, grains, [])
+    return SolidLayout(cfg.geometry, d.Lx, d.Ly, [], [Plate(float(d.gparams[0]), d.Ly)])
+
+
 def build_geometry(cfg: SPHConfig) -> Geometry:
     """Lay the lattice, classify sites as fluid / wall / empty and return the particles."""
     cfg.validate()
     dx = cfg.dx_effective
     h = cfg.h
     depth = cfg.wall_depth_factor * h
-    if cfg.geometry == "array":
-        n_cell = round(cfg.S / dx)
-        Nx, Ny = cfg.nx * n_cell, cfg.ny * n_cell
-        Lx, Ly = cfg.nx * cfg.S, cfg.ny * cfg.S
-        gtype = GEOM_ARRAY
-        gp = np.array([cfg.S, cfg.D / 2.0])
-        phi = 1.0 - math.pi * cfg.D ** 2 / (4.0 * cfg.S ** 2)
-    else:
-        H = cfg.channel_width
-        n_solid = math.ceil((2.0 * depth + h) / dx - 1e-9)
-        Ny = round(H / dx) + n_solid
-        Nx = max(1, round(cfg.channel_length / dx))
-        Lx, Ly = Nx * dx, Ny * dx
-        gtype = GEOM_CHANNEL
-        gp = np.array([H, Ly])
-        phi = H / Ly
+    d = _domain(cfg)
+    Nx, Ny, Lx, Ly, gtype, gp = d.Nx, d.Ny, d.Lx, d.Ly, d.gtype, d.gparams
     if min(Lx, Ly) < 3.0 * h * (1.0 + cfg.skin_factor):
         raise ValueError(f"domain {Lx:.3g} x {Ly:.3g} m is smaller than 3 kernel supports "
                          f"({3 * h:.3g} m): refine dx or enlarge the domain")
@@ -130,5 +187,5 @@ def build_geometry(cfg: SPHConfig) -> Geometry:
     keep = fluid | wall
     kind = np.where(fluid, KIND_FLUID, KIND_WALL).astype(np.int8)[keep]
     return Geometry(x=xs[keep].copy(), y=ys[keep].copy(), kind=kind, Lx=Lx, Ly=Ly, dx=dx, h=h,
-                    gtype=gtype, gparams=gp, porosity_geometric=phi,
+                    gtype=gtype, gparams=gp, porosity_geometric=d.porosity,
                     n_fluid=int(fluid.sum()), n_wall=int(wall.sum()))

@@ -15,6 +15,7 @@ from backend.api.schemas.common import ResourceId
 from backend.api.schemas.fits import ComparisonOut
 from backend.api.schemas.jobs import JobAccepted
 from backend.api.submission import accept_job, require_conditions, require_segment
+from backend.crud import reports
 from backend.db.tables import ModelComparison
 from backend.specs.fits import ComparisonRequest
 
@@ -60,8 +61,7 @@ def get_comparison(session: SessionDep, _user: CurrentUser, comparison_id: Resou
     if comparison is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"comparison {comparison_id} not found")
     if format == "csv":
-        rows = sorted(comparison.report["rows"],
-                      key=lambda r: (r.get("rank") is None, r.get("rank") or 0))
+        rows = reports.ranking_rows(comparison.report)
         text = rows_to_csv(RANKING_CSV_COLUMNS,
                            ([r.get(c) for c in RANKING_CSV_COLUMNS] for r in rows))
         return csv_response(text, f"comparison-{comparison.id}.csv")

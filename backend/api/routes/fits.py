@@ -15,6 +15,7 @@ from backend.api.schemas.common import ResourceId
 from backend.api.schemas.fits import FitOut
 from backend.api.schemas.jobs import JobAccepted
 from backend.api.submission import accept_job, require_conditions, require_segment
+from backend.crud import reports
 from backend.db.tables import FitResult
 from backend.specs.fits import FitRequest
 
@@ -55,7 +56,7 @@ def get_fit(session: SessionDep, _user: CurrentUser, fit_id: ResourceId,
     if fit is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"fit {fit_id} not found")
     if format == "csv":
-        text = parameters_csv(fit.report["parameters"],
+        text = parameters_csv(reports.parameter_rows(fit.report),
                               {"fit_id": fit.id, "experiment_id": fit.experiment_id,
                                "model": fit.model})
         return csv_response(text, f"fit-{fit.id}.csv")

@@ -15,6 +15,7 @@ from backend.api.schemas.common import MAX_ID, Page, ResourceId
 from backend.api.schemas.fits import JointFitOut
 from backend.api.schemas.jobs import JobAccepted
 from backend.api.submission import accept_job, require_conditions, require_segment
+from backend.crud import reports
 from backend.db.tables import JointFit
 from backend.specs.fits import JointFitRequest
 
@@ -58,8 +59,8 @@ def get_joint_fit(session: SessionDep, _user: CurrentUser, joint_fit_id: Resourc
     if joint is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"joint fit {joint_fit_id} not found")
     if format == "csv":
-        parts = [parameters_csv(d["parameters"], {"dataset": d["label"]})
-                 for d in joint.report["datasets"]]
+        parts = [parameters_csv(parameters, {"dataset": label})
+                 for label, parameters in reports.dataset_parameters(joint.report)]
         text = parts[0] + "".join(p.split("\n", 1)[1] for p in parts[1:]) if parts else ""
         return csv_response(text, f"joint-fit-{joint.id}.csv")
     return JointFitOut.model_validate(joint)

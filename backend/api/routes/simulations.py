@@ -5,7 +5,6 @@ from __future__ import annotations
 import tomllib
 from typing import Annotated, Any, Literal
 
-import numpy as np
 import orjson
 from fastapi import APIRouter, File, Form, HTTPException, Query, Request, Response, UploadFile, status
 from fastapi import Path as PathParam
@@ -30,15 +29,17 @@ from backend.api.schemas.simulations import (
 )
 from backend.api.series_format import to_csv
 from backend.crud import jobs as jobs_crud
+from backend.crud import reports
 from backend.crud import simulations as crud
 from backend.crud.simulations import ParameterLimitError
 from backend.db import series_store
+from backend.db.snapshot_files import SnapshotFileMissing, read_snapshot, snapshot_path
 from backend.db.tables import Experiment, JobStatus, Simulation, SimulationSnapshot
 from backend.settings import Settings
 from backend.specs.simulations import SERVICE_FIELDS, SPHParameters, parameter_table
 from backend.specs.text import Line, Text
-from worker.models import fit_model
-from worker.models.slim_tube import slim_tube
+from worker.models.points import fixed_subset
+from worker.models.prediction import MIN_POINTS, PredictionError, predict_slim_tube
 from worker.sph.config import SPHConfig, config_toml
 from worker.sph.diagnostics import ordered_columns
 from worker.sph.presets import presets
@@ -340,45 +341,21 @@ def get_snapshot(
         "subset (0: all)")] = 0,
     velocity: Annotated[bool, Query(description="Include vx, vy")] = False,
 ) -> Response:
-    """Particles of one snapshot for plotting (positions, kind, C/C_in, speed)."""
+    """Particles of one snapshot for plotting (positions, kind, C/C_in, speed), and the solid
+    (grains or plate) to draw under them."""
     sim = simulation_or_404(session, simulation_id)
     snap = session.get(SimulationSnapshot, (sim.id, index))
     if snap is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND,
                             f"simulation {sim.id} has no snapshot {index}")
-    path = settings.results_path / sim.results_path / snap.path
-    if not path.is_file():
+    try:
+        body = read_snapshot(snapshot_path(settings, sim.results_path, snap.path), index,
+                             sim.parameters, max_particles=max_particles, velocity=velocity)
+    except SnapshotFileMissing:
         raise HTTPException(status.HTTP_410_GONE, f"snapshot file {snap.path} of simulation "
-                            f"{sim.id} is missing from the results directory")
-    names = ["x", "y", "kind", "c_ratio", "speed"] + (["vx", "vy"] if velocity else [])
-    with np.load(path) as z:
-        n = int(z["kind"].size)
-        keep = _subsample(n, max_particles, seed=index)
-        fields = {k: z[k][keep] for k in names}
-        t_star = float(z["t_dimensionless"]) if "t_dimensionless" in z.files else float("nan")
-        body = {"index": index, "t": float(z["t"]),
-                "t_dimensionless": t_star if np.isfinite(t_star) else None,
-                "Lx": float(z["Lx"]), "Ly": float(z["Ly"]),
-                "n_total": n, "n_returned": int(fields["x"].size)}
-    body["fields"] = {k: (v.astype(np.float32) if v.dtype.kind == "f" else v.astype(np.int8))
-                      for k, v in fields.items()}
+                            f"{sim.id} is missing from the results directory") from None
     return Response(orjson.dumps(body, option=orjson.OPT_SERIALIZE_NUMPY),
                     media_type="application/json")
-
-
-def _subsample(n: int, limit: int, seed: int) -> np.ndarray:
-    """A fixed random subset (sorted) when ``n`` exceeds ``limit``; every index otherwise."""
-    if limit == 0 or n <= limit:
-        return np.arange(n)
-    return np.sort(np.random.default_rng(seed).choice(n, size=limit, replace=False))
-
-
-def _estimate_entry(report: dict[str, Any], name: str) -> dict[str, float | None]:
-    for p in report.get("parameters", []):
-        if p["name"] == name:
-            return {"value": p.get("value"), "ci95_low": p.get("ci95_low"),
-                    "ci95_high": p.get("ci95_high"), "stderr": p.get("stderr")}
-    return {"value": None, "ci95_low": None, "ci95_high": None, "stderr": None}
 
 
 def cell_fit_problem(sim: Simulation) -> str | None:
@@ -430,10 +407,10 @@ def get_cell_fit(session: SessionDep, _user: CurrentUser,
     sim = simulation_or_404(session, simulation_id)
     report = finished_cell_fit(sim)
     scale = time_scale_s(sim)
-    tau = _estimate_entry(report, "tau")
-    onset = _estimate_entry(report, "t_onset")
+    tau = reports.estimate(report, "tau")
+    onset = reports.estimate(report, "t_onset")
     return CellFitOut(simulation_id=sim.id,
-                      k_fin_over_k_init=_estimate_entry(report, "k_fin_ratio"),
+                      k_fin_over_k_init=reports.estimate(report, "k_fin_ratio"),
                       tau_s=tau, t_onset_s=onset, time_scale_s=scale,
                       tau_dimensionless=dimensionless_entry(tau, scale),
                       t_onset_dimensionless=dimensionless_entry(onset, scale),
@@ -452,40 +429,32 @@ def get_prediction(
     """The slim-tube curve (21) from the run's cell fit and the experiment's T, beside the
     measured K/K0 (both on at most 2,000 points of the experiment's time axis)."""
     sim = simulation_or_404(session, simulation_id)
-    report = finished_cell_fit(sim)
+    cell = reports.cell_fit(finished_cell_fit(sim))
     exp: Experiment = experiment_or_404(session, experiment)
-    k_fin = _estimate_entry(report, "k_fin_ratio")["value"]
-    tau = _estimate_entry(report, "tau")["value"]
-    alpha = next((p["value"] for p in report["parameters"] if p["name"] == "alpha"), 3.0)
     series = series_store.load(session, exp.id, ["time_s", "k_over_k0"])
-    t, y = series["time_s"], series["k_over_k0"]
-    usable = np.isfinite(t) & np.isfinite(y) & (y > 0)
-    t, y = t[usable], y[usable]
-    if t.size < 3:
-        raise HTTPException(422, {"message": f"experiment {exp.id} has fewer than 3 usable "
-                                  "K/K0 points", "field": "experiment"})
-    ci = None
-    if T == "fixed":
-        T_s = exp.summary_json.get("front_transit_time_s")
-        if not T_s:
-            raise HTTPException(422, {"message": f"experiment {exp.id} has no time at one "
-                                      "pore volume injected (pore volume or rate missing)",
-                                      "field": "T", "expected": "fit"})
-    else:
-        fit = fit_model("slim_tube", t, y, fixed={"k_fin_ratio": k_fin, "tau": tau,
-                                                  "alpha": alpha, "t_onset": 0.0},
-                        error_model="relative").to_dict()
-        if not fit["success"]:
-            raise HTTPException(422, {"message": f"T could not be fitted: {fit.get('message')}",
-                                      "field": "T"})
-        entry = _estimate_entry(fit, "T")
-        T_s, ci = entry["value"], [entry["ci95_low"], entry["ci95_high"]]
-    curve = slim_tube(t, k_fin, tau, T_s, alpha)
-    rmse = float(np.sqrt(np.mean((curve - y) ** 2)))
-    keep = _subsample(t.size, PREDICTION_POINTS, seed=0)
-    predicted = curve[keep]
+    try:
+        prediction = predict_slim_tube(
+            series["time_s"], series["k_over_k0"], cell, fit_T=T == "fit",
+            T=exp.summary_json.get("front_transit_time_s") if T == "fixed" else None)
+    except PredictionError as exc:
+        raise HTTPException(422, _prediction_problem(exc, exp)) from None
+    keep = fixed_subset(prediction.time.size, PREDICTION_POINTS, seed=0)
+    time_s = prediction.time[keep].tolist()
     return PredictionOut(
-        simulation_id=sim.id, experiment_id=exp.id, T_mode=T, T_s=float(T_s), T_ci95=ci,
-        k_fin_over_k_init=k_fin, tau_s=tau, alpha=alpha, rmse=rmse,
-        measured={"time_s": t[keep].tolist(), "k_over_k0": y[keep].tolist()},
-        predicted={"time_s": t[keep].tolist(), "k_over_k0": predicted.tolist()})
+        simulation_id=sim.id, experiment_id=exp.id, T_mode=T, T_s=prediction.T,
+        T_ci95=list(prediction.T_ci95) if prediction.T_ci95 is not None else None,
+        k_fin_over_k_init=cell.k_fin_ratio, tau_s=cell.tau, alpha=cell.alpha,
+        rmse=prediction.rmse,
+        measured={"time_s": time_s, "k_over_k0": prediction.measured[keep].tolist()},
+        predicted={"time_s": time_s, "k_over_k0": prediction.predicted[keep].tolist()})
+
+
+def _prediction_problem(exc: PredictionError, exp: Experiment) -> dict[str, str]:
+    """The 422 detail of a prediction that cannot be made."""
+    if exc.reason == "too_few_points":
+        return {"message": f"experiment {exp.id} has fewer than {MIN_POINTS} usable K/K0 points",
+                "field": "experiment"}
+    if exc.reason == "no_T":
+        return {"message": f"experiment {exp.id} has no time at one pore volume injected "
+                "(pore volume or rate missing)", "field": "T", "expected": "fit"}
+    return {"message": f"T could not be fitted: {exc}", "field": "T"}

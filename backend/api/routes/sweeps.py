@@ -18,6 +18,7 @@ from backend.api.routes.simulations import (
 )
 from backend.api.schemas.common import MAX_ID, Page, ResourceId
 from backend.api.schemas.simulations import SweepOut, SweepPoint, SweepRequest
+from backend.crud import reports
 from backend.crud import simulations as crud
 from backend.db.tables import Simulation, Sweep
 from backend.specs.simulations import SERVICE_FIELDS, SimilarityGroups
@@ -39,7 +40,7 @@ REPORTED_GROUPS = ("Re", "Pe", "V_cr_over_U", "C_cr_ratio", "capture_over_h",
 def _cell_value(sim: Simulation, name: str) -> float | None:
     if cell_fit_problem(sim) is not None:
         return None
-    return next((p["value"] for p in sim.cell_fit["parameters"] if p["name"] == name), None)
+    return reports.parameter_value(sim.cell_fit, name)
 
 
 def _point(sim: Simulation) -> SweepPoint:

@@ -172,6 +172,23 @@ class SnapshotInfo(BaseModel):
     url: str
 
 
+class GrainOut(BaseModel):
+    x: float = Field(description="Centre x (m)")
+    y: float = Field(description="Centre y (m)")
+    radius: float = Field(description="Radius D / 2 (m)")
+
+
+class PlateOut(BaseModel):
+    y_low: float = Field(description="Lower edge (m); the plate spans 0 <= x < Lx")
+    y_high: float = Field(description="Upper edge (m)")
+
+
+class SolidOut(BaseModel):
+    geometry: Literal["array", "channel"]
+    grains: list[GrainOut] = Field(description="The grains of an array (empty for a channel)")
+    plates: list[PlateOut] = Field(description="The solid band of a channel (empty for an array)")
+
+
 class SnapshotOut(BaseModel):
     index: int
     t: float
@@ -180,6 +197,9 @@ class SnapshotOut(BaseModel):
     Ly: float
     n_total: int
     n_returned: int
+    solid: SolidOut | None = Field(
+        description="The solid to draw under the particles, from the run's parameters (None "
+        "when they no longer describe a geometry)")
     fields: dict[str, list[float]] = Field(
         description="Per-particle columns: x, y (m), kind (0 fluid, 1 wall, 2 deposit), "
         "c_ratio (C/C_in), speed (m/s), and vx, vy when asked for")
