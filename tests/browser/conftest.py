@@ -135,6 +135,13 @@ class BrowserPage:
                  name: t.name, type: t.type, x: Array.from(t.x ?? []), y: Array.from(t.y ?? []) }))""",
             div_id)
 
+    def plot_shapes(self, div_id: str) -> list[dict]:
+        """The layout shapes plotly holds for a graph div (type and extent in axis units)."""
+        return self.page.evaluate(
+            """(id) => (document.getElementById(id).layout.shapes ?? []).map((s) => ({
+                 type: s.type, x0: s.x0, x1: s.x1, y0: s.y0, y1: s.y1 }))""",
+            div_id)
+
 
 @pytest.fixture
 def open_page(browser, live_server, accounts) -> Iterator[Callable[..., BrowserPage]]:

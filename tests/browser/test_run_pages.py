@@ -225,6 +225,13 @@ def test_submit_a_small_run_watch_it_finish_and_move_the_slider(open_page, api, 
         kinds = snap["fields"]["kind"]
         assert len(traces["deposits"]["x"]) == sum(1 for v in kinds if v == 2)
         assert len(traces["grains / walls"]["x"]) == sum(1 for v in kinds if v == 1)
+        # the grains are drawn from the snapshot's own layout (metres in, micrometres drawn)
+        circles = [c for c in bp.plot_shapes("snapshot-plot") if c["type"] == "circle"]
+        grains = snap["solid"]["grains"]
+        assert len(circles) == len(grains) > 0
+        for c, g in zip(circles, grains):
+            assert (c["x0"] + c["x1"]) / 2 == pytest.approx(g["x"] * 1e6, rel=1e-9)
+            assert (c["x1"] - c["x0"]) / 2 == pytest.approx(g["radius"] * 1e6, rel=1e-9)
         assert f"{snap['t'] * 1e3:.4g} ms" in page.locator("#snapshot-label").inner_text()
 
     shown_snapshot(snapshots[-1]["index"])  # a finished run opens on its last snapshot

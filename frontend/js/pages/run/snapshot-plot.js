@@ -21,7 +21,7 @@ export async function drawSnapshot(page, snap) {
   const frame = fitFrame(snapPlot, snap, page.sim.parameters.dx);
   const traces = particleTraces(groups, frame);
   if (arrows.checked && f.vx) traces.push(velocityTrace(f, 0, snap.Lx));
-  await draw(snapPlot, traces, snapshotLayout(page.sim.parameters, snap, frame));
+  await draw(snapPlot, traces, snapshotLayout(snap, frame));
   snapPlot.dataset.index = String(snap.index);
   snapPlot.dataset.t = String(snap.t);
   snapPlot.dataset.nReturned = String(snap.n_returned);
@@ -66,9 +66,9 @@ function particleTraces(groups, { size, domainEnd }) {
   ];
 }
 
-function snapshotLayout(p, snap, { domainEnd }) {
+function snapshotLayout(snap, { domainEnd }) {
   return {
-    margin: MARGIN, showlegend: true, legend: TOP_LEGEND, shapes: solidShapes(p, snap),
+    margin: MARGIN, showlegend: true, legend: TOP_LEGEND, shapes: solidShapes(snap),
     xaxis: { title: { text: "x (µm), flow →" }, range: [um(0), um(snap.Lx)], domain: [0, domainEnd], showgrid: false, zeroline: false, constrain: "domain" },
     yaxis: { title: { text: "y (µm)" }, range: [um(0), um(snap.Ly)], showgrid: false, zeroline: false, scaleanchor: "x", scaleratio: 1, constrain: "domain" },
     plot_bgcolor: "#ffffff",
@@ -109,17 +109,13 @@ function pushArrow(f, i, cell, vmax, x, y) {
   y.push(f.y[i], y1, null, y1 - head * (uy * c + ux * s), y1, y1 - head * (uy * c - ux * s), null);
 }
 
-/** The solid drawn under the particles: the grains (array) or the plate (channel). */
-function solidShapes(p, snap) {
-  const style = { type: "circle", xref: "x", yref: "y", layer: "below", fillcolor: "#dfe3e8", line: { color: "#8a939e", width: 1 } };
-  if (p.geometry !== "array") return [{ ...style, type: "rect", x0: 0, x1: um(snap.Lx), y0: um(p.channel_width), y1: um(snap.Ly) }];
-  const out = [];
-  const R = p.D / 2;
-  for (let i = 0; i < p.nx; i++) {
-    for (let j = 0; j < p.ny; j++) {
-      const cx = (i + 0.5) * p.S, cy = (j + 0.5) * p.S;
-      out.push({ ...style, x0: um(cx - R), x1: um(cx + R), y0: um(cy - R), y1: um(cy + R) });
-    }
-  }
-  return out;
+/** The solid drawn under the particles, from the snapshot's own layout (snap.solid, metres):
+ * its grains as discs and its plates as bands across the domain; nothing when it has none. */
+function solidShapes(snap) {
+  const style = { xref: "x", yref: "y", layer: "below", fillcolor: "#dfe3e8", line: { color: "#8a939e", width: 1 } };
+  const solid = snap.solid || { grains: [], plates: [] };
+  const grains = solid.grains.map((g) => ({ ...style, type: "circle",
+    x0: um(g.x - g.radius), x1: um(g.x + g.radius), y0: um(g.y - g.radius), y1: um(g.y + g.radius) }));
+  const plates = solid.plates.map((b) => ({ ...style, type: "rect", x0: 0, x1: um(snap.Lx), y0: um(b.y_low), y1: um(b.y_high) }));
+  return [...grains, ...plates];
 }
