@@ -28,7 +28,8 @@ from typing import Any
 
 import numpy as np
 
-from worker.models.fitting import FitResult, _json_float, fit_model
+from worker.models.fitting import FitResult, fit_model
+from worker.models.fitting.result import json_float
 from worker.models.registry import get_model
 
 _SPEC_KEYS = {"model", "label", "fixed", "free", "initial", "bounds", "interval_method",
@@ -67,12 +68,12 @@ class ComparisonRow:
             "status": self.status,
             "message": self.message,
             "rank": self.rank,
-            "aic": _json_float(self.aic),
-            "aicc": _json_float(self.aicc),
-            "bic": None if fit is None else _json_float(fit.bic),
-            "delta_aic": _json_float(self.delta_aic),
-            "akaike_weight": _json_float(self.akaike_weight),
-            "rmse": None if fit is None else _json_float(fit.rmse),
+            "aic": json_float(self.aic),
+            "aicc": json_float(self.aicc),
+            "bic": None if fit is None else json_float(fit.bic),
+            "delta_aic": json_float(self.delta_aic),
+            "akaike_weight": json_float(self.akaike_weight),
+            "rmse": None if fit is None else json_float(fit.rmse),
             "n_free": None if fit is None else int(fit.n_free),
             "fit": None if fit is None else fit.to_dict(),
             "T_mode": self.t_mode,

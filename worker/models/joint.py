@@ -10,28 +10,43 @@ The residual vector is the datasets' residuals stacked (each as in ``fit_model``
 relative errors, weights, robust loss), solved by one bounded ``least_squares``. The covariance
 is ``s^2 (J^T W J)^-1`` of the stacked problem with ``s^2 = sum(W r^2)/(N - P)`` (``N`` points
 in all, ``P`` shared plus per-dataset free parameters); intervals, identifiability flags and
-AIC/BIC follow the rules of :mod:`worker.models.fitting` with those ``N`` and ``P``.
+AIC/BIC follow the rules of :mod:`worker.models.fitting` with those ``N`` and ``P``, through
+the same pieces (:mod:`worker.models.fitting.uncertainty`), so a joint fit's estimates carry
+``interval_method`` and the ``ci95_*_bounded`` flags and get profile intervals like a single
+fit's (``interval_method`` "auto", "wald" or "profile").
 Starting values: each dataset is first fitted alone; a shared parameter starts at the median
 of those fits, a per-dataset one at its own fit's value.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from scipy.optimize import least_squares
-from scipy.special import stdtrit
 
-from worker.models.fitting import (
-    ERROR_MODELS, LOSSES, ParameterEstimate, _checked_conditions, _correlation, _covariance,
-    _f_scale, _FitPlan, _identifiability_scale, _json_array, _json_float, _on_bound,
-    _parameter_scales, _Residuals, _resolve_model, _robust_weights, _safe_curve,
-    _validated_data, bind_conditions, fit_model,
+from worker.models.fitting import fit_model
+from worker.models.fitting.plan import (
+    FitPlan,
+    bind_conditions,
+    check_error_model,
+    check_interval_method,
+    check_loss,
+    checked_conditions,
+    resolve_model,
+    validated_data,
 )
+from worker.models.fitting.result import (
+    FitSummary,
+    ParameterEstimate,
+    information_criteria,
+    json_array,
+    json_float,
+)
+from worker.models.fitting.solve import Residuals, curve_values, parameter_scale, robust_scale
+from worker.models.fitting.uncertainty import SolvedProblem, Uncertainty
 from worker.models.registry import Model
 
 
@@ -48,6 +63,8 @@ class JointDataset:
 
 @dataclass
 class JointDatasetResult:
+    """One dataset's part of a joint fit: all its parameter values, residuals and curve."""
+
     label: str
     parameters: list[ParameterEstimate]
     shared_names: tuple[str, ...]
@@ -59,70 +76,44 @@ class JointDatasetResult:
 
     @property
     def values(self) -> dict[str, float]:
+        """All parameter values of this dataset by name, shared and fixed ones included."""
         return {p.name: p.value for p in self.parameters}
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON-safe summary; each parameter as a single fit reports it, plus ``shared``."""
         return {
             "label": self.label,
             "n_points": int(self.n_points),
-            "rmse": _json_float(self.rmse),
-            "parameters": [dict(_estimate_dict(p), shared=p.name in self.shared_names)
+            "rmse": json_float(self.rmse),
+            "parameters": [dict(p.to_dict(), shared=p.name in self.shared_names)
                            for p in self.parameters],
-            "residuals": _json_array(self.residuals),
-            "curve": {"x": _json_array(self.curve_x), "y": _json_array(self.curve_y)},
+            "residuals": json_array(self.residuals),
+            "curve": {"x": json_array(self.curve_x), "y": json_array(self.curve_y)},
         }
 
 
-@dataclass
-class JointFitResult:
-    model: str
-    x_unit: str
-    loss: str
-    error_model: str
+@dataclass(kw_only=True)
+class JointFitResult(FitSummary):
+    """Everything a joint fit reports. ``to_dict()`` is JSON-safe (no NaN or inf).
+
+    ``shared`` are the estimates of the ``shared_names`` (also in every dataset's parameters);
+    the criteria and correlations are those of the stacked problem.
+    """
+
     shared_names: tuple[str, ...]
     shared: list[ParameterEstimate]
     datasets: list[JointDatasetResult]
-    correlation_names: list[str]
-    correlation: np.ndarray
-    rmse: float
-    aic: float
-    bic: float
-    n_points: int
-    n_free: int
-    success: bool
-    status: int | None
-    message: str
-    nfev: int
 
     def to_dict(self) -> dict[str, Any]:
+        """The JSON-safe report of the joint fit (what the API stores and shows)."""
         return {
-            "model": self.model,
-            "x_unit": self.x_unit,
-            "loss": self.loss,
-            "error_model": self.error_model,
+            **self.header_dict(),
             "shared_names": list(self.shared_names),
-            "shared": [_estimate_dict(p) for p in self.shared],
+            "shared": [p.to_dict() for p in self.shared],
             "datasets": [d.to_dict() for d in self.datasets],
-            "correlation": {"names": list(self.correlation_names),
-                            "matrix": _json_array(self.correlation)},
-            "rmse": _json_float(self.rmse),
-            "aic": _json_float(self.aic),
-            "bic": _json_float(self.bic),
-            "n_points": int(self.n_points),
-            "n_free": int(self.n_free),
-            "success": bool(self.success),
-            "status": None if self.status is None else int(self.status),
-            "message": str(self.message),
-            "nfev": int(self.nfev),
+            "correlation": self.correlation_dict(),
+            **self.outcome_dict(),
         }
-
-
-def _estimate_dict(p: ParameterEstimate) -> dict[str, Any]:
-    return {
-        "name": p.name, "value": _json_float(p.value), "stderr": _json_float(p.stderr),
-        "ci95_low": _json_float(p.ci95_low), "ci95_high": _json_float(p.ci95_high),
-        "fixed": p.fixed, "identifiable": p.identifiable, "unit": p.unit,
-    }
 
 
 def fit_joint(
@@ -139,20 +130,22 @@ def fit_joint(
     x_unit: str = "s",
     curve_points: int = 200,
     f_scale: float | None = None,
+    interval_method: str = "auto",
 ) -> JointFitResult:
     """Fit ``model`` to all ``datasets`` at once, ``shared`` parameters common to all.
 
     ``datasets`` are :class:`JointDataset` or mappings with keys ``x``, ``y`` and optionally
     ``conditions``, ``weights``, ``label``. ``fixed``/``free``/``initial``/``bounds`` are as in
-    ``fit_model`` and apply to every dataset (``initial`` seeds every dataset's value).
+    ``fit_model`` and apply to every dataset (``initial`` seeds every dataset's value);
+    ``interval_method`` ("auto", "wald" or "profile") chooses the 95 % intervals as in
+    ``fit_model``, profiles running over the whole stacked problem.
     ``ValueError`` for invalid input (a shared name that is not a free parameter, fewer than
     two datasets, missing conditions, ...); numerical trouble gives ``success=False``.
     """
-    model = _resolve_model(model)
-    if loss not in LOSSES:
-        raise ValueError(f"loss must be one of {list(LOSSES)}, got {loss!r}")
-    if error_model not in ERROR_MODELS:
-        raise ValueError(f"error_model must be one of {list(ERROR_MODELS)}, got {error_model!r}")
+    model = resolve_model(model)
+    check_loss(loss)
+    check_error_model(error_model)
+    check_interval_method(interval_method, loss)
     items = [_dataset(d, i) for i, d in enumerate(_listed(datasets))]
     if len(items) < 2:
         raise ValueError("datasets: a joint fit needs at least two datasets")
@@ -163,13 +156,13 @@ def fit_joint(
     total = 0
     prepared = []
     for d in items:
-        xs, ys, ws = _validated_data(d.x, d.y, d.weights)
+        xs, ys, ws = validated_data(d.x, d.y, d.weights)
         if error_model == "relative" and np.any(ys <= 0):
             raise ValueError(f"dataset {d.label!r}: y must be > 0 for relative errors")
-        conditions = _checked_conditions(model, d.conditions, x_unit)
+        conditions = checked_conditions(model, d.conditions, x_unit)
         prepared.append((d, xs, ys, ws, conditions))
         total += xs.size
-    plan = _FitPlan.build(model, fixed, free, initial, bounds, n_points=total)
+    plan = FitPlan.build(model, fixed, free, initial, bounds, n_points=total)
     for name in shared:
         if name not in plan.free_names:
             raise ValueError(f"shared: {name!r} is not a free parameter of model {model.name}; "
@@ -178,14 +171,12 @@ def fit_joint(
     n_params = len(shared) + len(local) * len(items)
     if total < n_params + 1:
         raise ValueError(f"{total} points in all is too few for {n_params} free parameters")
-    from dataclasses import replace
-
-    plan = replace(plan, relative_errors=error_model == "relative")
+    plan = plan.with_error_model(error_model)
 
     problems, singles = [], []
     for d, xs, ys, ws, conditions in prepared:
         bound = bind_conditions(model, conditions, x_unit)
-        problems.append(_Residuals(bound, plan, xs, ys, ws))
+        problems.append(Residuals(bound, plan, xs, ys, ws))
         try:
             single = fit_model(model, xs, ys, fixed=fixed, free=free, initial=initial,
                                bounds=bounds, loss=loss, x_unit=x_unit, curve_points=2,
@@ -206,11 +197,11 @@ def fit_joint(
     lower = np.array([plan.bounds[index.name(j)][0] for j in range(index.size)])
     upper = np.array([plan.bounds[index.name(j)][1] for j in range(index.size)])
     x_span = float(max(np.ptp(p.x) for p in problems)) or 1.0
-    scales = _scales(model, plan, index, x0, x_span)
+    scales = _scales(model, index, x0, x_span)
     log_y_all = np.concatenate([np.log(p.y) if plan.relative_errors else p.y for p in problems])
     w_all = np.concatenate([p.sqrt_w**2 for p in problems])
     x_all = np.concatenate([p.x for p in problems])
-    scale = _f_scale(loss, f_scale, x_all, log_y_all, w_all)
+    scale = robust_scale(loss, f_scale, x_all, log_y_all, w_all)
 
     def fun(theta: np.ndarray) -> np.ndarray:
         return np.concatenate([p.fun(index.dataset_vector(theta, k, plan.free_names))
@@ -243,9 +234,18 @@ def fit_joint(
             active = np.zeros(index.size)
             weighted = np.full(total, np.nan)
             jacobian = np.full((total, index.size), np.nan)
-    return _summarise(model, plan, index, problems, theta, weighted, jacobian, active, loss,
-                      scale, x_unit, curve_points, success, status, message, nfev, error_model,
-                      [d.label for d in items])
+        finite = bool(np.all(np.isfinite(weighted)))
+        solved = SolvedProblem(
+            residuals=fun, analytic_jacobian=jac if model.jacobian is not None else None,
+            theta=theta, lower=lower, upper=upper, scales=_scales(model, index, theta, x_span),
+            weighted=weighted, jacobian=jacobian, active_mask=active,
+            success=success and finite)
+        uncertainty = Uncertainty(solved, model, [index.name(j) for j in range(index.size)],
+                                  loss=loss, f_scale=scale, interval_method=interval_method,
+                                  x_span=x_span, x_unit=x_unit)
+        estimates = [uncertainty.estimate(j) for j in range(index.size)]
+    return _summarise(model, plan, index, problems, uncertainty, estimates, x_unit,
+                      curve_points, status, message, nfev, error_model, labels)
 
 
 class _Index:
@@ -275,83 +275,42 @@ class _Index:
         return np.array([theta[self.column(n, k)] for n in names])
 
 
-def _scales(model, plan, index, x0, x_span):
-    out = np.empty(index.size)
-    for j in range(index.size):
-        name = index.name(j)
-        sub = replace_plan_names(plan, (name,))
-        out[j] = _parameter_scales(model, sub, np.array([x0[j]]), x_span)[0]
-    return out
+def _scales(model: Model, index: _Index, theta: np.ndarray, x_span: float) -> np.ndarray:
+    """Typical size of each joint column (:func:`parameter_scale` of its parameter)."""
+    return np.array([parameter_scale(model.parameter(index.name(j)), float(theta[j]), x_span)
+                     for j in range(index.size)])
 
 
-def replace_plan_names(plan: _FitPlan, names: tuple[str, ...]) -> _FitPlan:
-    from dataclasses import replace
-
-    return replace(plan, free_names=names)
-
-
-def _summarise(model, plan, index, problems, theta, weighted, jacobian, active, loss, f_scale,
-               x_unit, curve_points, success, status, message, nfev, error_model, labels):
-    n, k = sum(p.x.size for p in problems), index.size
-    finite = bool(np.all(np.isfinite(weighted)))
-    if finite:
-        irls = _robust_weights(loss, (weighted / f_scale) ** 2)
-        s2 = float(np.sum(irls * weighted**2) / (n - k))
-        covariance = _covariance(jacobian * np.sqrt(irls)[:, None], s2)
-    else:
-        covariance = np.full((k, k), np.inf)
-    diagonal = np.diag(covariance)
-    stderr = np.sqrt(np.clip(np.where(np.isfinite(diagonal), diagonal, 0.0), 0.0, None))
-    stderr[~np.isfinite(diagonal)] = math.inf
-    t_quantile = float(stdtrit(n - k, 0.975))
-    x_span = float(max(np.ptp(p.x) for p in problems)) or 1.0
-
-    def estimate(j: int) -> ParameterEstimate:
-        name = index.name(j)
-        p = model.parameter(name)
-        value = float(theta[j])
-        identifiable = (
-            finite and math.isfinite(stderr[j])
-            and stderr[j] <= _identifiability_scale(p, value, x_span)
-            and active[j] == 0 and not _on_bound(value, plan.bounds[name])
-            and bool(np.any(jacobian[:, j] != 0.0))
-        )
-        half = t_quantile * stderr[j]
-        return ParameterEstimate(
-            name, value, float(stderr[j]) if math.isfinite(stderr[j]) else None,
-            value - half if identifiable else None, value + half if identifiable else None,
-            False, bool(identifiable), p.unit_for(x_unit))
-
-    shared = [estimate(j) for j in range(len(index.shared))]
+def _summarise(model: Model, plan: FitPlan, index: _Index, problems: list[Residuals],
+               uncertainty: Uncertainty, estimates: list[ParameterEstimate], x_unit: str,
+               curve_points: int, status: int | None, message: str, nfev: int,
+               error_model: str, labels: list[str]) -> JointFitResult:
+    """Per-dataset parameters, residuals and curves, and the joint fit's criteria."""
+    solved = uncertainty.problem
+    n, k = solved.weighted.size, index.size
     results = []
     residual_all = []
     for kk, (problem, label) in enumerate(zip(problems, labels)):
-        params = []
-        for p in model.parameters:
-            if p.name in plan.free_names:
-                params.append(estimate(index.column(p.name, kk)))
-            else:
-                params.append(ParameterEstimate(p.name, plan.fixed_values[p.name], None, None,
-                                                None, True, None, p.unit_for(x_unit)))
+        params = [estimates[index.column(p.name, kk)] if p.name in plan.free_names
+                  else ParameterEstimate.held(p, plan.fixed_values[p.name], x_unit)
+                  for p in model.parameters]
         values = {e.name: e.value for e in params}
-        residuals = problem.y - _safe_curve(problem.model, problem.x, values)
+        residuals = problem.y - curve_values(problem.model, problem.x, values)
         residual_all.append(residuals)
         curve_x = np.linspace(float(np.min(problem.x)), float(np.max(problem.x)),
                               int(curve_points))
         results.append(JointDatasetResult(
             label, params, index.shared, residuals, float(np.sqrt(np.mean(residuals**2))),
-            int(problem.x.size), curve_x, _safe_curve(problem.model, curve_x, values)))
+            int(problem.x.size), curve_x, curve_values(problem.model, curve_x, values)))
     residuals = np.concatenate(residual_all)
-    ssr = float(np.sum(weighted**2)) if finite else math.nan
-    term = n * math.log(ssr / n) if finite and ssr > 0.0 else (-math.inf if finite else math.nan)
+    aic, bic = information_criteria(float(np.sum(solved.weighted**2)), n, k)
     return JointFitResult(
-        model=model.name, x_unit=x_unit, loss=loss, error_model=error_model,
-        shared_names=index.shared, shared=shared, datasets=results,
+        model=model.name, x_unit=x_unit, loss=uncertainty.loss, error_model=error_model,
+        shared_names=index.shared, shared=estimates[:len(index.shared)], datasets=results,
         correlation_names=[index.label(j, labels) for j in range(k)],
-        correlation=_correlation(covariance),
-        rmse=float(np.sqrt(np.mean(residuals**2))), aic=term + 2 * k,
-        bic=term + k * math.log(n), n_points=n, n_free=k, success=success and finite,
-        status=status, message=message, nfev=nfev,
+        correlation=uncertainty.correlation(),
+        rmse=float(np.sqrt(np.mean(residuals**2))), aic=aic, bic=bic, n_points=n, n_free=k,
+        success=solved.success, status=status, message=message, nfev=nfev,
     )
 
 

@@ -8,7 +8,7 @@ import pytest
 from scipy.special import stdtrit
 
 from worker.models import Model, Parameter, fit_model
-from worker.models.profile import profile_interval
+from worker.models.fitting.profile import profile_interval
 
 
 def _line(x, a, b):
