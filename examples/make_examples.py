@@ -81,7 +81,8 @@ def example_1(rng: np.random.Generator) -> None:
 
 
 def example_2(rng: np.random.Generator) -> None:
-    """European export: semicolons, decimal commas, bar, dd.mm.yyyy timestamps over midnight, dP column, cp1252."""
+    """European export: semicolons, decimal commas, bar, dd.mm.yyyy timestamps over midnight, dP column,
+    cp1252."""
     t = np.arange(0, 16 * 3600 + 1, 120.0)
     q = np.full(t.size, 30e-6 / 3600)
     dp = darcy_dp(t, q, 2.0e-3, rng)
@@ -104,11 +105,13 @@ def example_2(rng: np.random.Generator) -> None:
     for ti, d, pi in zip(t, dp, p_in):
         stamp = (start + timedelta(seconds=float(ti))).strftime("%d.%m.%Y %H:%M:%S")
         lines.append(f"{stamp};{dec(d / 1e5, 4)};{dec(pi / 1e5, 3)};")
-    (HERE / "synthetic_2_semicolon_decimal_comma_bar.csv").write_bytes(("\r\n".join(lines) + "\r\n").encode("cp1252"))
+    (HERE / "synthetic_2_semicolon_decimal_comma_bar.csv").write_bytes(
+        ("\r\n".join(lines) + "\r\n").encode("cp1252"))
 
 
 def example_3(rng: np.random.Generator) -> None:
-    """Tab-delimited, UTF-16 with BOM: hours, kPa, rate column in mL/min with a step, a logging gap; Refutas metadata."""
+    """Tab-delimited, UTF-16 with BOM: hours, kPa, rate column in mL/min with a step, a logging gap;
+    Refutas metadata."""
     t = np.arange(0, 12 * 3600 + 1, 120.0)
     t = t[(t < 9 * 3600) | (t >= 9 * 3600 + 1200)]
     q = np.where(t < 6 * 3600, 1.0e-6 / 60, 1.5e-6 / 60)
@@ -128,13 +131,15 @@ def example_3(rng: np.random.Generator) -> None:
         "Elapsed (h)\tP_in (kPa)\tP_out (kPa)\tRate (mL/min)",
     ]
     lines += [
-        f"{ti / 3600:.4f}\t{pi / 1e3:.2f}\t{po / 1e3:.2f}\t{qi * 6e7:.3f}" for ti, pi, po, qi in zip(t, p_in, p_out, q)
+        f"{ti / 3600:.4f}\t{pi / 1e3:.2f}\t{po / 1e3:.2f}\t{qi * 6e7:.3f}"
+        for ti, pi, po, qi in zip(t, p_in, p_out, q)
     ]
     (HERE / "synthetic_3_tab_hours_kpa_rate.tsv").write_bytes(("\n".join(lines) + "\n").encode("utf-16"))
 
 
 def example_4(rng: np.random.Generator) -> None:
-    """UTF-8 with BOM, `[unit]` brackets, MPa, ISO 'T' timestamps, cm3/h rate column, trailing empty column."""
+    """UTF-8 with BOM, `[unit]` brackets, MPa, ISO 'T' timestamps, cm3/h rate column, trailing empty
+    column."""
     t = np.arange(0, 10 * 3600 + 1, 120.0)
     q = np.full(t.size, 90e-6 / 3600)
     dp = darcy_dp(t, q, 1.0e-3, rng)

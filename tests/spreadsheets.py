@@ -39,7 +39,8 @@ def ods_bytes(sheets: dict[str, Sequence[Sequence[object]]]) -> bytes:
                     cell = TableCell(valuetype="string")
                     cell.addElement(P(text=str(value)))
                 elif isinstance(value, (datetime, date)):
-                    text = value.isoformat(timespec="seconds") if isinstance(value, datetime) else value.isoformat()
+                    text = (value.isoformat(timespec="seconds") if isinstance(value, datetime)
+                            else value.isoformat())
                     cell = TableCell(valuetype="date", datevalue=text)
                     cell.addElement(P(text=text))
                 else:

@@ -132,8 +132,8 @@ def solve(c: float, n: int, grade: float = 1.0) -> tuple[Basis, np.ndarray, Basi
     D = np.unique(np.concatenate([D_grain, D_side]))
     sol = np.zeros(K.shape[0])
     xs = spsolve(*condense(K, rhs, D=D)[:2])
-    I = np.setdiff1d(np.arange(K.shape[0]), D)
-    sol[I] = xs
+    interior = np.setdiff1d(np.arange(K.shape[0]), D)
+    sol[interior] = xs
     return ub, sol[: ub.N], pb, sol[ub.N:]
 
 

@@ -374,7 +374,8 @@ def update_metadata(session: Session, experiment: Experiment, changes: Mapping[s
         else:
             user_metadata[name] = value
     raw = raw_file(session, experiment.id).content
-    sheet = experiment.parse_json.get("sheet") if experiment.parse_json.get("format") in ("xlsx", "ods", "xls") else None
+    sheet = (experiment.parse_json.get("sheet")
+             if experiment.parse_json.get("format") in ("xlsx", "ods", "xls") else None)
     result = ingest(raw, user_metadata, sheet=sheet)
     new_metadata = _jsonable(result.metadata)
     metadata_diff = _differences(experiment.metadata_json, new_metadata)

@@ -113,7 +113,8 @@ class ExperimentMetadata(BaseModel):
                 raise FieldError(
                     "viscosity_pa_s",
                     "a mixture viscosity is needed: give viscosity_pa_s, or oil_viscosity_pa_s, "
-                    "heptane_viscosity_pa_s and heptane_fraction to blend (missing: " + ", ".join(missing) + ")",
+                    "heptane_viscosity_pa_s and heptane_fraction to blend (missing: "
+                    + ", ".join(missing) + ")",
                 )
         if (
             self.baseline_start_s is not None
@@ -166,7 +167,8 @@ for _field, _quantity, _keys in (
     ("viscosity_pa_s", "viscosity", "viscosity mixtureviscosity fluidviscosity mu"),
     ("oil_viscosity_pa_s", "viscosity", "oilviscosity crudeviscosity"),
     ("heptane_viscosity_pa_s", "viscosity", "heptaneviscosity nheptaneviscosity c7viscosity"),
-    ("heptane_fraction", "fraction", "heptanefraction nheptanefraction heptane heptaneratio heptanecontent c7fraction"),
+    ("heptane_fraction", "fraction",
+     "heptanefraction nheptanefraction heptane heptaneratio heptanecontent c7fraction"),
     ("oil_density_kg_m3", "density", "oildensity crudedensity"),
     ("heptane_density_kg_m3", "density", "heptanedensity nheptanedensity"),
     ("viscosity_rule", "text", "viscosityrule blendingrule mixingrule"),
@@ -215,7 +217,8 @@ def _header_date(value: str, line: int | None) -> date:
         except ValueError:
             pass
     raise IngestError(
-        f"not a date: {value!r}", field="test_date", line=line, expected="a date such as 2024-03-05 or 05.03.2024"
+        f"not a date: {value!r}", field="test_date", line=line,
+        expected="a date such as 2024-03-05 or 05.03.2024",
     )
 
 
@@ -246,7 +249,8 @@ def _convert(field: str, quantity: str, value: str, key_unit: str | None, line: 
         return to_celsius(num, unit, field=field, line=line)
     if not unit:
         raise IngestError(
-            f"{value!r} has no unit", field=field, line=line, expected=f"{example}; one of: {ACCEPTED[quantity]}"
+            f"{value!r} has no unit", field=field, line=line,
+            expected=f"{example}; one of: {ACCEPTED[quantity]}",
         )
     return num * unit_factor(quantity, unit, field=field, line=line)
 
@@ -313,7 +317,8 @@ def build_metadata(
         errors = []
         for err in exc.errors():
             cause = (err.get("ctx") or {}).get("error")
-            field = cause.field if isinstance(cause, FieldError) else ".".join(str(p) for p in err["loc"]) or None
+            field = (cause.field if isinstance(cause, FieldError)
+                     else ".".join(str(p) for p in err["loc"]) or None)
             msg = str(cause) if isinstance(cause, FieldError) else err["msg"]
             if err["type"] == "extra_forbidden":
                 msg = "unknown metadata field"
@@ -323,7 +328,8 @@ def build_metadata(
                 if field not in from_user and field in field_lines:
                     entry["line"] = field_lines[field]
                 expected = _range_text(field, err.get("ctx") or {})
-                if expected and err["type"] in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
+                if expected and err["type"] in ("greater_than", "greater_than_equal",
+                                                "less_than", "less_than_equal"):
                     entry["expected"] = expected
                 elif err["type"] == "missing":
                     entry["expected"] = "a value"

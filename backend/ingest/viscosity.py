@@ -90,4 +90,5 @@ def blend(
         return refutas(mu_oil_pa_s, mu_heptane_pa_s, w, rho_oil, rho_heptane), REFUTAS
     if rule == ARRHENIUS:
         return arrhenius(mu_oil_pa_s, mu_heptane_pa_s, heptane_fraction), ARRHENIUS
-    raise IngestError(f"unknown viscosity rule {rule!r}", field="viscosity_rule", expected="'refutas' or 'arrhenius'")
+    raise IngestError(f"unknown viscosity rule {rule!r}", field="viscosity_rule",
+                      expected="'refutas' or 'arrhenius'")

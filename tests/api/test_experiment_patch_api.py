@@ -35,11 +35,13 @@ def _fake_results(client, db_session, experiment_id: int) -> tuple[int, int]:
     return fit.id, comparison.id
 
 
-def test_viscosity_correction_rederives_marks_stale_and_is_audited(client, db_session, idle_queue, accounts) -> None:
+def test_viscosity_correction_rederives_marks_stale_and_is_audited(client, db_session, idle_queue,
+                                                                   accounts) -> None:
     body = _upload(client)
     eid = body["id"]
     assert [a["action"] for a in body["audit"]] == ["upload"]
-    before = client.get(f"/api/v1/experiments/{eid}/permeability", params={"columns": "k_m2,k_over_k0"}).json()["data"]
+    before = client.get(f"/api/v1/experiments/{eid}/permeability",
+                        params={"columns": "k_m2,k_over_k0"}).json()["data"]
     fit_id, comparison_id = _fake_results(client, db_session, eid)
 
     response = client.patch(f"/api/v1/experiments/{eid}",
@@ -49,7 +51,8 @@ def test_viscosity_correction_rederives_marks_stale_and_is_audited(client, db_se
     # K = q mu L / (A dP): 2.5 times the viscosity is 2.5 times K and K0; K/K0 unchanged.
     assert out["k0_m2"] == pytest.approx(2.5 * body["k0_m2"], rel=1e-12)
     assert out["metadata"]["viscosity_pa_s"] == 2.5e-3 and out["summary"]["viscosity_pa_s"] == 2.5e-3
-    after = client.get(f"/api/v1/experiments/{eid}/permeability", params={"columns": "k_m2,k_over_k0"}).json()["data"]
+    after = client.get(f"/api/v1/experiments/{eid}/permeability",
+                       params={"columns": "k_m2,k_over_k0"}).json()["data"]
     np.testing.assert_allclose(after["k_m2"], 2.5 * np.array(before["k_m2"]), rtol=1e-12)
     np.testing.assert_allclose(after["k_over_k0"], before["k_over_k0"], rtol=1e-12)
 
@@ -90,7 +93,8 @@ def test_tube_and_baseline_corrections_change_pore_volumes_and_k0(client) -> Non
 def test_bad_value_is_a_422_naming_the_field_and_nothing_changes(client, db_session) -> None:
     body = _upload(client)
     eid = body["id"]
-    for metadata, field in (({"viscosity_pa_s": -1}, "viscosity_pa_s"), ({"viscosty_pa_s": 1e-3}, "viscosty_pa_s"),
+    for metadata, field in (({"viscosity_pa_s": -1}, "viscosity_pa_s"),
+                            ({"viscosty_pa_s": 1e-3}, "viscosty_pa_s"),
                             ({"baseline_start_s": 1e7, "baseline_end_s": 2e7}, "baseline_start_s")):
         response = client.patch(f"/api/v1/experiments/{eid}", json={"metadata": metadata})
         assert response.status_code == 422, response.text
@@ -127,5 +131,6 @@ def test_correction_identical_to_another_experiment_is_409(client) -> None:
     second = client.post("/api/v1/experiments", files={"file": ("a.csv", raw)},
                          data={"metadata": json.dumps({**meta, "viscosity_pa_s": 2e-3})}).json()
     assert first["id"] != second["id"]
-    response = client.patch(f"/api/v1/experiments/{second['id']}", json={"metadata": {"viscosity_pa_s": 1e-3}})
+    response = client.patch(f"/api/v1/experiments/{second['id']}",
+                            json={"metadata": {"viscosity_pa_s": 1e-3}})
     assert response.status_code == 409 and str(first["id"]) in response.json()["detail"]["message"]

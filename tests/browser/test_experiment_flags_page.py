@@ -23,7 +23,8 @@ def _log_with_gaps_spike_and_step() -> bytes:
 
 
 def test_gaps_spikes_segments_and_a_published_overlay(open_page, api) -> None:
-    response = api("staff").post("/experiments", files={"file": ("flags.csv", _log_with_gaps_spike_and_step())},
+    response = api("staff").post("/experiments",
+                                 files={"file": ("flags.csv", _log_with_gaps_spike_and_step())},
                                  data={"metadata": json.dumps({"name": "Flags run", "viscosity_pa_s": 1e-3})})
     assert response.status_code == 201, response.text
     experiment = response.json()

@@ -17,7 +17,8 @@ pytestmark = pytest.mark.integration
 def _workbook() -> bytes:
     start = datetime(2024, 3, 5, 9, 0, 0)
     rows: list[list[object]] = [["Sample", "Xlsx two rates"], ["Viscosity", "1.2 cP"], [],
-                                ["Date Time", "Inlet Pressure (psi g)", "Outlet Pressure (psi g)", "Rate (cc/min)"]]
+                                ["Date Time", "Inlet Pressure (psi g)", "Outlet Pressure (psi g)",
+                                 "Rate (cc/min)"]]
     for i in range(120):
         rate = 1.0 if i < 60 else 2.0
         impairment = 1.0 if i < 63 else 1.0 + 0.02 * (i - 62)

@@ -1,7 +1,7 @@
 """initial schema
 
 Revision ID: 0001
-Revises: 
+Revises:
 Create Date: 2026-12-12 21:47:42.782311
 """
 import sqlalchemy as sa

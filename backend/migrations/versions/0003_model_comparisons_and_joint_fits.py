@@ -47,7 +47,8 @@ def upgrade() -> None:
     sa.UniqueConstraint('job_id')
     )
     with op.batch_alter_table('model_comparisons', schema=None) as batch_op:
-        batch_op.create_index(batch_op.f('ix_model_comparisons_experiment_id'), ['experiment_id'], unique=False)
+        batch_op.create_index(batch_op.f('ix_model_comparisons_experiment_id'), ['experiment_id'],
+                              unique=False)
         batch_op.create_index(batch_op.f('ix_model_comparisons_owner_id'), ['owner_id'], unique=False)
 
 

@@ -58,7 +58,8 @@ def upgrade() -> None:
     )
     with op.batch_alter_table('simulations', schema=None) as batch_op:
         batch_op.create_index(batch_op.f('ix_simulations_owner_id'), ['owner_id'], unique=False)
-        batch_op.create_index(batch_op.f('ix_simulations_parameters_sha256'), ['parameters_sha256'], unique=False)
+        batch_op.create_index(batch_op.f('ix_simulations_parameters_sha256'), ['parameters_sha256'],
+                              unique=False)
         batch_op.create_index(batch_op.f('ix_simulations_parent_id'), ['parent_id'], unique=False)
         batch_op.create_index(batch_op.f('ix_simulations_sweep_id'), ['sweep_id'], unique=False)
 

@@ -7,7 +7,8 @@ import pytest
 
 from backend.ingest.pipeline import ingest
 
-EXAMPLES = sorted(p for p in (Path(__file__).parents[3] / "examples").iterdir() if p.suffix in {".csv", ".tsv", ".txt"})
+EXAMPLES = sorted(p for p in (Path(__file__).parents[3] / "examples").iterdir()
+                  if p.suffix in {".csv", ".tsv", ".txt"})
 
 
 def test_examples_exist():

@@ -169,7 +169,8 @@ def test_unknown_unit_names_the_column_and_lists_the_accepted(text, unit):
 
 
 def test_unknown_unit_in_an_upload_is_a_422_naming_column_and_line():
-    raw = csv_bytes("Sample: x", "Time (min),Inlet Pressure (furlong),Outlet Pressure (psi)", "0,1,0", "1,1,0", "2,1,0")
+    raw = csv_bytes("Sample: x", "Time (min),Inlet Pressure (furlong),Outlet Pressure (psi)",
+                    "0,1,0", "1,1,0", "2,1,0")
     with pytest.raises(IngestError) as info:
         parse_log(raw)
     err = info.value

@@ -84,7 +84,8 @@ def test_blended_viscosity():
         viscosity_rule="arrhenius",
     )
     mu, rule = meta.mixture_viscosity()
-    assert rule == "arrhenius" and mu == pytest.approx(math.exp(0.3 * math.log(0.4e-3) + 0.7 * math.log(10e-3)))
+    assert rule == "arrhenius" and mu == pytest.approx(
+        math.exp(0.3 * math.log(0.4e-3) + 0.7 * math.log(10e-3)))
     assert build_metadata({}, BASE).mixture_viscosity() == (1e-3, "measured")
 
 

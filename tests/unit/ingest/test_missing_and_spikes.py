@@ -31,7 +31,8 @@ def test_each_marker_in_a_pressure_column_is_a_missing_point(marker, delimiter):
     assert is_missing(marker)
     raw = csv_bytes(*(delimiter.join(r) for r in [
         ["Time (min)", "Inlet Pressure (psi)", "Outlet Pressure (psi)"],
-        ["0", "110", "100"], ["2", "111", "100"], ["4", marker, "100"], ["6", "112", "100"], ["8", "113", "100"]]))
+        ["0", "110", "100"], ["2", "111", "100"], ["4", marker, "100"], ["6", "112", "100"],
+        ["8", "113", "100"]]))
     log = parse_log(raw)
     assert log.missing.tolist() == [False, False, True, False, False]
     assert math.isnan(log.p_in_pa[2]) and log.p_out_pa[2] == pytest.approx(100 * 6894.757, rel=1e-6)

@@ -43,7 +43,8 @@ def test_outlet_alone_is_not_enough():
 
 
 def test_non_numeric_cell_names_line_and_column():
-    raw = csv_bytes("Sample: x", "Time (s),P_in (bar),P_out (bar)", "0,10,1", "60,10,1", "120,ten,1", "180,10,1")
+    raw = csv_bytes("Sample: x", "Time (s),P_in (bar),P_out (bar)",
+                    "0,10,1", "60,10,1", "120,ten,1", "180,10,1")
     err = raises_ingest(parse_log, raw)
     assert (err.line, err.column) == (5, "P_in (bar)")
     assert "ten" in err.message and err.expected.startswith("a number")
@@ -120,7 +121,8 @@ def test_unknown_unit_in_header(header):
 
 
 def test_unknown_unit_hint_names_the_field():
-    err = raises_ingest(parse_log, csv_bytes("Time (s),dP", "0,1", "1,1", "2,1"), units={"pressure_unit": "xx"})
+    err = raises_ingest(parse_log, csv_bytes("Time (s),dP", "0,1", "1,1", "2,1"),
+                        units={"pressure_unit": "xx"})
     assert err.field == "pressure_unit"
 
 

@@ -14,7 +14,8 @@ from .helpers import csv_bytes, raises_ingest
 
 
 def test_ingest_merges_header_and_user_and_uses_unit_hints():
-    raw = csv_bytes("Sample: from file", "Rate: 60 cm3/h", "Viscosity: 5 cP", "Time (min),dP", "0,1", "2,1", "4,1")
+    raw = csv_bytes("Sample: from file", "Rate: 60 cm3/h", "Viscosity: 5 cP", "Time (min),dP",
+                    "0,1", "2,1", "4,1")
     result = ingest(raw, {"name": "from user", "pressure_unit": "bar"})
     assert result.metadata.name == "from user"
     assert result.derived.k_m2[0] == np.float64(result.derived.k_m2[0])

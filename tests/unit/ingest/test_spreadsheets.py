@@ -16,12 +16,14 @@ from .helpers import raises_ingest
 
 WRITERS = {"xlsx": xlsx_bytes, "ods": ods_bytes}
 META = {"name": "sheet", "viscosity_pa_s": 1e-3, "rate_m3_s": 1e-8}
-finite = st.floats(min_value=1e-3, max_value=1e4, allow_nan=False, allow_infinity=False)  # kPa, under the limit
+# kPa, under the limit
+finite = st.floats(min_value=1e-3, max_value=1e4, allow_nan=False, allow_infinity=False)
 
 
 @pytest.mark.parametrize("kind", WRITERS)
 def test_block_header_gaps_and_sheet_choice(kind):
-    rows = [["Sample", "Run 7"], ["Rate", "60 cm3/h"], [], ["Time (min)", "Inlet Pressure (psi g)", "Outlet Pressure (psi g)"],
+    rows = [["Sample", "Run 7"], ["Rate", "60 cm3/h"], [],
+            ["Time (min)", "Inlet Pressure (psi g)", "Outlet Pressure (psi g)"],
             [0, 110.0, 100.0], [2, None, 100.0], [4, "n/a", 100.0], [6, 113.5, 100.0]]
     raw = WRITERS[kind]({"Notes": [["nothing here"]], "Log": rows})
     assert spreadsheet_kind(raw) == kind
@@ -68,7 +70,8 @@ def test_numbers_and_gaps_round_trip(kind, dp, step):
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(kind=st.sampled_from(sorted(WRITERS)),
-       start=st.datetimes(min_value=datetime(1990, 1, 1), max_value=datetime(2090, 1, 1)).map(lambda d: d.replace(microsecond=0)),
+       start=st.datetimes(min_value=datetime(1990, 1, 1),
+                          max_value=datetime(2090, 1, 1)).map(lambda d: d.replace(microsecond=0)),
        steps=st.lists(st.integers(min_value=1, max_value=86400), min_size=2, max_size=30))
 def test_dates_stored_as_spreadsheet_dates_read_as_timestamps(kind, start, steps):
     stamps = [start]

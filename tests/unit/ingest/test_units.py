@@ -27,7 +27,8 @@ def test_one_psi_is_6894_757_pa():
     assert unit_factor("pressure", "psi") == pytest.approx(6894.757, abs=1e-3)
 
 
-@pytest.mark.parametrize(("token", "s"), [("s", 1), ("sec", 1), ("min", 60), ("h", 3600), ("hr", 3600), (" Min ", 60)])
+@pytest.mark.parametrize(("token", "s"),
+                         [("s", 1), ("sec", 1), ("min", 60), ("h", 3600), ("hr", 3600), (" Min ", 60)])
 def test_time(token, s):
     assert unit_factor("time", token) == s
 
@@ -54,12 +55,14 @@ def test_sixty_cm3_per_hour():
     assert 60 * unit_factor("rate", "cm3/h") == pytest.approx(1.6667e-8, rel=1e-4)
 
 
-@pytest.mark.parametrize(("token", "pa_s"), [("cP", 1e-3), ("mPa s", 1e-3), ("mPa.s", 1e-3), ("mPa·s", 1e-3), ("Pa s", 1.0)])
+@pytest.mark.parametrize(("token", "pa_s"),
+                         [("cP", 1e-3), ("mPa s", 1e-3), ("mPa.s", 1e-3), ("mPa·s", 1e-3), ("Pa s", 1.0)])
 def test_viscosity(token, pa_s):
     assert unit_factor("viscosity", token) == pa_s
 
 
-@pytest.mark.parametrize(("token", "m"), [("m", 1), ("cm", 0.01), ("mm", 1e-3), ("in", 0.0254), ("ft", 0.3048)])
+@pytest.mark.parametrize(("token", "m"),
+                         [("m", 1), ("cm", 0.01), ("mm", 1e-3), ("in", 0.0254), ("ft", 0.3048)])
 def test_length(token, m):
     assert unit_factor("length", token) == pytest.approx(m)
 

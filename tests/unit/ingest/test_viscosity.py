@@ -40,7 +40,8 @@ def test_blend_reports_rule_and_converts_volume_fraction():
     assert rule == "refutas"
     assert mu == pytest.approx(refutas(10e-3, 0.4e-3, mass_fraction(0.4, 684, 900), 900, 684))
     mu, rule = blend(10e-3, 0.4e-3, 0.4, rule="arrhenius")
-    assert rule == "arrhenius" and mu == pytest.approx(math.exp(0.4 * math.log(0.4e-3) + 0.6 * math.log(10e-3)))
+    assert rule == "arrhenius" and mu == pytest.approx(
+        math.exp(0.4 * math.log(0.4e-3) + 0.6 * math.log(10e-3)))
 
 
 def test_refutas_out_of_range():
