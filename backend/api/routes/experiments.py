@@ -329,7 +329,8 @@ def update_experiment(session: SessionDep, user: StaffUser, experiment_id: Resou
     experiment = experiment_or_404(session, experiment_id)
     if not may_manage(user, experiment.owner_id):
         raise HTTPException(status.HTTP_403_FORBIDDEN,
-                            f"experiment {experiment_id} belongs to another user; only an admin may correct it")
+                            f"experiment {experiment_id} belongs to another user; only an admin "
+                            "may correct it")
     try:
         experiment, _changed = crud.update_metadata(session, experiment, patch.metadata,
                                                     user_id=user.id, reason=patch.reason)

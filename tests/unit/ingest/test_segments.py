@@ -17,7 +17,8 @@ def _rows(rates, dps, step_min=2):
 
 def test_steps_blips_and_noise():
     rng = np.random.default_rng(0)
-    q = np.r_[np.full(20, 60.0), np.full(15, 120.0), np.full(10, 30.0)] * (1 + 0.003 * rng.standard_normal(45))
+    q = (np.r_[np.full(20, 60.0), np.full(15, 120.0), np.full(10, 30.0)]
+         * (1 + 0.003 * rng.standard_normal(45)))
     assert segment_starts(q) == [0, 20, 35]
     blip = np.full(30, 60.0)
     blip[10] = 90.0  # one sample: a rate_change flag, not a segment
