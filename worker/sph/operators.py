@@ -427,7 +427,7 @@ def density_gradient(x, y, rho, vol, kind, ptr, idx, Lx, Ly, h, out):
         L11, L12, L22, invertible = renormalisation(m11, m12, m22)
         if not invertible:
             continue
-        out[i, 0], out[i, 1] = renormalised(L11, L12, L22, -g1, -g2)
+        out[i, 0], out[i, 1] = renormalised(L11, L12, L22, g1, g2)
 
 
 @njit(cache=True, parallel=True)

@@ -5,7 +5,7 @@ from scipy import integrate
 
 from worker.sph.kernel import kernel_values
 from worker.sph.neighbours import NeighbourList
-from worker.sph.operators import continuity_rates, fluid_rates, shepard_sum
+from worker.sph.operators import continuity_rates, density_gradient, fluid_rates, shepard_sum
 
 from .conftest import jittered_lattice
 
@@ -135,3 +135,17 @@ def test_kernel_sum_on_jittered_particles_is_close_to_one():
     out = np.empty(x.size)
     shepard_sum(x, y, np.ones(x.size), nl.ptr, nl.idx, L, L, h, out)
     assert abs(out.mean() - 1.0) < 3e-3 and out.std() < 0.02
+
+
+def test_density_gradient_of_a_linear_field_is_exact(jittered):
+    """Antuono's correction needs the renormalised density gradient: exact (round-off) for
+    a linear density on jittered particles with unequal volumes, sign included."""
+    x, y, L, h, nl = jittered
+    rng = np.random.default_rng(3)
+    vol = 1.0 + 0.1 * rng.uniform(-1, 1, x.size)
+    rho = 1000.0 + 3.0 * (x - L / 2) - 2.0 * (y - L / 2)
+    out = np.zeros((x.size, 2))
+    density_gradient(x, y, rho, vol, np.zeros(x.size, np.int8), nl.ptr, nl.idx, L, L, h, out)
+    inner = _interior(x, y, L, h)
+    np.testing.assert_allclose(out[inner, 0], 3.0, atol=1e-9)
+    np.testing.assert_allclose(out[inner, 1], -2.0, atol=1e-9)
