@@ -37,7 +37,8 @@ LEGACY_DEFAULTS = {"integrator": "midpoint", "deposit_min_age": 0.0, "recapture_
 def save_checkpoint(path: Path, state: State, extra: dict[str, Any], config: dict) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp.npz")
-    payload = {k: v for k, v in state.arrays().items()}
+    # Any: mypy matches a ** dict against savez_compressed's allow_pickle: bool as well as **kwds
+    payload: dict[str, Any] = {k: v for k, v in state.arrays().items()}
     payload["step"] = np.int64(state.step)
     payload["config_json"] = np.array(json.dumps(config, sort_keys=True))
     for k, v in extra.items():

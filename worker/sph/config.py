@@ -236,7 +236,10 @@ class SPHConfig:
         """The constant-rate drive's target superficial velocity (None for constant force)."""
         if self.drive != "rate":
             return None
-        return self.U if self.U is not None else self.Re * self.nu / self.flow_length
+        if self.U is not None:
+            return self.U
+        assert self.Re is not None  # validate(): drive "rate" has exactly one of U and Re
+        return self.Re * self.nu / self.flow_length
 
     @property
     def deposit_pair_viscosity_ratio(self) -> float:

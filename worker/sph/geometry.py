@@ -124,7 +124,7 @@ def build_geometry(cfg: SPHConfig) -> Geometry:
     ii, jj = np.meshgrid(np.arange(Nx), np.arange(Ny), indexing="xy")
     xs = ((ii + 0.5) * dx).ravel()
     ys = ((jj + 0.5) * dx).ravel()
-    sd = np.array([signed_distance(a, b, gtype, gp) for a, b in zip(xs, ys)])
+    sd = np.array([signed_distance(float(a), float(b), gtype, gp) for a, b in zip(xs, ys)])
     fluid = sd > 0.0
     wall = (~fluid) & (sd > -depth)
     keep = fluid | wall

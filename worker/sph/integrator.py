@@ -315,6 +315,7 @@ def make_drive(cfg: SPHConfig, geom: Geometry, dt: float) -> ConstantForce | Con
     if cfg.drive == "force":
         return ConstantForce(cfg.g)
     U = cfg.target_velocity
+    assert U is not None  # drive "rate" (validate() admits only "force" and "rate")
     K_est = estimated_permeability(cfg)
     phi = geom.porosity_discrete
     t_relax = K_est / (cfg.nu * phi)
@@ -546,6 +547,7 @@ class Solver:
 
     def _deposit(self) -> None:
         cfg, s = self.cfg, self.state
+        assert s.changed_at is not None  # __init__ fills it when the state lacks it
         ptr, idx = self.nlist.ptr, self.nlist.idx
         if cfg.reentrainment:
             # from the last wall pass (corrector stage), before this step's new deposits

@@ -229,7 +229,7 @@ class SimilaritySpec:
             "final_gap_ratio_estimate": self.final_gap_ratio(),
             "K_ratio_estimate": self.final_permeability() / gebart_square(self.D, self.S),
             "Ma_at_U": self.U / cfg.c, "dt": dt,
-            "limiting_step": min(limits, key=limits.get),
+            "limiting_step": min(limits, key=limits.__getitem__),
             "steps_per_time_unit": self.time_scale / dt,
         }
 

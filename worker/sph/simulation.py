@@ -340,7 +340,9 @@ def run(config: SPHConfig | dict | str | Path, out_dir: str | Path | None = None
     ``checkpoints/ckpt_SSSSSSSSS.npz`` (formats in :mod:`snapshots` and :mod:`checkpoint`).
     """
     cfg = _as_config(config)
-    numba.set_num_threads(max(1, min(cfg.threads, numba.config.NUMBA_NUM_THREADS)))
+    # numba.config sets NUMBA_NUM_THREADS from the environment at run time (_EnvReloader): no stub
+    max_threads = numba.config.NUMBA_NUM_THREADS  # type: ignore[attr-defined]
+    numba.set_num_threads(max(1, min(cfg.threads, max_threads)))
     job = _Run(cfg, Path(out_dir) if out_dir is not None else None)
     if restart_from is None:
         job.start()

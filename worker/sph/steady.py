@@ -69,7 +69,7 @@ class SteadyCriterion:
         d_spread = spread(tail_d) if self.with_deposits else None
         ok = (t_now > 0 and t_now >= self.min_time and tail_K.size >= MIN_SAMPLES
               and np.isfinite(tail_K).all() and k_spread <= self.tolerance)
-        if self.with_deposits:
+        if d_spread is not None:                  # i.e. with_deposits
             ok = ok and bool((tail_d > 0).all()) and d_spread <= self.tolerance
         return SteadyVerdict(bool(ok), start, int(tail_K.size), k_spread, d_spread)
 
