@@ -23,7 +23,7 @@ monotone cubic (PCHIP) inverse and added in quadrature to each half-width.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -52,6 +52,13 @@ def _entry(fit: dict[str, Any], name: str) -> dict[str, float | None]:
     return {"value": p["value"], "ci95_low": p.get("ci95_low"), "ci95_high": p.get("ci95_high")}
 
 
+def _value(entry: Mapping[str, float | None]) -> float:
+    """An entry's ``value``: always a number (only its interval bounds may be None)."""
+    value = entry["value"]
+    assert value is not None, "an entry's value is a number"
+    return float(value)
+
+
 def fit_target(x: Any, y: Any, transit_time: float | None, *, x_unit: str = "s",
                error_model: str = "relative") -> dict[str, Any]:
     """(21) fitted to the lab curve with ``T`` fixed (one pore volume) and ``T`` free, the
@@ -71,9 +78,10 @@ def fit_target(x: Any, y: Any, transit_time: float | None, *, x_unit: str = "s",
     if best is None:
         reasons = "; ".join(f"{r.label}: {r.status} ({r.message})" for r in result.rows)
         raise CalibrationError(f"(21) could not be fitted to the curve: {reasons}")
+    assert best.fit is not None  # only rows with a converged fit are ranked
     fit = best.fit.to_dict()
     k_fin = _entry(fit, "k_fin_ratio")
-    if k_fin["value"] > NO_IMPAIRMENT:
+    if _value(k_fin) > NO_IMPAIRMENT:
         raise CalibrationError(f"the curve shows no impairment to calibrate to: K_fin/K_init "
                                f"of (21) is {k_fin['value']:.3f} (> {NO_IMPAIRMENT})")
     return {
@@ -121,7 +129,7 @@ def invert_1d(values: Sequence[float], k_fins: Sequence[float], taus_star: Seque
                                "needs at least two runs with a cell fit")
     order = np.argsort(v[ok])
     v, k, ts, hw = v[ok][order], k[ok][order], ts[ok][order], hw[ok][order]
-    kt = float(target["value"])
+    kt = _value(target)
     lo_k, hi_k = float(k.min()), float(k.max())
     if not lo_k <= kt <= hi_k:
         raise CalibrationError(
@@ -198,7 +206,7 @@ def invert_2d(points: Sequence[dict[str, float]], names: tuple[str, str],
     ct, rt = _surface(p1, p2, np.array([p["tau_star"] for p in pts]))
     box = (np.array([p1.min(), p2.min()]), np.array([p1.max(), p2.max()]))
     scale = np.maximum(box[1] - box[0], 1e-12)
-    kt, tt = float(target_k["value"]), float(target_tau_star["value"])
+    kt, tt = _value(target_k), _value(target_tau_star)
 
     def resid(q: np.ndarray) -> np.ndarray:
         return np.array([(_eval(ck, *q) - kt), (_eval(ct, *q) - tt) / max(abs(tt), 1e-12)])
@@ -236,11 +244,11 @@ def length_scale(tau_lab_s: dict[str, float | None], tau_star: dict[str, float |
                  darcy_velocity: float) -> dict[str, float | None]:
     """``S_eff = tau_lab U_lab / tau_star`` (m), with the interval from both intervals (the
     relative half-widths added in quadrature)."""
-    value = float(tau_lab_s["value"]) * darcy_velocity / float(tau_star["value"])
+    value = _value(tau_lab_s) * darcy_velocity / _value(tau_star)
     rel = []
     for e in (tau_lab_s, tau_star):
-        lo, hi = _half_widths(float(e["value"]), e.get("ci95_low"), e.get("ci95_high"))
-        rel.append(max(lo, hi) / abs(float(e["value"])))
+        lo, hi = _half_widths(_value(e), e.get("ci95_low"), e.get("ci95_high"))
+        rel.append(max(lo, hi) / abs(_value(e)))
     r = math.hypot(*rel)
     return {"value": value, "ci95_low": value * max(1.0 - r, 0.0), "ci95_high": value * (1 + r)}
 

@@ -85,25 +85,33 @@ class Conditions:
         if self.pore_volume_m3 is not None:
             return self.pore_volume_m3
         self._require("porosity", "area_m2", "length_m")
-        return self.porosity * self.area_m2 * self.length_m
+        porosity, area, length = self.porosity, self.area_m2, self.length_m
+        assert porosity is not None and area is not None and length is not None  # _require checked
+        return porosity * area * length
 
     @property
     def darcy_velocity(self) -> float:
         """u = q / A (m/s)."""
         self._require("rate_m3_s", "area_m2")
-        return self.rate_m3_s / self.area_m2
+        rate, area = self.rate_m3_s, self.area_m2
+        assert rate is not None and area is not None  # _require checked (neither is derived)
+        return rate / area
 
     @property
     def interstitial_velocity(self) -> float:
         """v0 = q / (A phi0) (m/s), the initial interstitial velocity."""
         self._require("porosity")
-        return self.darcy_velocity / self.porosity
+        porosity = self.porosity
+        assert porosity is not None  # _require checked (porosity is not derived)
+        return self.darcy_velocity / porosity
 
     @property
     def seconds_per_pore_volume(self) -> float:
         """t_PV = V_p / q (s): the time to inject one pore volume (front transit time T)."""
         self._require("rate_m3_s")
-        return self.pore_volume / self.rate_m3_s
+        rate = self.rate_m3_s
+        assert rate is not None  # _require checked (the rate is not derived)
+        return self.pore_volume / rate
 
     def to_dict(self) -> dict[str, float | None]:
         return {f.name: getattr(self, f.name) for f in fields(self)}

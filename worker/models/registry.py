@@ -24,7 +24,9 @@ ModelFunction = Callable[..., np.ndarray]
 # Returns (values, {parameter name: d values / d parameter}) for every parameter of the model.
 JacobianFunction = Callable[..., tuple[np.ndarray, dict[str, np.ndarray]]]
 # Proposes starting points (first = best guess) from the data; may leave parameters out.
-StartProposer = Callable[[np.ndarray, np.ndarray], list[dict[str, float]]]
+# Called as propose_starts(x, y), or for a model that uses conditions as
+# propose_starts(x, y, conditions=..., x_unit=..., [fixed c_in, k_p it accepts]).
+StartProposer = Callable[..., list[dict[str, float]]]
 
 # Smallest value a strictly positive time-like parameter may take (tau, T > 0), in x units.
 POSITIVE_FLOOR = 1e-12
@@ -314,6 +316,7 @@ def propose_initial(
     """
     x = np.asarray(x, dtype=float)
     y = np.asarray(y, dtype=float)
+    proposals: list[dict[str, float]]
     if not model.propose_starts:
         proposals = [{}]
     elif model.uses_conditions:
