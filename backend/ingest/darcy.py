@@ -98,12 +98,13 @@ class DerivedSeries:
     pvi: np.ndarray
     flags: np.ndarray
     summary: DerivedSummary
-    segment: np.ndarray = field(repr=False, default=None)  # type: ignore[assignment]
-    k_over_k0_segment: np.ndarray = field(repr=False, default=None)  # type: ignore[assignment]
+    segment: np.ndarray = field(repr=False)
+    k_over_k0_segment: np.ndarray = field(repr=False)
     segments: list[Segment] = field(repr=False, default_factory=list)
-    time_h: np.ndarray = field(repr=False, default=None)  # type: ignore[assignment]
-    dp_kpa: np.ndarray = field(repr=False, default=None)  # type: ignore[assignment]
-    rate_cm3_h: np.ndarray = field(repr=False, default=None)  # type: ignore[assignment]
+    # lab units, computed from the SI arrays by __post_init__
+    time_h: np.ndarray = field(init=False, repr=False)
+    dp_kpa: np.ndarray = field(init=False, repr=False)
+    rate_cm3_h: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         self.time_h = self.time_s / 3600.0

@@ -2,8 +2,9 @@
 
 A new segment starts at a point whose (gap-filled) rate differs from the current segment's
 level (the median of its first ``LEVEL_POINTS`` points, 10) by more than
-``SEGMENT_TOLERANCE`` (2 %) and whose next ``PERSISTENCE - 1`` points do too, on the same side: a step the pump holds, not a one-sample blip (that is the
-``rate_change`` flag's business). A log with a rate from the metadata, or a steady rate
+``SEGMENT_TOLERANCE`` (2 %) and whose next ``PERSISTENCE - 1`` points do too, on the same
+side: a step the pump holds, not a one-sample blip (that is the ``rate_change`` flag's
+business). A log with a rate from the metadata, or a steady rate
 column, is one segment.
 
 Each segment has its own K0: the first segment keeps the experiment's baseline rule (K0
@@ -92,6 +93,7 @@ def split_segments(
     index = np.empty(rate.size, dtype=np.int32)
     ratio = np.full(rate.size, np.nan)
     segments = []
+    k0: float | None                   # None: no valid point sets the segment's baseline
     for j, (a, b) in enumerate(bounds):
         index[a:b] = j
         if j == 0:

@@ -92,15 +92,18 @@ def parse_clock(
     return _parse_date_time(cells, lines, column, date_order)
 
 
-def _match_all(regex: re.Pattern[str], cells: list[str], lines: np.ndarray, column: str) -> list[re.Match[str]]:
-    matches = [regex.match(c) for c in cells]
-    for i, m in enumerate(matches):
+def _match_all(regex: re.Pattern[str], cells: list[str], lines: np.ndarray,
+               column: str) -> list[re.Match[str]]:
+    matches: list[re.Match[str]] = []
+    for i, c in enumerate(cells):
+        m = regex.match(c)
         if m is None:
             raise _fail(cells[i], int(lines[i]), column)
-    return matches  # type: ignore[return-value]
+        matches.append(m)
+    return matches
 
 
-def _hms(matches: list[re.Match[str]]) -> np.ndarray:
+def _hms(matches: list[re.Match[str]]) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
     h = np.array([int(m["H"]) for m in matches], dtype=np.int64)
     mi = np.array([int(m["M"]) for m in matches], dtype=np.int64)
     s = np.array([float((m["S"] or "0").replace(",", ".")) for m in matches])
@@ -108,7 +111,8 @@ def _hms(matches: list[re.Match[str]]) -> np.ndarray:
     return h, mi, s, ampm
 
 
-def _check_hms(h: np.ndarray, mi: np.ndarray, s: np.ndarray, cells: list[str], lines: np.ndarray, column: str, ampm: list[str]) -> None:
+def _check_hms(h: np.ndarray, mi: np.ndarray, s: np.ndarray, cells: list[str], lines: np.ndarray,
+               column: str, ampm: list[str]) -> None:
     hmax = np.where(np.array([bool(a) for a in ampm]), 12, 23)
     bad = (h > hmax) | (mi > 59) | (s >= 61)
     if bad.any():

@@ -111,7 +111,7 @@ def registry() -> pint.UnitRegistry:
     """The process's unit registry (built on first use: about a second), with exact factors."""
     import pint
 
-    ureg = pint.UnitRegistry(non_int_type=Fraction)
+    ureg: pint.UnitRegistry = pint.UnitRegistry(non_int_type=Fraction)
     ureg.define(f"darcy_lab = {Fraction(str(DARCY_M2))} * meter ** 2")
     ureg.define(f"millidarcy_lab = {Fraction(str(MILLIDARCY_M2))} * meter ** 2")
     return ureg
