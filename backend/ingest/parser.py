@@ -321,13 +321,13 @@ def _check_ragged(
             field="row",
             expected=f"{n_header} cells per row",
         )
-    for i in np.flatnonzero(counts > n_header):
-        cells = _split(rows[i], delimiter)
+    for long_row in np.flatnonzero(counts > n_header):
+        cells = _split(rows[long_row], delimiter)
         if any(c.strip() for c in cells[n_header:]):
             n = len(cells) - next(k for k, c in enumerate(reversed(cells)) if c.strip())
             raise IngestError(
                 f"row has {n} cells, the header on line {header_line} has {n_header}",
-                line=int(lines[i]),
+                line=int(lines[long_row]),
                 field="row",
                 expected=f"{n_header} cells per row",
             )
@@ -588,7 +588,7 @@ def parse_log(raw: bytes, *, units: Mapping[str, str] | None = None) -> ParsedLo
     sample = rows[:_SAMPLE_LINES] + rows[-_SAMPLE_LINES:]
     decimal = _decimal_separator([_split(r, delimiter) for r in sample], delimiter)
     values = _numeric_columns(rows, source_line, delimiter, used, [names[i] for i in used], decimal, uniform)
-    by_role = {roles[i]: values[:, k] * columns[i].si_factor for k, i in enumerate(used)}  # type: ignore[operator]
+    by_role = {roles[i]: values[:, k] * columns[i].si_factor for k, i in enumerate(used)}
     gaps = np.isnan(values)
     missing = gaps.any(axis=1)
     missing_cells = {names[i]: int(gaps[:, k].sum()) for k, i in enumerate(used) if gaps[:, k].any()}

@@ -90,7 +90,8 @@ class ComparisonResult:
 
     @property
     def ranked(self) -> list[ComparisonRow]:
-        return sorted((r for r in self.rows if r.rank is not None), key=lambda r: r.rank)
+        ranked = [(r.rank, r) for r in self.rows if r.rank is not None]
+        return [r for _rank, r in sorted(ranked, key=lambda pair: pair[0])]
 
     @property
     def best(self) -> ComparisonRow | None:
@@ -216,13 +217,15 @@ def _rank(rows: list[ComparisonRow]) -> None:
     ok = [r for r in rows if r.status == "ok"]
     if not ok:
         return
-    best = min(r.aic for r in ok)
-    for r in ok:
-        r.delta_aic = r.aic - best
-    total = sum(math.exp(-0.5 * r.delta_aic) for r in ok)
-    for rank, r in enumerate(sorted(ok, key=lambda r: r.aic), start=1):
+    aic = {id(r): r.aic for r in ok}
+    assert all(a is not None for a in aic.values()), "a row fitted 'ok' has a finite AIC"
+    best = min(a for a in aic.values() if a is not None)
+    delta = {key: a - best for key, a in aic.items() if a is not None}
+    total = sum(math.exp(-0.5 * d) for d in delta.values())
+    for rank, r in enumerate(sorted(ok, key=lambda r: delta[id(r)]), start=1):
+        r.delta_aic = delta[id(r)]
         r.rank = rank
-        r.akaike_weight = math.exp(-0.5 * r.delta_aic) / total
+        r.akaike_weight = math.exp(-0.5 * delta[id(r)]) / total
 
 
 def _as_list(specs: Any) -> list:

@@ -149,7 +149,7 @@ def fit_joint(
     items = [_dataset(d, i) for i, d in enumerate(_listed(datasets))]
     if len(items) < 2:
         raise ValueError("datasets: a joint fit needs at least two datasets")
-    labels = [d.label for d in items]
+    labels = [d.label or f"dataset {i}" for i, d in enumerate(items)]   # (_dataset labels each)
     if len(set(labels)) != len(labels):
         raise ValueError(f"datasets: labels must be unique, got {labels}")
     shared = tuple([shared] if isinstance(shared, str) else shared)

@@ -83,6 +83,8 @@ def predict_slim_tube(
         T, ci = _finite(estimate.value), (_finite(estimate.ci95_low), _finite(estimate.ci95_high))
     elif not T:
         raise PredictionError("no_T", "no T given and none to fit")
+    if T is None:
+        raise PredictionError("T_not_fitted", "the fitted T is not finite")
     curve = slim_tube(t, cell.k_fin_ratio, cell.tau, T, cell.alpha)
     rmse = float(np.sqrt(np.mean((curve - y) ** 2)))
     return TubePrediction(time=t, measured=y, predicted=curve, T=float(T), T_ci95=ci, rmse=rmse)

@@ -183,7 +183,7 @@ def parameter_scale(parameter: Parameter, value: float, x_span: float) -> float:
     return abs(value) if parameter.lower >= 0.0 and value != 0.0 else 0.1 * x_span
 
 
-def parameter_scales(model: Model, names: Sequence[str], values: Sequence[float],
+def parameter_scales(model: Model, names: Sequence[str], values: Sequence[float] | np.ndarray,
                      x_span: float) -> np.ndarray:
     """:func:`parameter_scale` of each named parameter of ``model`` at its value."""
     return np.array([parameter_scale(model.parameter(name), value, x_span)
