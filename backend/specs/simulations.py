@@ -16,16 +16,8 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, create_model, field_validator, model_validator
 
-from worker.sph.config import (
-    DENSITY_DIFFUSIONS,
-    DRIVES,
-    GEOMETRIES,
-    INTEGRATORS,
-    PAIR_VISCOSITIES,
-    WALL_CONDITIONS,
-    SPHConfig,
-)
-from worker.sph.parameters import CHOICES, DEFAULT_SNAPSHOTS, GROUPS, PARAMETERS, Parameter
+from worker.sph.config import SPHConfig
+from worker.sph.parameters import CHOICES, DEFAULT_SNAPSHOTS, GROUPS, PARAMETERS
 from worker.sph.similarity import SimilaritySpec
 
 #: Set by the service, never by a request (a CLI file that sets them is accepted: they are
@@ -43,20 +35,10 @@ def _field_definitions() -> dict[str, Any]:
     for f in dataclasses.fields(SPHConfig):
         if f.name in SERVICE_FIELDS:
             continue
-        spec = PARAMETERS.get(f.name, Parameter("", "see docs/sph.md"))
+        spec = PARAMETERS[f.name]
         annotation = hints[f.name]
-        if f.name == "geometry":
-            annotation = Literal[GEOMETRIES]  # type: ignore[valid-type]
-        elif f.name == "integrator":
-            annotation = Literal[INTEGRATORS]  # type: ignore[valid-type]
-        elif f.name == "drive":
-            annotation = Literal[DRIVES]  # type: ignore[valid-type]
-        elif f.name == "deposit_pair_viscosity":
-            annotation = Literal[PAIR_VISCOSITIES]  # type: ignore[valid-type]
-        elif f.name == "wall_condition":
-            annotation = Literal[WALL_CONDITIONS]  # type: ignore[valid-type]
-        elif f.name == "density_diffusion":
-            annotation = Literal[DENSITY_DIFFUSIONS]  # type: ignore[valid-type]
+        if f.name in CHOICES:
+            annotation = Literal[tuple(CHOICES[f.name])]  # type: ignore[valid-type]
         elif f.name == "snapshot_times":
             annotation = list[float] | None
         default = None if f.name == "snapshot_times" else getattr(defaults, f.name)
@@ -127,7 +109,7 @@ def parameter_table() -> list[dict[str, Any]]:
     """Every parameter with its default, unit, range and description (for forms and docs)."""
     rows = []
     for name, info in SPHParameters.model_fields.items():
-        spec = PARAMETERS.get(name, Parameter("", "see docs/sph.md"))
+        spec = PARAMETERS[name]
         rows.append({"name": name, "default": info.default, "unit": spec.unit,
                      "description": spec.description, "minimum": spec.ge if spec.ge is not None
                      else spec.gt, "exclusive_minimum": spec.gt is not None,
@@ -148,16 +130,14 @@ def _type_name(annotation: Any) -> str:
     return "string"
 
 
-#: SPHConfig fields a groups request may also set (run layout and output).
-GROUP_PASS_THROUGH = {"nx": (int, 4, Parameter("", "grain cells along the flow", ge=1, le=64)),
-                      "ny": (int, 1, Parameter("", "grain cells across the flow", ge=1, le=64)),
-                      "reentrainment": (bool, True, Parameter("", "release under shear")),
-                      "series_every": (int, 20, Parameter("steps", "steps between samples",
-                                                              ge=1, le=100_000)),
-                      **{name: (kind, getattr(SPHConfig(), name), PARAMETERS[name])
-                         for name, kind in (("deposition_every", int), ("stop_when_steady", bool),
-                                            ("steady_tolerance", float),
-                                            ("steady_window", float))}}
+#: SPHConfig fields a groups request may also set (run layout and output), with their
+#: defaults for runs by groups (the descriptions and ranges are the solver's).
+GROUP_PASS_THROUGH = {name: (kind, default, PARAMETERS[name]) for name, kind, default in (
+    ("nx", int, 4), ("ny", int, 1), ("reentrainment", bool, True), ("series_every", int, 20),
+    ("deposition_every", int, SPHConfig().deposition_every),
+    ("stop_when_steady", bool, SPHConfig().stop_when_steady),
+    ("steady_tolerance", float, SPHConfig().steady_tolerance),
+    ("steady_window", float, SPHConfig().steady_window))}
 
 
 def _group_fields() -> dict[str, Any]:
