@@ -455,7 +455,8 @@ class Solver:
                     Lx=self.Lx, Ly=self.Ly, h=self.h, c=cfg.c, mu=cfg.mu,
                     mu_pair=cfg.deposit_pair_viscosity_ratio, Dc=cfg.Dc, gx=self.drive.g, gy=0.0,
                     delta=cfg.delta, ax=self.ax, ay=self.ay, drho=drho, dC=self.dC,
-                    dmin=self.dmin, grads=self.grads, gradrho=self.gradrho)
+                    dmin=self.dmin, grads=self.grads, gradrho=self.gradrho,
+                    with_density=not self.verlet)
 
     def rates(self, x, y, vx, vy, rho, C) -> None:
         """Wall pass (extrapolation, Neumann sweeps) then the fluid pass, into self.ax..dC."""

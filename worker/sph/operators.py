@@ -132,7 +132,7 @@ def bhat(L11, L12, L22, p111, p112, p122, p222, q111, q112, q122, q222,
 @njit(cache=True, parallel=True, fastmath=FAST)
 def fluid_rates(x, y, vx, vy, rho, C, P, vol, kind, vwx, vwy, ptr, idx,
                 Lx, Ly, h, c, mu, mu_pair, Dc, gx, gy, delta,
-                ax, ay, drho, dC, dmin, grads, gradrho):
+                ax, ay, drho, dC, dmin, grads, gradrho, with_density=True):
     """Write ``dv/dt``, ``drho/dt``, ``dC/dt`` of every fluid particle (zero for solids).
 
     ``dmin`` receives each fluid particle's distance to its nearest wall or deposit particle
@@ -214,8 +214,9 @@ def fluid_rates(x, y, vx, vy, rho, C, P, vol, kind, vwx, vwy, ptr, idx,
                 uxj = vx[j]
                 uyj = vy[j]
                 Cj = C[j]
-                dd += s * (rho[j] - rhoi + 0.5 * ((gradrho[i, 0] + gradrho[j, 0]) * rx
-                                                  + (gradrho[i, 1] + gradrho[j, 1]) * ry))
+                if with_density:
+                    dd += s * (rho[j] - rhoi + 0.5 * ((gradrho[i, 0] + gradrho[j, 0]) * rx
+                                                      + (gradrho[i, 1] + gradrho[j, 1]) * ry))
             elif kj == KIND_WALL:
                 uxj = vwx[j]
                 uyj = vwy[j]
