@@ -19,12 +19,15 @@ dimensional values:
   up to 1.5 times that force, so below ``K_f / 1.5`` the rate is no longer held and the run
   says so (its tracking error).
 
-The acoustic step is taken at ``Cr = 0.4`` (:data:`COURANT`; the solver's default 0.3 is kept
-for dimensional runs): on the coarse Figure 7 (S/dx = 30, two cells) 0.4 gave K/K_init 0.256
-at the end, fit K_fin/K_init 0.270 and tau 2.48 S/U against 0.242, 0.266 and 2.36 at 0.3,
-the same spread as two runs at 0.3 and 0.299 (0.242 and 0.249; tau 2.36 and 2.42), whose
-capture draws differ, and the step count falls by a quarter. (A lower sound speed is not
-free in the same way: ``density_variation_max`` 0.045 with Cr 0.4 gave tau 1.81 S/U.)
+The acoustic step is taken at ``Cr = 0.5`` (:data:`COURANT`; the solver's default 0.3 is kept
+for dimensional runs). Chosen by A/B runs of the coarse Figure 7 (S/dx = 30, two cells, steady
+mode; two replicates per Courant number whose capture draws differ, 2026-12-18): at 0.4 and
+0.399, K/K_init at the end 0.282 and 0.251, fit K_fin/K_init 0.287 and 0.265, tau 2.24 and
+2.00 S/U; at 0.5 and 0.499, 0.294 and 0.246, 0.306 and 0.261, 2.17 and 1.94: the change is
+well inside the replicate spread (0.03 in K/K_init), the density variation stays under 0.8 %,
+and 0.5 takes a fifth fewer steps than 0.4 (a quarter fewer than 0.3 did). Earlier, 0.4
+against 0.3 was the same kind of A/B. (A lower sound speed is not free in the same way:
+``density_variation_max`` 0.045 with Cr 0.4 gave tau 1.81 S/U.)
 
 Nothing else is free: with ``S / dx`` and ``Ma`` fixed the step in units of ``S / U`` is
 ``Cr (dx / S) (U / c)`` (acoustic) or ``0.04 h^2 U / (S nu k)`` (viscous, ``k`` the pair
@@ -45,7 +48,7 @@ from typing import Any
 from worker.sph.config import SPHConfig, gebart_square
 
 #: Courant number of the acoustic step of runs by groups (module docstring: why not 0.3).
-COURANT = 0.4
+COURANT = 0.5
 
 #: Keys of :class:`SPHConfig` that a similarity specification may also set directly
 #: (run control and numerics that do not change the physical groups).
