@@ -5,12 +5,11 @@ docs/sph-figure7.md from ``validation/paper_figure7.py``. Here the same groups r
 S/dx = 30 with two cells, V_cr/U scaled for the coarser rule (the capture acts one spacing
 from a deposit, so the stall width in spacings, not in S, is what the group fixes), in
 steady mode with t_end 4 S/U as the ceiling. Measured on this configuration (2026-12-18,
-Courant 0.4, sealed pores joining the deposit, one thread): steady at t U/S = 2.67 (last
-quarter: K/K_init within 1.9 %, deposits within 0.3 %), K/K_init 0.265 at the end, fit
-K_fin/K_init 0.276 and tau 2.42 S/U (RMSE 0.032), onsets 0.39 and 0.94 S/U, max density
-variation 1.1 %, Mach 0.023, tracking error 3.0 %. Replicates whose capture draws differ
-(Courant 0.3 and 0.299, before the sealing rule) gave K/K_init 0.242 and 0.249 and tau 2.36
-and 2.42: the bounds below are several such spreads wide.
+Courant 0.5, sealed pores joining the deposit): steady at t U/S = 2.35, K/K_init 0.294 at the
+end, fit K_fin/K_init 0.306 and tau 2.17 S/U, onsets 0.45 and 0.86 S/U, max density
+variation 0.39 %. Replicates whose capture draws differ (Courant 0.499; 0.4 and 0.399) gave
+K/K_init 0.246 (0.282, 0.251) and tau 1.94 (2.24, 2.00) S/U, steady at 3.60 (2.83, 3.57): the
+bounds below are several such spreads wide.
 """
 
 from __future__ import annotations
