@@ -72,6 +72,11 @@ FIT_COND_MIN = 0.2
 #: Wall particles shallower than this many dx use their own fit, deeper ones their neighbours'.
 FIT_OWN_DEPTH = 1.0
 WALL_FIT_PRESSURE = True
+#: The sealed-pore check (a serial search over all fluid, about a quarter of a two-thread
+#: step at the preset's size) runs at every this many applications of the deposition rules
+#: once there are deposits, not at every one that makes new deposits: a sealed pocket drifts
+#: over thousands of steps, and checking every 4 steps cost about 6 % of a run in region II.
+SEAL_CHECK_EVERY = 25
 
 STATE_ARRAYS = ("x", "y", "vx", "vy", "rho", "C", "P", "kind", "mass", "nsx", "nsy")
 RATE_ARRAYS = ("ax", "ay")   # velocity Verlet only: accelerations of the last fluid pass
@@ -576,8 +581,9 @@ class Solver:
             self.pocket &= ~self.flag
             self.deposits_enclosed += int(self.pocket.sum())
             self.flag |= self.pocket          # the mask of new deposits, for their normals
-        if cfg.seal_pockets and self.flag.any():
-            # new deposits may have closed a pore: its fluid joins the deposit
+        if (cfg.seal_pockets and self.deposits_made + self.flag.any()
+                and s.step % (SEAL_CHECK_EVERY * cfg.deposition_every) == 0):
+            # the deposits may have closed a pore: its fluid joins the deposit
             if sealed_pockets(x=s.x, y=s.y, kind=s.kind, ptr=ptr, idx=idx, Lx=self.Lx, Ly=self.Ly,
                               reach=1.5 * self.geom.dx, flag=self.pocket):
                 self.pocket &= ~self.flag

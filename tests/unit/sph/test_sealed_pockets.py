@@ -87,3 +87,33 @@ def test_nothing_is_flagged_when_no_set_carries_flow():
     fluid[0:4, 0:15] = True                    # the band is blocked: no set closes across x
     fluid[9:13, 6:12] = True
     assert not flagged(fluid).any()
+
+
+def test_the_solver_joins_a_sealed_pocket_at_its_check_steps():
+    """In a run: fluid ringed by deposits joins them at the next sealed-pore check (every
+    SEAL_CHECK_EVERY applications of the rules), not at an application in between."""
+    from worker.sph.config import SPHConfig
+    from worker.sph.geometry import build_geometry
+    from worker.sph.integrator import SEAL_CHECK_EVERY, Solver, State
+
+    cfg = SPHConfig(geometry="channel", channel_width=1e-4, dx=1e-4 / 20, deposition=True,
+                    inject=True, C_cr_ratio=2.0, deposition_every=2)   # C_cr > C: no captures
+    geom = build_geometry(cfg)
+    state = State.initial(cfg, geom)
+    solver = Solver(cfg, geom, state)
+    fluid = state.kind == KIND_FLUID
+    cx, cy = 0.5 * geom.Lx, 0.5 * cfg.channel_width
+    r = np.hypot(state.x - cx, state.y - cy)
+    ring = fluid & (r >= 3 * geom.dx) & (r < 6 * geom.dx)
+    inside = fluid & (r < 3 * geom.dx)
+    state.kind[ring] = KIND_DEPOSIT
+    solver.deposits_made = int(ring.sum())
+    period = SEAL_CHECK_EVERY * cfg.deposition_every
+    state.step = period + cfg.deposition_every          # an application between checks
+    solver._deposit()
+    assert (state.kind[inside] == KIND_FLUID).all()
+    state.step = 2 * period                             # a check
+    solver._deposit()
+    assert (state.kind[inside] == KIND_DEPOSIT).all() and inside.sum() > 20
+    assert solver.deposits_sealed == inside.sum()
+    assert (state.kind[fluid & ~ring & ~inside] == KIND_FLUID).all()
