@@ -132,9 +132,19 @@ def enclosed_fluid(x, y, vol, kind, ptr, idx, Lx, Ly, h, share_min, flag):
         flag[i] = False
         if kind[i] != KIND_FLUID:
             continue
+        near_deposit = False    # first the cheap test: most fluid has no deposit in reach
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            if kind[j] == KIND_DEPOSIT:
+                rx = min_image(x[i] - x[j], Lx)
+                ry = min_image(y[i] - y[j], Ly)
+                if rx * rx + ry * ry < h2:
+                    near_deposit = True
+                    break
+        if not near_deposit:
+            continue
         s_fluid = 0.0
         s_all = 0.0
-        near_deposit = False
         for k in range(ptr[i], ptr[i + 1]):
             j = idx[k]
             rx = min_image(x[i] - x[j], Lx)
@@ -146,9 +156,7 @@ def enclosed_fluid(x, y, vol, kind, ptr, idx, Lx, Ly, h, share_min, flag):
             s_all += w
             if kind[j] == KIND_FLUID:
                 s_fluid += w
-            elif kind[j] == KIND_DEPOSIT:
-                near_deposit = True
-        flag[i] = near_deposit and s_all > 0.0 and s_fluid < share_min * s_all
+        flag[i] = s_all > 0.0 and s_fluid < share_min * s_all
 
 
 @njit(cache=True)
