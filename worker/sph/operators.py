@@ -140,7 +140,8 @@ def fluid_rates(x, y, vx, vy, rho, C, P, vol, kind, vwx, vwy, ptr, idx,
     receives ``grad vx, grad vy, grad P`` and the gradient of the kernel sum
     ``sum_j w_j grad W_ij``, for particle shifting. ``gradrho`` (N x 2) is the density
     gradient of the delta-SPH correction (:func:`density_gradient`; zeros: the plain
-    Molteni-Colagrossi term).
+    Molteni-Colagrossi term). ``with_density=False`` leaves the delta-SPH sum out of
+    ``drho`` (velocity Verlet takes ``drho`` from :func:`continuity_rates` instead).
     """
     n = x.size
     h2 = h * h
