@@ -47,7 +47,7 @@ import numpy as np
 from numba import njit, prange
 
 from worker.sph.kernel import KIND_DEPOSIT, KIND_FLUID, wendland_w
-from worker.sph.neighbours import min_image
+from worker.sph.neighbours import separation
 
 
 @njit(cache=True, inline="always")
@@ -136,9 +136,8 @@ def enclosed_fluid(x, y, vol, kind, ptr, idx, Lx, Ly, h, share_min, flag):
         for k in range(ptr[i], ptr[i + 1]):
             j = idx[k]
             if kind[j] == KIND_DEPOSIT:
-                rx = min_image(x[i] - x[j], Lx)
-                ry = min_image(y[i] - y[j], Ly)
-                if rx * rx + ry * ry < h2:
+                _rx, _ry, r2 = separation(x[i], y[i], x[j], y[j], Lx, Ly)
+                if r2 < h2:
                     near_deposit = True
                     break
         if not near_deposit:
@@ -147,9 +146,7 @@ def enclosed_fluid(x, y, vol, kind, ptr, idx, Lx, Ly, h, share_min, flag):
         s_all = 0.0
         for k in range(ptr[i], ptr[i + 1]):
             j = idx[k]
-            rx = min_image(x[i] - x[j], Lx)
-            ry = min_image(y[i] - y[j], Ly)
-            r2 = rx * rx + ry * ry
+            rx, ry, r2 = separation(x[i], y[i], x[j], y[j], Lx, Ly)
             if r2 >= h2:
                 continue
             w = wendland_w(math.sqrt(r2), h) * vol[j]
@@ -198,9 +195,8 @@ def sealed_pockets(x, y, kind, ptr, idx, Lx, Ly, reach, flag):
                 j = idx[k]
                 if kind[j] != KIND_FLUID:
                     continue
-                rx = min_image(x[j] - x[i], Lx)
-                ry = min_image(y[j] - y[i], Ly)
-                if rx * rx + ry * ry >= r2max:
+                rx, _ry, r2 = separation(x[j], y[j], x[i], y[i], Lx, Ly)
+                if r2 >= r2max:
                     continue
                 X = ux[i] + rx
                 if comp[j] < 0:

@@ -55,7 +55,7 @@ from worker.sph.diagnostics import superficial_velocity
 from worker.sph.drive import ConstantForce, ConstantRate
 from worker.sph.geometry import Geometry, signed_distance, surface_normal
 from worker.sph.kernel import KIND_DEPOSIT, KIND_FLUID
-from worker.sph.neighbours import NeighbourList, min_image
+from worker.sph.neighbours import NeighbourList, separation
 from worker.sph.operators import continuity_rates, density_gradient, fluid_rates
 from worker.sph.walls import (
     fluid_normals,
@@ -246,9 +246,7 @@ def nearest_solid(x, y, kind, C, C_cr, ptr, idx, Lx, Ly, h, dmin):
                 j = idx[k]
                 if kind[j] == KIND_FLUID:
                     continue
-                rx = min_image(x[i] - x[j], Lx)
-                ry = min_image(y[i] - y[j], Ly)
-                r2 = rx * rx + ry * ry
+                rx, ry, r2 = separation(x[i], y[i], x[j], y[j], Lx, Ly)
                 d2 = min(d2, r2)
         dmin[i] = math.sqrt(d2)
 
@@ -581,8 +579,8 @@ class Solver:
             self.pocket &= ~self.flag
             self.deposits_enclosed += int(self.pocket.sum())
             self.flag |= self.pocket          # the mask of new deposits, for their normals
-        if (cfg.seal_pockets and self.deposits_made + self.flag.any()
-                and s.step % (SEAL_CHECK_EVERY * cfg.deposition_every) == 0):
+        if (cfg.seal_pockets and s.step % (SEAL_CHECK_EVERY * cfg.deposition_every) == 0
+                and (self.deposits_made or self.flag.any())):
             # the deposits may have closed a pore: its fluid joins the deposit
             if sealed_pockets(x=s.x, y=s.y, kind=s.kind, ptr=ptr, idx=idx, Lx=self.Lx, Ly=self.Ly,
                               reach=1.5 * self.geom.dx, flag=self.pocket):

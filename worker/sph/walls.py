@@ -48,7 +48,7 @@ import math
 from numba import njit, prange
 
 from worker.sph.kernel import FAST, KIND_DEPOSIT, KIND_FLUID, KIND_WALL, wendland_f, wendland_w
-from worker.sph.neighbours import min_image
+from worker.sph.neighbours import separation
 
 
 @njit(cache=True, parallel=True, fastmath=FAST)
@@ -76,15 +76,11 @@ def wall_prepare(x, y, vx, vy, vol, kind, sd, ptr, idx, Lx, Ly, h, dx, cap, rho0
         for k in range(ptr[i], ptr[i + 1]):
             j = idx[k]
             if kind[j] != KIND_FLUID:
-                rx = min_image(x[i] - x[j], Lx)
-                ry = min_image(y[i] - y[j], Ly)
-                r2 = rx * rx + ry * ry
+                rx, ry, r2 = separation(x[i], y[i], x[j], y[j], Lx, Ly)
                 if r2 < h2:
                     sall += wendland_w(math.sqrt(r2), h) * vol[j]
                 continue
-            rx = min_image(x[i] - x[j], Lx)
-            ry = min_image(y[i] - y[j], Ly)
-            r2 = rx * rx + ry * ry
+            rx, ry, r2 = separation(x[i], y[i], x[j], y[j], Lx, Ly)
             if r2 >= h2:
                 continue
             r = math.sqrt(r2)
@@ -131,9 +127,7 @@ def wall_prepare(x, y, vx, vy, vol, kind, sd, ptr, idx, Lx, Ly, h, dx, cap, rho0
                 j = idx[k]
                 if fluid_only and kind[j] != KIND_FLUID:
                     continue
-                rx = min_image(x[i] - x[j], Lx)
-                ry = min_image(y[i] - y[j], Ly)
-                r2 = rx * rx + ry * ry
+                rx, ry, r2 = separation(x[i], y[i], x[j], y[j], Lx, Ly)
                 if r2 < h2:
                     acc += wendland_w(math.sqrt(r2), h) * vol[j] * (nx_ * rx + ny_ * ry)
         base[i] = rho0 * gn * acc
@@ -160,9 +154,7 @@ def wall_pressure_sweep(x, y, P, Pout, vol, kind, ptr, idx, Lx, Ly, h, base, den
             j = idx[k]
             if fluid_only and kind[j] != KIND_FLUID:
                 continue
-            rx = min_image(x[i] - x[j], Lx)
-            ry = min_image(y[i] - y[j], Ly)
-            r2 = rx * rx + ry * ry
+            rx, ry, r2 = separation(x[i], y[i], x[j], y[j], Lx, Ly)
             if r2 < h2:
                 acc += wendland_w(math.sqrt(r2), h) * vol[j] * P[j]
         Pout[i] = acc / den[i]
@@ -182,9 +174,7 @@ def fluid_normals(x, y, vol, kind, ptr, idx, Lx, Ly, h, nx_out, ny_out, mask):
             j = idx[k]
             if kind[j] != KIND_FLUID:
                 continue
-            rx = min_image(x[i] - x[j], Lx)
-            ry = min_image(y[i] - y[j], Ly)
-            r2 = rx * rx + ry * ry
+            rx, ry, r2 = separation(x[i], y[i], x[j], y[j], Lx, Ly)
             if r2 < h2:
                 f = wendland_f(math.sqrt(r2), h) * vol[j]
                 sx += f * rx
@@ -246,9 +236,7 @@ def wall_fit_velocity(x, y, vx, vy, P, vol, kind, sd, nsx, nsy, ptr, idx, Lx, Ly
             j = idx[k]
             if kind[j] != KIND_FLUID:
                 continue
-            rx = min_image(x[j] - x[i], Lx)
-            ry = min_image(y[j] - y[i], Ly)
-            r2 = rx * rx + ry * ry
+            rx, ry, r2 = separation(x[j], y[j], x[i], y[i], Lx, Ly)
             if r2 >= h2:
                 continue
             w = wendland_w(math.sqrt(r2), h) * vol[j]
@@ -290,9 +278,7 @@ def wall_fit_velocity(x, y, vx, vy, P, vol, kind, sd, nsx, nsy, ptr, idx, Lx, Ly
             j = idx[k]
             if kind[j] != KIND_FLUID:
                 continue
-            rx = min_image(x[j] - x[i], Lx)
-            ry = min_image(y[j] - y[i], Ly)
-            r2 = rx * rx + ry * ry
+            rx, ry, r2 = separation(x[j], y[j], x[i], y[i], Lx, Ly)
             if r2 >= h2:
                 continue
             w = wendland_w(math.sqrt(r2), h) * vol[j]
@@ -375,9 +361,7 @@ def wall_fit_apply(x, y, kind, sd, nsx, nsy, ptr, idx, Lx, Ly, h, kappa, coef, n
             j = idx[k]
             if kind[j] != KIND_WALL or nfit[j] != 2 or not sd[j] > -d_own:
                 continue
-            rx = min_image(x[i] - x[j], Lx)
-            ry = min_image(y[i] - y[j], Ly)
-            r2 = rx * rx + ry * ry
+            rx, ry, r2 = separation(x[i], y[i], x[j], y[j], Lx, Ly)
             if r2 >= h2:
                 continue
             w = wendland_w(math.sqrt(r2), h)
@@ -434,9 +418,7 @@ def wall_fit_pressure(x, y, P, vol, kind, sd, nsx, nsy, ptr, idx, Lx, Ly, h, mu,
             j = idx[k]
             if kind[j] != KIND_FLUID:
                 continue
-            rx = min_image(x[j] - x[i], Lx)
-            ry = min_image(y[j] - y[i], Ly)
-            r2 = rx * rx + ry * ry
+            rx, ry, r2 = separation(x[j], y[j], x[i], y[i], Lx, Ly)
             if r2 >= h2:
                 continue
             w = wendland_w(math.sqrt(r2), h) * vol[j]
@@ -478,9 +460,7 @@ def wall_fit_pressure_apply(x, y, P, kind, sd, nsx, nsy, ptr, idx, Lx, Ly, h, nf
             j = idx[k]
             if kind[j] != KIND_WALL or nfit[j] != 2 or not sd[j] > -d_own:
                 continue
-            rx = min_image(x[i] - x[j], Lx)
-            ry = min_image(y[i] - y[j], Ly)
-            r2 = rx * rx + ry * ry
+            rx, ry, r2 = separation(x[i], y[i], x[j], y[j], Lx, Ly)
             if r2 >= h2:
                 continue
             w = wendland_w(math.sqrt(r2), h)
