@@ -1,6 +1,7 @@
 """The paper's Figure 7 run (preset ``paper_figure7``) and its figures for docs/sph-figure7.md.
 
     PYTHONPATH=. python validation/paper_figure7.py [OUT] [--threads N] [--resolution S_OVER_DX]
+        [--set GROUP=VALUE ...]
 
 Runs ``examples/sph/paper_figure7.toml`` (the preset; S/dx = 60, four grains, constant
 rate, deposition and re-entrainment, steady mode) with two threads, then prints: the wall
@@ -97,6 +98,8 @@ def main() -> None:
                         help="Courant number instead of the one runs by groups use")
     parser.add_argument("--checkpoint-every", type=int, default=20000,
                         help="steps between checkpoints in OUT (a failed run can be examined)")
+    parser.add_argument("--set", action="append", default=[], metavar="GROUP=VALUE",
+                        help="override one of the preset's groups (a number), e.g. capture_time=0.1")
     args = parser.parse_args()
     spec = PAPER_FIGURE7
     if args.resolution:
@@ -104,6 +107,9 @@ def main() -> None:
     extra = {"threads": args.threads, "checkpoint_every": args.checkpoint_every}
     if args.courant:
         extra["Cr"] = args.courant
+    for item in args.set:
+        key, _, value = item.partition("=")
+        extra[key.strip()] = float(value)
     spec = SimilaritySpec.from_dict({**spec.to_dict(), **extra})
     report = spec.report()
     print("chosen values:", json.dumps(report, indent=1))

@@ -23,7 +23,7 @@ from worker.sph.similarity import SimilaritySpec
 PAPER_FIGURE7 = SimilaritySpec(
     Re=1.0, Pe=200.0, V_cr_over_U=1.67, C_cr_ratio=0.5, capture_over_h=1.0,
     deposit_viscosity_ratio=10.0, D_over_S=0.8, S_over_dx=60.0, V_release_over_V_cr=3.0,
-    capture_time=0.25, Ma_max=0.1, density_variation_max=0.03, K_ratio_floor=0.15, t_end=4.0,
+    capture_time=0.1, Ma_max=0.1, density_variation_max=0.03, K_ratio_floor=0.15, t_end=4.0,
     spinup=0.05, snapshot_times=[0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0],
     extra={"nx": 4, "ny": 1, "series_every": 200, "deposition_every": 4,
            "stop_when_steady": True, "steady_tolerance": 0.02})
