@@ -10,11 +10,23 @@ every 10 steps with the wall clock; "time to 1 %" is the wall time of the first 
 after which every sample to the end of the run (t_max) stays within 1 % of the reference
 ("never" if the run ends outside). Compilation is done before the clock starts.
 
-Variants, side by side: ``paper`` (the paper's wall condition (11) and the uncorrected
-delta-SPH: the solver before issue 12), ``surface`` (the fitted second-order wall and
-Antuono's delta-SPH), each on 1 and 2 threads. Then the deposition demo
-(``examples/sph/deposition_demo.toml``) with each treatment, one thread. Each case runs
-in its own process so the thread count is its own.
+Variants, side by side, each on 1 and 2 threads:
+
+* ``before``: the solver as it stood before issue 12's work on speed: the paper's wall
+  condition (11), Molteni's delta-SPH, the midpoint integrator (two passes a step), a
+  constant body force and the default c = 0.2 m/s.
+* ``after``: the steady-permeability recipe of ``examples/sph/steady_permeability.toml``:
+  the fitted second-order wall, Antuono's delta-SPH, velocity Verlet (one pass), a
+  constant-rate drive holding the Darcy velocity the force of ``before`` gives (taken from
+  the reference K, so both runs aim at the same flow), and the sound speed at which the
+  acoustic step equals the viscous one (``SPHConfig.matched_sound_speed``, less 1 %: the
+  largest c that costs no steps, which moves the acoustic modes far above the flow's own
+  time scale).
+
+Then the deposition demo (``examples/sph/deposition_demo.toml``) before (the midpoint
+integrator at Courant 0.3 with the rules every step, as the file stood) and as shipped
+(velocity Verlet at Courant 0.5, the rules every 4 steps), one thread. Each case runs in
+its own process so the thread count is its own.
 """
 
 from __future__ import annotations
@@ -27,9 +39,20 @@ import sys
 
 K_REF_MORRIS = 0.0329482   # K / S^2 at D / S = 0.4 (validation/stokes_fe.py)
 
+S = 2.5e-4            # the cell (m) and the project's default fluid
+NU = 1e-6
+G = 1e-2
+
 VARIANTS = {
-    "paper": {"wall_condition": "paper", "density_diffusion": "molteni"},
-    "surface": {"wall_condition": "surface", "density_diffusion": "antuono"},
+    "before": {"wall_condition": "paper", "density_diffusion": "molteni",
+               "integrator": "midpoint"},
+    "after": {"wall_condition": "surface", "density_diffusion": "antuono",
+              "integrator": "verlet", "drive": "rate", "U": K_REF_MORRIS * S * S * G / NU,
+              "c_matched": True},
+}
+DEMO_VARIANTS = {
+    "before": {"integrator": "midpoint", "Cr": 0.3, "deposition_every": 1},
+    "shipped": {},
 }
 
 CHILD = r"""
@@ -40,10 +63,14 @@ from worker.sph.geometry import build_geometry
 from worker.sph.integrator import Solver, State
 args = json.loads(sys.argv[1])
 numba.set_num_threads(args["threads"])
-S = 2.5e-4
+S = args["S"]
 def make(n):
+    opts = dict(args["options"])
+    matched = opts.pop("c_matched", False)
     cfg = SPHConfig(D=0.4 * S, S=S, nx=1, ny=1, dx=S / n, deposition=False, inject=False,
-                    t_end=1.0, **args["options"])
+                    t_end=1.0, **opts)
+    if matched:
+        cfg.c = 0.99 * cfg.matched_sound_speed()
     g = build_geometry(cfg)
     return cfg, g, Solver(cfg, g, State.initial(cfg, g))
 cfg, g, s = make(20)          # compile (or load from the cache) on a small case first
@@ -57,7 +84,7 @@ samples = []
 for k in range(1, n_steps + 1):
     s.step()
     if k % 10 == 0:
-        K = s.superficial_velocity() * cfg.mu / (cfg.rho0 * cfg.g)
+        K = s.superficial_velocity() * cfg.mu / (cfg.rho0 * s.drive.g)
         samples.append((time.perf_counter() - t0, k * s.dt, K / ref - 1.0))
 wall = time.perf_counter() - t0
 reached = None
@@ -87,9 +114,8 @@ run(small)                       # compile first
 t0 = time.perf_counter()
 res = run(cfg)
 wall = time.perf_counter() - t0
-K = res.series["K"]
 print(json.dumps({"wall_s": wall, "steps": res.summary["steps"], "dt": cfg.time_step(),
-                  "K_final_over_init": float(K[-1] / K[0]) if K[0] else None,
+                  "K_final_over_init": float(res.series["K_ratio"][-1]),
                   "deposits": res.summary["deposits"]}))
 """
 
@@ -106,7 +132,8 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="S/dx = 50, demo 0.05 s")
     ap.add_argument("--skip-demo", action="store_true")
     ap.add_argument("--n", type=int, default=100, help="S/dx of the Morris lattice")
-    ap.add_argument("--t-max", type=float, default=12e-3, help="simulated time, s")
+    ap.add_argument("--t-max", type=float, default=20e-3,
+                    help="simulated time of 'before', s ('after': half of it)")
     ap.add_argument("--threads", type=int, nargs="*", default=[1, 2])
     args = ap.parse_args()
     n = 50 if args.quick else args.n
@@ -115,9 +142,10 @@ def main() -> None:
           "time to 1 % (wall s) | simulated t at 1 % (ms) | final K error |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for name, options in VARIANTS.items():
+        t_max = args.t_max if name == "before" else 0.5 * args.t_max
         for threads in args.threads:
-            r = child(CHILD, {"n": n, "threads": threads, "options": options,
-                              "K_ref": K_REF_MORRIS, "t_max": args.t_max})
+            r = child(CHILD, {"n": n, "threads": threads, "options": options, "S": S,
+                              "K_ref": K_REF_MORRIS, "t_max": t_max})
             reached = ("never" if r["reached_wall_s"] is None else f"{r['reached_wall_s']:.1f}")
             t_at = ("-" if r["reached_t"] is None else f"{1e3 * r['reached_t']:.2f}")
             print(f"| {name} | {threads} | {r['n']} | {r['dt']:.3g} | {r['steps']} | "
@@ -126,9 +154,9 @@ def main() -> None:
     if args.skip_demo:
         return
     print("\n## Deposition demo (examples/sph/deposition_demo.toml), one thread\n")
-    print("| treatment | steps | dt (s) | wall s | K_final / K_init | deposits |")
+    print("| configuration | steps | dt (s) | wall s | K_final / K_init | deposits |")
     print("| --- | --- | --- | --- | --- | --- |")
-    for name, options in VARIANTS.items():
+    for name, options in DEMO_VARIANTS.items():
         r = child(DEMO, {"options": options, "t_end": 0.05 if args.quick else None})
         print(f"| {name} | {r['steps']} | {r['dt']:.3g} | {r['wall_s']:.1f} | "
               f"{r['K_final_over_init']:.4f} | {r['deposits']} |", flush=True)

@@ -1,21 +1,33 @@
 """SPH square-array permeability against the finite-element reference, by wall treatment.
 
     PYTHONPATH=. python validation/sph_walls.py [--n 60 120] [--c 0.1 0.3 ...] [--old]
+        [--force-drive] [--workers 2] [--h-factor 3]
 
 For each solid fraction ``c`` and resolution ``S/dx`` prints ``K_SPH / K_FE - 1`` with the
 second-order treatment (``wall_condition = "surface"``, ``density_diffusion = "antuono"``)
 and, with ``--old``, the paper's (``"paper"``, ``"molteni"``, the defaults), and the observed order between
 consecutive resolutions. References: ``validation/stokes_fe.py`` (converged to ~1e-6; the
-table is in docs/sph-validation.md). Runs last ``10 K / (nu phi)`` (the slowest viscous
-relaxation time; at least 10 ms, 6 decay times of the slowest acoustic mode,
-nu (2 pi / S)^2 = 632 /s) and report the mean of the last quarter of the series.
+table is in docs/sph-validation.md).
+
+How a run reaches its steady K: by default the steady-permeability recipe of
+``examples/sph/steady_permeability.toml`` (velocity Verlet, a constant-rate drive at the
+Darcy velocity the body force g = 1e-2 gives with the FE K, the sound speed at which the
+acoustic step equals the viscous one, steady mode at 0.1 % over the last quarter with a
+ceiling of ``10 K / (nu phi)``, at least 10 ms: in the narrow cells the acoustic crossing,
+not the viscous relaxation, sets the controller's pace); the steady state is the same
+discrete Stokes solution a constant force reaches, only sooner. ``--force-drive``: the
+constant force with the solver's default integrator and c = 0.2 m/s, run for ``10 K / (nu
+phi)`` (at least 10 ms, 6 decay times of the slowest acoustic mode, nu (2 pi / S)^2 = 632
+/s). Either way K is the mean of the last quarter of the series.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
 
 from worker.sph import SPHConfig, run
 
@@ -29,17 +41,35 @@ NEW = {"wall_condition": "surface", "density_diffusion": "antuono"}
 OLD = {"wall_condition": "paper", "density_diffusion": "molteni"}
 
 
-def sph_permeability(c: float, n: int, S: float = 2.5e-4, **options) -> tuple[float, float, float]:
-    """``(K / S^2, last-quarter spread, wall s)`` of one run at solid fraction ``c``."""
+def sph_permeability(c: float, n: int, S: float = 2.5e-4, force_drive: bool = False,
+                     **options) -> tuple[float, float, float, float]:
+    """``(K / S^2, last-quarter spread, simulated s, wall s)`` of one run at fraction ``c``."""
     D = S * math.sqrt(4.0 * c / math.pi)
-    t_end = max(1e-2, 10.0 * K_FE[c] * S * S / 1e-6 / (1.0 - c))
+    t_relax = K_FE[c] * S * S / 1e-6 / (1.0 - c)
+    if force_drive:
+        run_opts = {"t_end": max(1e-2, 10.0 * t_relax)}
+    else:
+        run_opts = {"t_end": max(1e-2, 10.0 * t_relax), "integrator": "verlet", "drive": "rate",
+                    "U": K_FE[c] * S * S * 1e-2 / 1e-6, "stop_when_steady": True,
+                    "steady_tolerance": 0.001}
     cfg = SPHConfig(D=D, S=S, nx=1, ny=1, dx=S / n, deposition=False, inject=False,
-                    t_end=t_end, series_every=10, **options)
+                    series_every=10, **run_opts, **options)
+    if not force_drive:
+        cfg.c = 0.99 * cfg.matched_sound_speed()
     t0 = time.perf_counter()
-    K = run(cfg).series["K"]
+    res = run(cfg)
+    K = res.series["K"]
     last = K[3 * len(K) // 4:]
     return (float(last.mean()) / (S * S), float((last.max() - last.min()) / last.mean()),
-            time.perf_counter() - t0)
+            float(res.series["t"][-1]), time.perf_counter() - t0)
+
+
+def _case(args: tuple[float, int, str, dict, bool]) -> tuple[float, int, str, tuple]:
+    c, n, name, opts, force = args
+    result = sph_permeability(c, n, force_drive=force, **opts)
+    print(f"  done: c {c}, S/dx {n}, {name}: K/K_FE - 1 = {100 * (result[0] / K_FE[c] - 1):+.2f} %"
+          f" ({result[3]:.0f} s)", file=sys.stderr, flush=True)
+    return c, n, name, result
 
 
 def main() -> None:
@@ -47,23 +77,34 @@ def main() -> None:
     ap.add_argument("--n", type=int, nargs="*", default=[60, 120])
     ap.add_argument("--c", type=float, nargs="*", default=[0.1, 0.3, 0.50265, 0.6, 0.65])
     ap.add_argument("--old", action="store_true", help="also the paper's wall treatment")
+    ap.add_argument("--force-drive", action="store_true",
+                    help="constant force for 10 K/(nu phi) instead of the steady recipe")
+    ap.add_argument("--workers", type=int, default=1, help="cases run side by side")
+    ap.add_argument("--h-factor", type=float, default=None,
+                    help="kernel radius h / dx instead of the solver's default 2.5")
     args = ap.parse_args()
     variants = [("surface+antuono", NEW)] + ([("paper+molteni", OLD)] if args.old else [])
-    print("| c | treatment | S/dx | K / S^2 | K / K_FE - 1 | spread | wall s | order |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    if args.h_factor:
+        variants = [(f"{name}, h = {args.h_factor:g} dx", {**opts, "h_factor": args.h_factor})
+                    for name, opts in variants]
+    cases = [(c, n, name, opts, args.force_drive) for c in args.c for name, opts in variants
+             for n in args.n]
+    with ProcessPoolExecutor(args.workers) as pool:
+        results = {(c, n, name): r for c, n, name, r in pool.map(_case, cases)}
+    print("| c | treatment | S/dx | K / S^2 | K / K_FE - 1 | spread | simulated ms | wall s | order |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for c in args.c:
-        for name, opts in variants:
+        for name, _ in variants:
             prev = None
             for n in args.n:
-                k, sp, w = sph_permeability(c, n, **opts)
+                k, sp, t, w = results[(c, n, name)]
                 e = k / K_FE[c] - 1.0
                 order = ""
                 if prev is not None and e != 0.0:
                     order = f"{math.log(abs(prev[1]) / abs(e)) / math.log(n / prev[0]):.2f}"
                 print(f"| {c} | {name} | {n} | {k:.5e} | {100 * e:+.2f} % | {100 * sp:.2f} % | "
-                      f"{w:.1f} | {order} |", flush=True)
+                      f"{1e3 * t:.2f} | {w:.1f} | {order} |", flush=True)
                 prev = (n, e)
-
 
 if __name__ == "__main__":
     main()

@@ -273,6 +273,15 @@ class SPHConfig:
             limits["diffusion"] = 0.125 * h * h / self.Dc
         return limits
 
+    def matched_sound_speed(self) -> float:
+        """The sound speed at which the acoustic step ``Cr dx / c`` equals the viscous one.
+
+        The largest ``c`` that costs no steps where the viscous limit sets the step (Stokes
+        flow at fine resolution): it puts the acoustic modes as far above the flow's own time
+        scale as the step allows, so a start-up flow's K approaches its limit without an
+        acoustic ripple (docs/sph-validation.md, "Steady mode")."""
+        return self.Cr * self.dx_effective / self.time_step_limits()["viscous"]
+
     def time_step(self) -> float:
         limit = min(self.time_step_limits().values())
         if self.dt is not None:

@@ -27,3 +27,17 @@ def test_table3_preset_is_the_solvers_defaults():
     from worker.sph import SPHConfig
 
     assert presets()["paper_table3"].config == SPHConfig()
+
+
+def test_steady_permeability_example_is_the_recipe():
+    """The steady-permeability file: rate drive, steady mode, the fitted walls, Verlet, and a
+    sound speed at which the acoustic step is the viscous one (within 5 %): a larger c would
+    cost steps, a smaller one leaves the acoustic modes closer to the flow's time scale."""
+    from worker.sph import SPHConfig
+
+    cfg = SPHConfig.from_file(EXAMPLES / "steady_permeability.toml")
+    assert cfg.drive == "rate" and cfg.stop_when_steady and not cfg.deposition
+    assert (cfg.wall_condition, cfg.density_diffusion, cfg.integrator) == (
+        "surface", "antuono", "verlet")
+    limits = cfg.time_step_limits()
+    assert limits["viscous"] <= limits["acoustic"] <= 1.05 * limits["viscous"]

@@ -114,3 +114,39 @@ def test_cli_steady_flag_stops_the_run_and_says_so(tmp_path, capsys):
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["steady"]["reached"] and summary["steady"]["tolerance"] == 0.005
     assert summary["steps"] < summary["n_steps"]
+
+
+#: K / S^2 of the Morris lattice, D / S = 0.4 (validation/stokes_fe.py, converged to ~1e-6).
+K_FE_MORRIS = 0.0329482
+
+
+def _morris(n: int, **kw) -> SPHConfig:
+    S = 2.5e-4
+    opts = {"wall_condition": "surface", "density_diffusion": "antuono", "integrator": "verlet",
+            "series_every": 10, **kw}
+    cfg = SPHConfig(D=0.4 * S, S=S, nx=1, ny=1, dx=S / n, deposition=False, inject=False,
+                    **opts)
+    cfg.c = 0.99 * cfg.matched_sound_speed()     # the acoustic step is the viscous one
+    return cfg
+
+
+def test_the_rate_drive_levels_a_wide_pore_off_sooner_than_a_constant_force():
+    """The steady-permeability recipe (examples/sph/steady_permeability.toml) on the Morris
+    lattice at S/dx = 60 (3,324 particles): under a constant force K approaches its limit
+    with the flow's slowest mode (about 3 ms here, 1.4 K / (nu phi)); the rate drive holds the
+    mean flow, which takes that mode out. Measured: steady mode at 0.5 % stops the rate-driven
+    run at 7.9 ms with K 0.30 % below the FE value (the constant force's K after 30 ms, i.e.
+    converged, is +0.07 %), while the force-driven run at 7.9 ms is still 8.5 % low. Bounds:
+    stop before 10 ms, K within 1 % (the tolerance plus the converged wall error, with
+    room), the force-driven K more than 5 % low."""
+    S = 2.5e-4
+    K_ref = K_FE_MORRIS * S * S
+    rate = run(_morris(60, drive="rate", U=K_ref * 1e-2 / 1e-6, t_end=20e-3,
+                       stop_when_steady=True, steady_tolerance=0.005))
+    steady = rate.summary["steady"]
+    assert steady["reached"], steady
+    t_stop = steady["t_stop"]
+    assert t_stop < 10e-3
+    assert abs(rate.summary["K_final"] / K_ref - 1.0) < 0.01
+    force = run(_morris(60, drive="force", g=1e-2, t_end=t_stop))
+    assert force.summary["K_final"] / K_ref - 1.0 < -0.05
