@@ -250,11 +250,19 @@ def test_time_limits_follow_the_estimate_and_a_soft_limit_fails_with_progress(
 
 
 def test_only_the_newest_checkpoints_are_kept(client, fast, settings) -> None:
+    """A checkpoint every 10 ms of wall time writes many in this sub-second run (with the
+    0.2 s cadence a quick machine could finish before the first one); two are kept, and they
+    are the newest."""
     sim = submit(client, t_end=1e-2)
-    run_job(sim["job_id"], simulation_body, settings=fast)
+    run_job(sim["job_id"], simulation_body,
+            settings=fast.model_copy(update={"sph_checkpoint_every_s": 0.01}))
     with session_factory()() as session:
-        folder = settings.results_path / session.get(Simulation, sim["id"]).results_path
+        row = session.get(Simulation, sim["id"])
+        folder = settings.results_path / row.results_path
+        n_steps = row.n_steps
     assert folder.name.startswith(f"{sim['id']}-")  # unique even if ids are reused
     folder = folder / "checkpoints"
     kept = sorted(p.name for p in folder.glob("ckpt_*.npz"))
-    assert 1 <= len(kept) <= 2, kept
+    assert len(kept) == 2, kept
+    steps = [int(name.removeprefix("ckpt_").removesuffix(".npz")) for name in kept]
+    assert steps[0] > n_steps // 2, (steps, n_steps)
