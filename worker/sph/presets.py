@@ -9,6 +9,10 @@
   configuration as a file (a test keeps them equal).
 * ``paper_table3``: the paper's Table 3 taken literally (repaired as in the spec), which at
   its own g cannot reach the deposition time scale in any affordable run.
+* ``steady_permeability``: the permeability of one cell of the paper's array in the fewest
+  steps (rate drive, fitted walls, Verlet, the sound speed matched to the viscous step,
+  steady mode); ``examples/sph/steady_permeability.toml`` is the same configuration as a file
+  (a test keeps them equal; docs/sph-validation.md, "Steady mode").
 """
 
 from __future__ import annotations
@@ -27,6 +31,14 @@ PAPER_FIGURE7 = SimilaritySpec(
     spinup=0.05, snapshot_times=[0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0],
     extra={"nx": 4, "ny": 1, "series_every": 200, "deposition_every": 4,
            "stop_when_steady": True, "steady_tolerance": 0.02})
+
+
+#: One cell of the paper's array, run until K has levelled off (docs/sph-validation.md).
+STEADY_PERMEABILITY = SPHConfig(
+    geometry="array", D=2.0e-4, S=2.5e-4, nx=1, ny=1, dx=2.5e-4 / 60, drive="rate", Re=0.01,
+    c=0.28, integrator="verlet", wall_condition="surface", density_diffusion="antuono",
+    deposition=False, inject=False, t_end=5.0e-3, stop_when_steady=True,
+    steady_tolerance=0.005, series_every=20)
 
 
 def similarity_toml(spec: SimilaritySpec, header: list[str]) -> str:
@@ -62,4 +74,10 @@ def presets() -> dict[str, Preset]:
             "Table 3 as printed (repaired): constant force g = 1e-2 m/s2; at this g the "
             "injected front needs ~200 s per cell, so 10 ms show no deposition.",
             None, SPHConfig()),
+        "steady_permeability": Preset(
+            "steady_permeability", "Steady permeability of one cell",
+            "One cell of the paper's array (D = 200 um, S = 250 um, S/dx = 60) in Stokes flow "
+            "at a constant Darcy velocity, stopped once K has levelled off to 0.5 % (a few "
+            "seconds of CPU; within 0.5 % of the finite-element value).",
+            None, STEADY_PERMEABILITY),
     }

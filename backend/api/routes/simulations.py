@@ -132,7 +132,8 @@ def list_parameters(_user: CurrentUser) -> list[dict[str, Any]]:
 @router.get("/presets", operation_id="list_simulation_presets")
 def list_presets(_user: CurrentUser) -> list[dict[str, Any]]:
     """Named configurations the new-run form starts from: the paper's Figure 7 run (by its
-    dimensionless groups) first, Table 3 taken literally second."""
+    dimensionless groups) first, Table 3 taken literally second, then the steady permeability
+    of one cell."""
     out = []
     for preset in presets().values():
         parameters = preset.parameters()

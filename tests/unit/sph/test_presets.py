@@ -36,6 +36,7 @@ def test_steady_permeability_example_is_the_recipe():
     from worker.sph import SPHConfig
 
     cfg = SPHConfig.from_file(EXAMPLES / "steady_permeability.toml")
+    assert cfg == presets()["steady_permeability"].config
     assert cfg.drive == "rate" and cfg.stop_when_steady and not cfg.deposition
     assert (cfg.wall_condition, cfg.density_diffusion, cfg.integrator) == (
         "surface", "antuono", "verlet")
