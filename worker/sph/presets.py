@@ -33,12 +33,14 @@ PAPER_FIGURE7 = SimilaritySpec(
            "stop_when_steady": True, "steady_tolerance": 0.02})
 
 
-#: One cell of the paper's array, run until K has levelled off (docs/sph-validation.md).
-STEADY_PERMEABILITY = SPHConfig(
-    geometry="array", D=2.0e-4, S=2.5e-4, nx=1, ny=1, dx=2.5e-4 / 60, drive="rate", Re=0.01,
-    c=0.28, integrator="verlet", wall_condition="surface", density_diffusion="antuono",
-    deposition=False, inject=False, t_end=5.0e-3, stop_when_steady=True,
-    steady_tolerance=0.005, series_every=20)
+def steady_permeability() -> SPHConfig:
+    """One cell of the paper's array, run until K has levelled off (docs/sph-validation.md);
+    a new object on each call (configurations are mutable)."""
+    return SPHConfig(
+        geometry="array", D=2.0e-4, S=2.5e-4, nx=1, ny=1, dx=2.5e-4 / 60, drive="rate",
+        Re=0.01, c=0.28, integrator="verlet", wall_condition="surface",
+        density_diffusion="antuono", deposition=False, inject=False, t_end=5.0e-3,
+        stop_when_steady=True, steady_tolerance=0.005, series_every=20)
 
 
 def similarity_toml(spec: SimilaritySpec, header: list[str]) -> str:
@@ -79,5 +81,5 @@ def presets() -> dict[str, Preset]:
             "One cell of the paper's array (D = 200 um, S = 250 um, S/dx = 60) in Stokes flow "
             "at a constant Darcy velocity, stopped once K has levelled off to 0.5 % (a few "
             "seconds of CPU; within 0.5 % of the finite-element value).",
-            None, STEADY_PERMEABILITY),
+            None, steady_permeability()),
     }

@@ -1,10 +1,10 @@
 """The paper's Figure 7 at a coarse resolution: three regions, cells in turn, a deep fall.
 
-The preset ``paper_figure7`` (S/dx = 60, four cells) takes about 16 minutes on two threads; its figures are in
-docs/sph-figure7.md from ``validation/paper_figure7.py``. Here the same groups run at
-S/dx = 30 with two cells, V_cr/U scaled for the coarser rule (the capture acts one spacing
-from a deposit, so the stall width in spacings, not in S, is what the group fixes), in
-steady mode with t_end 4 S/U as the ceiling. Measured on this configuration (2026-12-18,
+The preset ``paper_figure7`` (S/dx = 60, four cells) takes about 16 minutes on two threads;
+its figures are in docs/sph-figure7.md from ``validation/paper_figure7.py``. Here the same
+groups run at S/dx = 30 with two cells, V_cr/U scaled for the coarser rule (the capture acts
+one spacing from a deposit, so the stall width in spacings, not in S, is what the group
+fixes), in steady mode with t_end 4 S/U as the ceiling. Measured on this configuration (2026-12-18,
 Courant 0.5, sealed pores joining the deposit, attachment time 0.1 S/U): steady at t U/S =
 2.02, K/K_init 0.260 at the end, fit K_fin/K_init 0.274 and tau 1.32 S/U, onsets 0.36 and
 0.72 S/U. With the attachment time at 0.25 S/U: steady at 2.35-3.60 over four replicates
