@@ -321,6 +321,20 @@ def test_the_shipped_figure7_file_is_accepted_as_it_is(client) -> None:
     assert broken.status_code == 422 and "not a TOML" in broken.text
 
 
+def test_the_shipped_steady_permeability_file_is_accepted_as_it_is(client) -> None:
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "examples" / "sph" / "steady_permeability.toml"
+    with path.open("rb") as fh:
+        response = client.post("/api/v1/simulations/from-file",
+                               files={"file": ("steady.toml", fh, "application/toml")},
+                               data={"name": "cell K"})
+    assert response.status_code == 202, response.text
+    p = response.json()["simulation"]["parameters"]
+    assert (p["drive"], p["wall_condition"], p["integrator"]) == ("rate", "surface", "verlet")
+    assert p["stop_when_steady"] is True and p["deposition"] is False
+
+
 def test_the_estimate_works_for_groups(client) -> None:
     from worker.sph.similarity import SimilaritySpec
 
