@@ -301,16 +301,21 @@ def test_bad_group_sweeps_are_422_and_store_nothing(client, body, fragment) -> N
     assert client.get("/api/v1/simulations").json()["total"] == 0
 
 
-def test_the_shipped_figure7_file_is_accepted_as_it_is(client) -> None:
+def _post_example(client, filename: str, name: str) -> dict:
+    """POST a shipped run file from examples/sph/ as it is; the stored simulation."""
     from pathlib import Path
 
-    path = Path(__file__).resolve().parents[2] / "examples" / "sph" / "paper_figure7.toml"
+    path = Path(__file__).resolve().parents[2] / "examples" / "sph" / filename
     with path.open("rb") as fh:
         response = client.post("/api/v1/simulations/from-file",
-                               files={"file": ("paper_figure7.toml", fh, "application/toml")},
-                               data={"name": "figure 7"})
+                               files={"file": (filename, fh, "application/toml")},
+                               data={"name": name})
     assert response.status_code == 202, response.text
-    sim = response.json()["simulation"]
+    return response.json()["simulation"]
+
+
+def test_the_shipped_figure7_file_is_accepted_as_it_is(client) -> None:
+    sim = _post_example(client, "paper_figure7.toml", "figure 7")
     assert sim["name"] == "figure 7" and sim["groups"]["S_over_dx"] == 60
     assert sim["parameters"]["drive"] == "rate" and sim["parameters"]["nx"] == 4
     bad = client.post("/api/v1/simulations/from-file",
@@ -322,15 +327,7 @@ def test_the_shipped_figure7_file_is_accepted_as_it_is(client) -> None:
 
 
 def test_the_shipped_steady_permeability_file_is_accepted_as_it_is(client) -> None:
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[2] / "examples" / "sph" / "steady_permeability.toml"
-    with path.open("rb") as fh:
-        response = client.post("/api/v1/simulations/from-file",
-                               files={"file": ("steady.toml", fh, "application/toml")},
-                               data={"name": "cell K"})
-    assert response.status_code == 202, response.text
-    p = response.json()["simulation"]["parameters"]
+    p = _post_example(client, "steady_permeability.toml", "cell K")["parameters"]
     assert (p["drive"], p["wall_condition"], p["integrator"]) == ("rate", "surface", "verlet")
     assert p["stop_when_steady"] is True and p["deposition"] is False
 
