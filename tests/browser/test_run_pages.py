@@ -78,6 +78,32 @@ def _fill_small(page) -> None:
         page.locator(f"#p-{name}").fill(str(SMALL[name]))
 
 
+def test_the_steady_permeability_preset_is_one_click_away(open_page, api) -> None:
+    """The button loads the preset's values (rate drive, fitted walls, steady mode) into the
+    form; the estimate is the API's for exactly those parameters, and the status line says
+    the preset is run as it is."""
+    table = {p["name"]: p for p in api("viewer").get("/simulations/parameters").json()}
+    steady = {p["name"]: p for p in api("viewer").get("/simulations/presets").json()}[
+        "steady_permeability"]["parameters"]
+    bp = open_page("staff", WIDE)
+    page = bp.page
+    bp.goto("/runs/new")
+    page.locator("#steady-form").click()
+    for name in ("nx", "ny", "dx", "c", "Re", "t_end", "steady_tolerance"):
+        p = table[name]
+        label = f"{name} ({p['unit']})" if p["unit"] else name
+        value = page.get_by_label(label, exact=True).input_value()
+        assert float(value) == pytest.approx(steady[name], rel=1e-12), (name, value)
+    for name in ("drive", "wall_condition", "density_diffusion", "integrator"):
+        assert page.get_by_label(name, exact=True).input_value() == steady[name], name
+    assert page.get_by_label("stop_when_steady", exact=True).is_checked()
+    assert not page.get_by_label("deposition", exact=True).is_checked()
+    assert page.locator("#run-name").input_value() == "Steady permeability"
+    _wait_estimate(page, _estimate(api, steady)["n_particles"])
+    assert "steady permeability of one cell as it is" in page.locator("#run-form-status").inner_text()
+    assert page.locator("#submit-run").is_enabled()
+
+
 def test_form_opens_on_figure_7_and_table_3_is_one_click_away(open_page, api) -> None:
     table = {p["name"]: p for p in api("viewer").get("/simulations/parameters").json()}
     figure7 = {p["name"]: p for p in api("viewer").get("/simulations/presets").json()}[

@@ -8,9 +8,11 @@ import { changed, estimate, estimateSection } from "./run-new/estimate.js";
 import { buildForm, loadValues, showGeometry } from "./run-new/form.js";
 import { loadStart } from "./run-new/start.js";
 import { submitRun } from "./run-new/submit.js";
+import { readForm, request } from "./run-new/values.js";
 
 const NEW_RUN_LEAD = "The form opens on the paper's Figure 7 run: its geometry and resolution, constant rate, deposition and re-entrainment (SI units; "
-  + "each field's hint gives Table 3's value, and \"Table 3 (literal values)\" loads them all). The estimate follows every change.";
+  + "each field's hint gives Table 3's value, and \"Table 3 (literal values)\" loads them all; \"Steady permeability (one cell)\" loads the "
+  + "run that gives one cell's K in the fewest steps). The estimate follows every change.";
 const RERUN_LEAD = "The form holds the parent's parameters; only what you change is sent, and the new run links back to its parent.";
 
 export async function render(view, ctx) {
@@ -31,6 +33,13 @@ function wireForm(page) {
   ui.form.addEventListener("change", () => changed(page));
   ui.reset.addEventListener("click", () => reload(page.base));
   ui.literal?.addEventListener("click", () => { ui.nameInput.value = "Table 3"; reload(page.table3); });
+  ui.steady?.addEventListener("click", () => {
+    ui.nameInput.value = "Steady permeability";
+    loadValues(page, page.steady);
+    // what the form sends for the preset (an empty snapshot list reads as the default spread)
+    page.steadySent = JSON.stringify(request(page, readForm(page).values));
+    changed(page);
+  });
   ui.form.addEventListener("submit", (ev) => submitRun(page, ev));
 }
 

@@ -74,11 +74,16 @@ function markChanged(page, values) {
   return differing;
 }
 
-/** The status line once estimated: what differs from the parent, Table 3 or Figure 7. */
+/** The status line once estimated: what differs from the parent, Table 3 or Figure 7 (or that
+ *  the steady-permeability preset is run as it is). */
 function changesText(page, changes, values) {
   const { parent, startName } = page;
   if (parent) return changes.length ? `Changes from run #${parent.id}: ${changes.join(", ")}.` : `No changes: the re-run repeats run #${parent.id}.`;
-  if (!Object.keys(request(page, values)).length) return "Table 3 as it is (literal values).";
+  const sent = request(page, values);
+  if (!Object.keys(sent).length) return "Table 3 as it is (literal values).";
+  if (page.steadySent && JSON.stringify(sent) === page.steadySent) {
+    return "The steady permeability of one cell as it is.";
+  }
   return changes.length ? `Changed from ${startName}: ${changes.join(", ")}.` : `${startName[0].toUpperCase()}${startName.slice(1)} as it is.`;
 }
 

@@ -43,7 +43,9 @@ function actionButtons(page) {
   ui.submit = h("button", { type: "submit", id: "submit-run", disabled: true }, parent ? "Start the re-run" : "Start the run");
   ui.reset = h("button", { type: "button", class: "secondary", id: "reset-form" }, parent ? "Back to the parent's values" : "Back to the paper's Figure 7");
   ui.literal = parent ? null : h("button", { type: "button", class: "secondary", id: "table3-form", title: TABLE3_TITLE }, "Table 3 (literal values)");
-  return h("div", { class: "actions" }, ui.submit, ui.reset, ui.literal);
+  ui.steady = parent || !page.steady ? null
+    : h("button", { type: "button", class: "secondary", id: "steady-form", title: page.steadyTitle }, "Steady permeability (one cell)");
+  return h("div", { class: "actions" }, ui.submit, ui.reset, ui.literal, ui.steady);
 }
 
 /** The whole form; its elements go to page.ui and its inputs to page.inputs. */
@@ -69,7 +71,7 @@ export function showGeometry(page) {
   }
 }
 
-/** Put values into the inputs (reset, Table 3). */
+/** Put values into the inputs (reset, Table 3, steady permeability). */
 export function loadValues(page, values) {
   for (const [name, input] of page.inputs) {
     const p = page.specs.get(name);

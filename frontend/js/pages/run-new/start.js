@@ -10,14 +10,16 @@ function isDefaultSpread(times, tEnd) {
   return times.every((t, k) => Math.abs(t - tEnd * k / (DEFAULT_SNAPSHOTS - 1)) <= 1e-12 * Math.max(tEnd, 1e-300));
 }
 
+/** A preset's values over Table 3's (the parameters a preset leaves out keep their default). */
+function presetValues(table, preset) {
+  return Object.fromEntries(table.map((p) => [p.name,
+    preset && p.name in preset.parameters ? preset.parameters[p.name] : p.default]));
+}
+
 /** What the form starts from: the paper's Figure 7 run, or the parent's parameters. */
 function startValues(table, parent, figure7) {
-  const base = {};
-  for (const p of table) {
-    base[p.name] = parent ? parent.parameters[p.name] ?? p.default
-      : (figure7 && p.name in figure7.parameters ? figure7.parameters[p.name] : p.default);
-  }
-  return base;
+  if (!parent) return presetValues(table, figure7);
+  return Object.fromEntries(table.map((p) => [p.name, parent.parameters[p.name] ?? p.default]));
 }
 
 /** The page object the sections share (the form's inputs and elements are added by them). */
@@ -30,6 +32,7 @@ export async function loadStart(ctx) {
     api("/simulations/presets", { signal }),
   ]);
   const figure7 = presetList.find((p) => p.name === "paper_figure7");
+  const steady = presetList.find((p) => p.name === "steady_permeability");
   const base = startValues(table, parent, figure7);
   const parentDefaultSnapshots = parent ? isDefaultSpread(parent.parameters.snapshot_times, parent.parameters.t_end) : true;
   if (parent && parentDefaultSnapshots) base.snapshot_times = null;
@@ -39,6 +42,10 @@ export async function loadStart(ctx) {
     names: table.map((p) => p.name),
     // Table 3 (the solver's defaults): what a new run's request is the difference from.
     table3: Object.fromEntries(table.map((p) => [p.name, p.default])),
+    // The steady permeability of one cell (rate drive, fitted walls, steady mode), one click away.
+    steady: steady ? presetValues(table, steady) : null,
+    steadyTitle: steady ? steady.description : "",
+    steadySent: null,   // the request the preset makes once loaded (run-new.js)
     startName: parent ? `run #${parent.id}` : "the paper's Figure 7",
     inputs: new Map(), ui: {}, seq: 0, timer: null, okFor: null,
   };
