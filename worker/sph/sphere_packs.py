@@ -1,0 +1,164 @@
+"""Periodic packs of spheres, the geometry of 3-D pore-scale runs (issue 17, item 2).
+
+A pack is a periodic cube of side ``L`` holding spheres (centres and radii, in m or any unit).
+
+* :func:`cubic_array`: one unit cell of a simple-cubic (1 sphere), body-centred (2) or
+  face-centred (4) cubic array at a given solid fraction ``c`` (the arrays Zick and Homsy
+  1982 tabulate the drag of); refused past the touching limit of the lattice.
+* :func:`random_pack`: beads with radii drawn uniformly from ``[r_min, r_max]`` (the slim
+  tube's 150-170 um beads) at a target porosity, seeded and reproducible. The algorithm,
+  our own and documented here:
+
+  1. *Loose placement.* The cube is sized so that the beads' own volume is the solid
+     fraction ``c_0 = min(1 - porosity, C_RIGID)``, and the centres are drawn uniformly.
+  2. *Collective rearrangement* (after Jodrey and Tory 1985): every overlapping pair is
+     pushed apart along its line of centres by half the overlap each (periodic minimum
+     image), sweep after sweep, until no overlap exceeds ``OVERLAP_TOL`` of the smaller
+     radius. At ``c_0 <= C_RIGID = 0.58``, below random close packing (about 0.64 for
+     near-equal spheres), this converges in a few hundred sweeps.
+  3. *Consolidation* (only for a porosity below ``1 - C_RIGID``): rigid beads of a narrow
+     size distribution cannot pack below a porosity of about 0.36, and the tube's 0.27
+     means its beads are compacted or their contacts filled. The pack represents that as
+     the grain-consolidation model of Roberts and Schwartz (1985): all radii grow by one
+     common factor, overlaps allowed, found by bisection so that the pore fraction of the
+     union of spheres (on a voxel grid of ``resolution`` cells a side) is the target.
+
+The pore fraction is the voxel count outside every sphere; :meth:`SpherePack.signed_distance`
+is the distance to the nearest sphere surface (> 0 in the pore), exact outside the union.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+LATTICES = {"sc": np.array([[0.5, 0.5, 0.5]]),
+            "bcc": np.array([[0.25, 0.25, 0.25], [0.75, 0.75, 0.75]]),
+            "fcc": np.array([[0.25, 0.25, 0.25], [0.75, 0.75, 0.25],
+                             [0.75, 0.25, 0.75], [0.25, 0.75, 0.75]])}
+#: Largest solid fraction of each lattice: its spheres touch (pi/6, sqrt(3) pi/8, sqrt(2) pi/6).
+TOUCHING = {"sc": math.pi / 6, "bcc": math.sqrt(3) * math.pi / 8, "fcc": math.sqrt(2) * math.pi / 6}
+#: Solid fraction up to which rigid random beads are placed without overlap (step 2).
+C_RIGID = 0.58
+#: Largest overlap left after rearrangement, as a fraction of the smaller radius.
+OVERLAP_TOL = 1e-3
+
+
+@dataclass(frozen=True)
+class SpherePack:
+    """Spheres in a periodic cube of side ``L``: ``centres`` (N x 3, in [0, L)), ``radii`` (N)."""
+
+    L: float
+    centres: np.ndarray
+    radii: np.ndarray
+    kind: str
+
+    def solid_volume_fraction(self) -> float:
+        """The spheres' own volume over the cube's (the solid fraction if none overlap)."""
+        return float((4.0 / 3.0) * math.pi * np.sum(self.radii ** 3) / self.L ** 3)
+
+    def solid_mask(self, resolution: int) -> np.ndarray:
+        """Voxels (``resolution`` a side, sampled at their centres) inside any sphere."""
+        n = int(resolution)
+        h = self.L / n
+        axis = (np.arange(n) + 0.5) * h
+        solid = np.zeros((n, n, n), dtype=bool)
+        for c, r in zip(self.centres, self.radii, strict=True):
+            reach = int(math.ceil(r / h)) + 1
+            idx = []
+            off = []
+            for k in range(3):
+                i0 = int(math.floor(c[k] / h))
+                ii = np.arange(i0 - reach, i0 + reach + 1)
+                idx.append(np.mod(ii, n))
+                off.append(axis[np.mod(ii, n)] + np.floor_divide(ii, n) * self.L - c[k])
+            d2 = (off[0][:, None, None] ** 2 + off[1][None, :, None] ** 2
+                  + off[2][None, None, :] ** 2)
+            block = np.ix_(idx[0], idx[1], idx[2])
+            solid[block] |= d2 <= r * r
+        return solid
+
+    def porosity(self, resolution: int = 128) -> float:
+        """Pore fraction of the cube on a voxel grid (overlaps counted once)."""
+        return 1.0 - float(self.solid_mask(resolution).mean())
+
+    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        """Distance from each point (M x 3) to the nearest sphere surface, > 0 in the pore."""
+        p = np.asarray(points, dtype=float)
+        d = p[:, None, :] - self.centres[None, :, :]
+        d -= self.L * np.round(d / self.L)
+        return np.min(np.sqrt(np.sum(d * d, axis=2)) - self.radii[None, :], axis=1)
+
+    def max_overlap(self) -> float:
+        """The largest overlap of two spheres over the smaller radius (0 if none touch)."""
+        d = self.centres[:, None, :] - self.centres[None, :, :]
+        d -= self.L * np.round(d / self.L)
+        dist = np.sqrt(np.sum(d * d, axis=2))
+        gap = dist - (self.radii[:, None] + self.radii[None, :])
+        np.fill_diagonal(gap, np.inf)
+        small = np.minimum(self.radii[:, None], self.radii[None, :])
+        return float(max(0.0, np.max(-gap / small)))
+
+
+def cubic_array(lattice: str, solid_fraction: float, L: float = 1.0) -> SpherePack:
+    """One unit cell (side ``L``) of a cubic array of equal spheres at ``solid_fraction``."""
+    if lattice not in LATTICES:
+        raise ValueError(f"lattice must be one of {sorted(LATTICES)}, got {lattice!r}")
+    if not 0.0 < solid_fraction <= TOUCHING[lattice]:
+        raise ValueError(f"solid_fraction of a {lattice} array must be in (0, "
+                         f"{TOUCHING[lattice]:.4f}] (its spheres touch there), got {solid_fraction}")
+    sites = LATTICES[lattice]
+    a = (solid_fraction * L ** 3 / (len(sites) * 4.0 / 3.0 * math.pi)) ** (1.0 / 3.0)
+    return SpherePack(L, sites * L, np.full(len(sites), a), lattice)
+
+
+def _rearrange(centres: np.ndarray, radii: np.ndarray, L: float, max_sweeps: int) -> None:
+    """Push overlapping pairs apart (half the overlap each) until none exceeds OVERLAP_TOL."""
+    small = np.minimum(radii[:, None], radii[None, :])
+    reach = radii[:, None] + radii[None, :]
+    for _ in range(max_sweeps):
+        d = centres[:, None, :] - centres[None, :, :]
+        d -= L * np.round(d / L)
+        dist = np.sqrt(np.sum(d * d, axis=2))
+        np.fill_diagonal(dist, 1.0)            # (a sphere does not push itself)
+        overlap = reach - dist
+        np.fill_diagonal(overlap, -1.0)
+        if np.max(overlap / small) <= OVERLAP_TOL:
+            return
+        # 1.0001: a pair pushed exactly apart would touch again at round-off
+        push = np.where(overlap > 0.0, 0.5 * overlap * 1.0001 / np.maximum(dist, 1e-300), 0.0)
+        centres += np.sum(push[:, :, None] * d, axis=1)
+        np.mod(centres, L, out=centres)
+    raise RuntimeError(f"the beads did not separate in {max_sweeps} sweeps")
+
+
+def random_pack(n_beads: int, r_min: float, r_max: float, porosity: float, seed: int,
+                resolution: int = 128, max_sweeps: int = 5000) -> SpherePack:
+    """A periodic random pack of ``n_beads`` beads at ``porosity`` (see the module docstring)."""
+    if n_beads < 2:
+        raise ValueError(f"n_beads must be >= 2, got {n_beads}")
+    if not 0.0 < r_min <= r_max:
+        raise ValueError(f"need 0 < r_min <= r_max, got {r_min}, {r_max}")
+    if not 0.1 <= porosity < 1.0:
+        raise ValueError(f"porosity must be in [0.1, 1), got {porosity}")
+    rng = np.random.default_rng(seed)
+    radii = rng.uniform(r_min, r_max, n_beads)
+    c0 = min(1.0 - porosity, C_RIGID)
+    L = float(((4.0 / 3.0) * math.pi * np.sum(radii ** 3) / c0) ** (1.0 / 3.0))
+    centres = rng.uniform(0.0, L, (n_beads, 3))
+    _rearrange(centres, radii, L, max_sweeps)
+    pack = SpherePack(L, centres, radii, "random")
+    if 1.0 - porosity <= C_RIGID:
+        return pack
+    lo, hi = 1.0, 1.5                  # common growth factor of the radii (consolidation)
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        if SpherePack(L, centres, radii * mid, "random").porosity(resolution) > porosity:
+            lo = mid
+        else:
+            hi = mid
+        if hi - lo < 1e-5:
+            break
+    return SpherePack(L, centres, radii * 0.5 * (lo + hi), "random")
