@@ -46,14 +46,11 @@ def sph_permeability(c: float, n: int, S: float = 2.5e-4, force_drive: bool = Fa
     """``(K / S^2, last-quarter spread, simulated s, wall s)`` of one run at fraction ``c``."""
     D = S * math.sqrt(4.0 * c / math.pi)
     t_relax = K_FE[c] * S * S / 1e-6 / (1.0 - c)
-    if force_drive:
-        run_opts = {"t_end": max(1e-2, 10.0 * t_relax)}
-    else:
-        run_opts = {"t_end": max(1e-2, 10.0 * t_relax), "integrator": "verlet", "drive": "rate",
-                    "U": K_FE[c] * S * S * 1e-2 / 1e-6, "stop_when_steady": True,
-                    "steady_tolerance": 0.001}
+    recipe = {} if force_drive else {
+        "integrator": "verlet", "drive": "rate", "U": K_FE[c] * S * S * 1e-2 / 1e-6,
+        "stop_when_steady": True, "steady_tolerance": 0.001}
     cfg = SPHConfig(D=D, S=S, nx=1, ny=1, dx=S / n, deposition=False, inject=False,
-                    series_every=10, **run_opts, **options)
+                    t_end=max(1e-2, 10.0 * t_relax), series_every=10, **recipe, **options)
     if not force_drive:
         cfg.c = 0.99 * cfg.matched_sound_speed()
     t0 = time.perf_counter()
