@@ -384,6 +384,17 @@ class Solver3D:
         s.step += 1
         self.drive.update(self.superficial_velocity(), dt)
 
+    def sample(self, g_applied: float | None = None) -> dict[str, float]:
+        """The run's scalar diagnostics now (one row of the series): ``t``, ``K`` (with the
+        force ``g_applied`` of the last step, by default the drive's), ``max_speed``,
+        ``max_density_error``, ``fluid_mass`` and ``U`` (the superficial velocity)."""
+        cfg, s = self.cfg, self.state
+        g = self.drive.g if g_applied is None else g_applied
+        sx, smax, de, mf = flow_moments_3d(s.vx, s.vy, s.vz, s.rho, s.mass, s.kind, cfg.rho0)
+        u = sx / self.geom.volume
+        return {"t": self.time, "K": u * cfg.mu / (cfg.rho0 * g), "max_speed": smax,
+                "max_density_error": de, "fluid_mass": mf, "U": u}
+
     def run(self, max_steps: int | None = None) -> Result3D:
         """Step to ``t_end`` (or ``max_steps``), sampling K every ``sample_every`` steps;
         with ``stop_when_steady`` stop once the steady criterion holds."""
@@ -404,14 +415,12 @@ class Solver3D:
             g_applied = self.drive.g
             self.step()
             if s.step % cfg.sample_every == 0:
-                sx, smax, de, mf = flow_moments_3d(s.vx, s.vy, s.vz, s.rho, s.mass, s.kind,
-                                                   cfg.rho0)
-                u = sx / self.geom.volume
-                ts.append(self.time)
-                Ks.append(u * cfg.mu / (cfg.rho0 * g_applied))
-                vmax.append(smax)
-                derr.append(de)
-                mass.append(mf)
+                row = self.sample(g_applied)
+                ts.append(row["t"])
+                Ks.append(row["K"])
+                vmax.append(row["max_speed"])
+                derr.append(row["max_density_error"])
+                mass.append(row["fluid_mass"])
                 if not np.isfinite(Ks[-1]):
                     raise FloatingPointError(f"the run diverged at step {s.step}")
                 if cfg.stop_when_steady:
