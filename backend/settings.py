@@ -73,6 +73,9 @@ class Settings(BaseSettings):
     sph_throughput: float = Field(
         default=7.0e5, gt=0, description="Particle-steps/s assumed for estimates until runs "
         "on this installation have measured it")
+    sph3d_throughput: float = Field(
+        default=3.0e5, gt=0, description="Particle-steps/s per thread assumed for 3-D runs' "
+        "estimates until 3-D runs on this installation have measured it")
     sph_threads: int = Field(default=1, ge=1, description="numba threads per run")
     sph_checkpoint_every_s: float = Field(
         default=180.0, gt=0, description="Wall time between checkpoints of a run")

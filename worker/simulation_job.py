@@ -25,6 +25,7 @@ from worker.sph.diagnostics import SeriesRecorder
 from worker.sph.kernel import KIND_DEPOSIT
 from worker.sph.postprocess import fit_single_cell
 from worker.sph.simulation import json_safe, run
+from worker.sph.simulation3d import Recorder3D, is_3d, load_checkpoint_3d, run_3d
 
 log = logging.getLogger(__name__)
 
@@ -33,11 +34,12 @@ def run_folder(ctx: JobContext, sim: Simulation) -> Path:
     return ctx.settings.results_path / sim.results_path
 
 
-def latest_checkpoint(folder: Path) -> Path | None:
+def latest_checkpoint(folder: Path, dimension: int = 2) -> Path | None:
     """The newest readable checkpoint (an unreadable one is skipped, not fatal)."""
+    load = load_checkpoint_3d if dimension == 3 else load_checkpoint
     for path in sorted((folder / "checkpoints").glob("ckpt_*[0-9].npz"), reverse=True):
         try:
-            load_checkpoint(path)
+            load(path)
         except Exception:  # noqa: BLE001 - a damaged file: fall back to the one before
             log.warning("checkpoint %s is unreadable; trying the one before", path)
             continue
@@ -89,7 +91,7 @@ class RunReporter:
     def should_cancel(self) -> bool:
         return self.ctx.heartbeat is not None and self.ctx.heartbeat.cancel_requested
 
-    def on_chunk(self, recorder: SeriesRecorder) -> bool:
+    def on_chunk(self, recorder: SeriesRecorder | Recorder3D) -> bool:
         now = time.monotonic()
         if now - self.last_series >= self.series_every:
             self.last_series = now
@@ -135,7 +137,8 @@ def simulation_body(ctx: JobContext) -> None:
     sim = session.scalars(select(Simulation).where(Simulation.job_id == ctx.job.id)).one()
     folder = run_folder(ctx, sim)
     folder.mkdir(parents=True, exist_ok=True)
-    restart = latest_checkpoint(folder)
+    three_d = is_3d(sim.parameters)
+    restart = latest_checkpoint(folder, 3 if three_d else 2)
     if restart is not None:
         step = int(restart.stem.split("_")[1])
         sim.resumed_from_steps = [*sim.resumed_from_steps, step]
@@ -146,11 +149,17 @@ def simulation_body(ctx: JobContext) -> None:
     # Chunks of about one progress interval, so progress and cancellation are seen in time.
     throughput = sim.estimate.get("throughput_particle_steps_per_s") or settings.sph_throughput
     chunk = int(min(max(throughput * settings.sph_progress_every_s / sim.n_particles, 1), 500))
-    cfg = SPHConfig.from_dict({**sim.parameters, "threads": settings.sph_threads,
-                               "chunk_steps": chunk, "checkpoint_every": 0})
     reporter = RunReporter(ctx, sim)
-    result = run(cfg, folder, restart_from=restart, progress=reporter.progress,
-                 should_cancel=reporter.should_cancel, on_chunk=reporter.on_chunk)
+    if three_d:
+        result = run_3d(sim.parameters, folder, restart_from=restart,
+                        threads=settings.sph_threads, chunk_steps=chunk,
+                        progress=reporter.progress, should_cancel=reporter.should_cancel,
+                        on_chunk=reporter.on_chunk)
+    else:
+        cfg = SPHConfig.from_dict({**sim.parameters, "threads": settings.sph_threads,
+                                   "chunk_steps": chunk, "checkpoint_every": 0})
+        result = run(cfg, folder, restart_from=restart, progress=reporter.progress,
+                     should_cancel=reporter.should_cancel, on_chunk=reporter.on_chunk)
 
     arrays = {c: np.asarray(v, dtype=float) for c, v in result.series.items()}
     series_store.replace_simulation_series(session, sim.id, arrays)

@@ -24,8 +24,11 @@ from backend.crud import jobs as jobs_crud
 from backend.crud import quotas
 from backend.db.tables import Job, JobStatus, Simulation, SimulationSnapshot, Sweep
 from backend.settings import Settings
+from worker.sph import geometry as geometry2d
+from worker.sph import solver3d
 from worker.sph.config import SPHConfig, dimensionless_groups, warnings_for
-from worker.sph.geometry import build_geometry
+from worker.sph.run3d import estimated_permeability as estimated_permeability_3d
+from worker.sph.simulation3d import config_3d, is_3d
 
 TASK_NAME = queue.TASK_SIMULATION
 #: Runs whose measured speed sets the estimate (the most recent finished ones).
@@ -74,12 +77,16 @@ def canonical_sha256(parameters: dict[str, Any]) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def measured_throughput(session: Session) -> float | None:
-    """Median particle-steps/s of the most recent finished runs on this installation."""
-    rates = session.scalars(
-        select(Simulation.particle_steps_per_s).join(Job, Job.id == Simulation.job_id)
+def measured_throughput(session: Session, dimension: int = 2) -> float | None:
+    """Median particle-steps/s of the most recent finished runs of this dimension on this
+    installation (2-D and 3-D steps cost differently)."""
+    rows = session.execute(
+        select(Simulation.particle_steps_per_s, Simulation.parameters)
+        .join(Job, Job.id == Simulation.job_id)
         .where(Job.status == JobStatus.succeeded.value, Simulation.particle_steps_per_s > 0)
-        .order_by(Simulation.id.desc()).limit(THROUGHPUT_SAMPLE)).all()
+        .order_by(Simulation.id.desc()).limit(4 * THROUGHPUT_SAMPLE)).all()
+    rates = [rate for rate, parameters in rows
+             if (3 if is_3d(parameters) else 2) == dimension][:THROUGHPUT_SAMPLE]
     return statistics.median(rates) if rates else None
 
 
@@ -100,6 +107,8 @@ def estimate(session: Session, settings: Settings, parameters: dict[str, Any]) -
 
 
 def _estimate(session: Session, settings: Settings, parameters: dict[str, Any]) -> Cost:
+    if is_3d(parameters):
+        return _estimate_3d(session, settings, parameters)
     cfg = config_from(parameters)
     if parameters["t_end"] > settings.sph_max_t_end_s:
         raise ParameterLimitError("t_end", f"t_end = {parameters['t_end']} s is longer than "
@@ -112,7 +121,7 @@ def _estimate(session: Session, settings: Settings, parameters: dict[str, Any]) 
     if lattice > 2 * settings.sph_max_particles:  # refuse before laying out a huge lattice
         raise _too_many(math.ceil(lattice), settings)
     try:
-        geometry = build_geometry(cfg)
+        geometry = geometry2d.build_geometry(cfg)
     except ValueError as exc:   # e.g. a domain smaller than three kernel supports
         raise ParameterLimitError("dx", str(exc), "a domain of at least three kernel supports "
                                   "(h = h_factor dx) across: a finer dx or more cells") from None
@@ -145,15 +154,82 @@ def _estimate(session: Session, settings: Settings, parameters: dict[str, Any]) 
     return cost
 
 
+def _estimate_3d(session: Session, settings: Settings, parameters: dict[str, Any]) -> Cost:
+    """The cost of a 3-D run (resolved parameters): its particles, steps and wall time."""
+    cfg = config_3d(parameters)
+    if cfg.t_end > settings.sph_max_t_end_s:
+        raise ParameterLimitError("t_end", f"t_end = {cfg.t_end} s is longer than this "
+                                  "installation accepts", f"<= {settings.sph_max_t_end_s}")
+    if cfg.geometry == "channel":
+        side = cfg.channel_gap
+    elif cfg.geometry == "random":   # the largest cube the beads could need
+        side = (cfg.n_beads * 4 / 3 * math.pi * cfg.r_max ** 3 / (1 - cfg.porosity)) ** (1 / 3)
+    else:
+        side = cfg.L
+    dx = side / cfg.spacings if cfg.spacings else cfg.dx
+    if (side / dx) ** 3 > 2 * settings.sph_max_particles:   # before laying out the lattice
+        raise _too_many(math.ceil((side / dx) ** 3), settings, "spacings")
+    try:
+        geometry = solver3d.build_geometry(cfg)
+    except ValueError as exc:
+        raise ParameterLimitError("spacings", str(exc), "a cube of at least three kernel "
+                                  "supports across: more spacings (or a finer dx)") from None
+    if geometry.n_total > settings.sph_max_particles:
+        raise _too_many(geometry.n_total, settings, "spacings")
+    c = cfg.c if cfg.c is not None else solver3d.matched_sound_speed(cfg, geometry)
+    dt = min(solver3d.time_step_limits(cfg, geometry, c).values())
+    n_steps = math.ceil((cfg.t_end + getattr(cfg, "spinup_time", 0.0)) / dt - 1e-9)
+    if n_steps * geometry.n_total > settings.sph_max_particle_steps:
+        raise ParameterLimitError(
+            "t_end", f"the run needs {n_steps * geometry.n_total:.3g} particle-steps "
+            f"({geometry.n_total} particles x {n_steps} steps), more than this installation "
+            f"accepts", f"<= {settings.sph_max_particle_steps:.3g} particle-steps: shorten "
+            "t_end or use fewer spacings")
+    measured = measured_throughput(session, dimension=3)
+    return Cost(n_particles=geometry.n_total, n_fluid=geometry.n_fluid, n_steps=n_steps, dt=dt,
+                throughput=measured or settings.sph3d_throughput * settings.sph_threads,
+                throughput_source="median of recent 3-D runs" if measured else "configured")
+
+
+def groups_3d(parameters: dict[str, Any]) -> dict[str, float]:
+    """A 3-D run's numbers that decide whether it is the Stokes flow it stands for: the
+    resolution, the estimated Mach number and the density variation the pores' pressure
+    differences cause (``g L / c^2``), with the permeability estimated beforehand."""
+    cfg = config_3d(parameters)
+    geom = solver3d.build_geometry(cfg)
+    c = cfg.c if cfg.c is not None else solver3d.matched_sound_speed(cfg, geom)
+    K = estimated_permeability_3d(cfg, geom)
+    U = cfg.U if cfg.drive == "rate" and cfg.U else cfg.g * K / cfg.nu
+    out = {"spacings_per_side": geom.Lx / geom.dx, "K_estimate": K, "U_estimate": U,
+           "Ma_estimate": U / c, "g_L_over_c2": cfg.g * geom.Lx / (c * c)}
+    if geom.pack is not None:
+        out["radius_over_dx"] = float(geom.pack.radii.min()) / geom.dx
+    return out
+
+
+def warnings_3d(groups: dict[str, float]) -> list[str]:
+    out = []
+    if groups.get("radius_over_dx", math.inf) < 4:
+        out.append(f"the smallest sphere is {groups['radius_over_dx']:.3g} spacings in radius: "
+                   "under 4 the surface is not resolved (more spacings)")
+    if groups["g_L_over_c2"] > 0.005:
+        out.append(f"g L / c^2 = {groups['g_L_over_c2']:.3g} > 0.005: the density varies by "
+                   "more than the Stokes limit allows (lower g, or raise c)")
+    if groups["Ma_estimate"] > 0.05:
+        out.append(f"estimated Mach number {groups['Ma_estimate']:.3g} > 0.05 (lower g or U)")
+    return out
+
+
 def cost_hours(cost: Cost, settings: Settings) -> float:
     """Estimated CPU-hours of a run (as :func:`backend.crud.quotas.run_hours` reads back)."""
     return cost.expected_s / 3600.0 * settings.sph_threads
 
 
-def _too_many(n: int, settings: Settings) -> ParameterLimitError:
-    return ParameterLimitError("dx", f"the geometry needs about {n} particles, more than this "
-                               "installation accepts", f"at most {settings.sph_max_particles} "
-                               "particles: coarsen dx or use fewer cells")
+def _too_many(n: int, settings: Settings, field: str = "dx") -> ParameterLimitError:
+    return ParameterLimitError(field, f"the geometry needs about {n} particles, more than "
+                               "this installation accepts", f"at most "
+                               f"{settings.sph_max_particles} particles: coarsen the spacing "
+                               "or use fewer cells")
 
 
 def config_from(parameters: dict[str, Any], **service: Any) -> SPHConfig:
@@ -161,8 +237,12 @@ def config_from(parameters: dict[str, Any], **service: Any) -> SPHConfig:
 
 
 def estimate_report(cost: Cost, parameters: dict[str, Any]) -> dict[str, Any]:
-    cfg = config_from(parameters)
-    groups = dimensionless_groups(cfg)
+    if is_3d(parameters):
+        groups = groups_3d(parameters)
+        warnings = warnings_3d(groups)
+    else:
+        groups = dimensionless_groups(config_from(parameters))
+        warnings = warnings_for(groups)
     return {
         "n_particles": cost.n_particles, "n_fluid": cost.n_fluid, "n_steps": cost.n_steps,
         "dt_s": cost.dt, "particle_steps": cost.particle_steps,
@@ -170,7 +250,7 @@ def estimate_report(cost: Cost, parameters: dict[str, Any]) -> dict[str, Any]:
         "throughput_source": cost.throughput_source,
         "expected_minutes": cost.expected_s / 60.0,
         "dimensionless_groups": {k: (v if math.isfinite(v) else None) for k, v in groups.items()},
-        "warnings": warnings_for(groups),
+        "warnings": warnings,
     }
 
 

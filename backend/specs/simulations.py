@@ -18,7 +18,10 @@ from pydantic import BaseModel, ConfigDict, Field, create_model, field_validator
 
 from worker.sph.config import SPHConfig
 from worker.sph.parameters import CHOICES, DEFAULT_SNAPSHOTS, GROUPS, PARAMETERS
+from worker.sph.parameters3d import CHOICES_3D, PARAMETERS_3D
 from worker.sph.similarity import SimilaritySpec
+from worker.sph.simulation3d import resolve_parameters_3d
+from worker.sph.solver3d import Config3D
 
 #: Set by the service, never by a request (a CLI file that sets them is accepted: they are
 #: ignored with a warning, see :func:`split_service_fields`).
@@ -49,19 +52,24 @@ def _field_definitions() -> dict[str, Any]:
     return fields
 
 
+def checked_snapshot_times(value: list[float] | None) -> list[float] | None:
+    """Snapshot times sorted and deduplicated; at most MAX_SNAPSHOTS, none negative."""
+    if value is None:
+        return None
+    if len(value) > MAX_SNAPSHOTS:
+        raise ValueError(f"at most {MAX_SNAPSHOTS} snapshot times")
+    if any(t < 0 for t in value):
+        raise ValueError("snapshot times are injection times and must be >= 0")
+    return sorted(set(value))
+
+
 class _ParametersBase(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     @field_validator("snapshot_times", check_fields=False)
     @classmethod
     def _snapshot_times(cls, value: list[float] | None) -> list[float] | None:
-        if value is None:
-            return None
-        if len(value) > MAX_SNAPSHOTS:
-            raise ValueError(f"at most {MAX_SNAPSHOTS} snapshot times")
-        if any(t < 0 for t in value):
-            raise ValueError("snapshot times are injection times and must be >= 0")
-        return sorted(set(value))
+        return checked_snapshot_times(value)
 
     @model_validator(mode="after")
     def _consistent(self) -> _ParametersBase:
@@ -105,16 +113,82 @@ SPHParameters = create_model(  # type: ignore[call-overload]
     **_field_definitions())
 
 
-def parameter_table() -> list[dict[str, Any]]:
-    """Every parameter with its default, unit, range and description (for forms and docs)."""
+#: Fields of a 3-D request that may be left unset for the sizing rule (worker/sph/run3d.py).
+SIZED_3D = ("g", "t_end")
+
+
+def _field_definitions_3d() -> dict[str, Any]:
+    hints = typing.get_type_hints(Config3D)
+    defaults = Config3D()
+    fields: dict[str, Any] = {}
+    for f in dataclasses.fields(Config3D):
+        spec = PARAMETERS_3D[f.name]
+        annotation = hints[f.name]
+        default = getattr(defaults, f.name)
+        if f.name in CHOICES_3D:
+            annotation = Literal[tuple(CHOICES_3D[f.name])]  # type: ignore[valid-type]
+        elif f.name in SIZED_3D:
+            annotation, default = float | None, None
+        unit = f" [{spec.unit}]" if spec.unit else ""
+        fields[f.name] = (annotation, Field(
+            default=default, description=spec.description + unit, ge=spec.ge, gt=spec.gt,
+            le=spec.le, json_schema_extra={"unit": spec.unit}))
+    spec = PARAMETERS_3D["snapshot_times"]
+    fields["snapshot_times"] = (list[float] | None, Field(
+        default=None, description=spec.description + f" [{spec.unit}]",
+        json_schema_extra={"unit": spec.unit}))
+    return fields
+
+
+class _Parameters3DBase(BaseModel):
+    """A 3-D run's fields, checked by the solver's own rules and resolved (``g`` and
+    ``t_end`` sized when unset, the snapshot times spread) into what the run does."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    @field_validator("snapshot_times", check_fields=False)
+    @classmethod
+    def _snapshot_times(cls, value: list[float] | None) -> list[float] | None:
+        return checked_snapshot_times(value)
+
+    @model_validator(mode="after")
+    def _consistent(self) -> _Parameters3DBase:
+        resolved = self.normalised()   # ValueError (naming the field) -> 422
+        times = resolved["snapshot_times"]
+        if times and times[-1] > resolved["t_end"] * (1 + 1e-12):
+            raise ValueError(f"snapshot_times: {times[-1]} is after t_end = "
+                             f"{resolved['t_end']}")
+        return self
+
+    def normalised(self) -> dict[str, Any]:
+        """Canonical parameters: ``dimension = 3``, every field explicit."""
+        try:
+            return resolve_parameters_3d(self.model_dump())
+        except ArithmeticError as exc:
+            raise ValueError(f"these 3-D parameters cannot be sized: "
+                             f"{exc or type(exc).__name__}") from None
+
+
+SPH3DParameters = create_model(  # type: ignore[call-overload]
+    "SPH3DParameters", __base__=_Parameters3DBase,
+    __doc__="3-D run fields, SI units (worker/sph/solver3d.py Config3D); g and t_end left "
+            "unset are sized by the documented rule.",
+    **_field_definitions_3d())
+
+
+def parameter_table(dimension: int = 2) -> list[dict[str, Any]]:
+    """Every parameter with its default, unit, range and description (for forms and docs);
+    ``dimension = 3``: the 3-D run's."""
+    model, table, choices = ((SPH3DParameters, PARAMETERS_3D, CHOICES_3D) if dimension == 3
+                             else (SPHParameters, PARAMETERS, CHOICES))
     rows = []
-    for name, info in SPHParameters.model_fields.items():
-        spec = PARAMETERS[name]
+    for name, info in model.model_fields.items():
+        spec = table[name]
         rows.append({"name": name, "default": info.default, "unit": spec.unit,
                      "description": spec.description, "minimum": spec.ge if spec.ge is not None
                      else spec.gt, "exclusive_minimum": spec.gt is not None,
                      "maximum": spec.le, "type": _type_name(info.annotation),
-                     "choices": CHOICES.get(name)})
+                     "choices": choices.get(name)})
     return rows
 
 
@@ -127,6 +201,8 @@ def _type_name(annotation: Any) -> str:
         return "list[float]"
     if "float" in text:
         return "float | null"
+    if "int" in text:
+        return "int | null"
     return "string"
 
 

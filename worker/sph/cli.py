@@ -98,20 +98,20 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run3d(args: argparse.Namespace) -> int:
-    import numba
+    from worker.sph.run3d import table_from_file
+    from worker.sph.simulation3d import resolve_parameters_3d, run_3d
 
-    from worker.sph.run3d import config3d_from_file, run3d
-
-    cfg, given = config3d_from_file(args.config)
-    if args.threads is not None:
-        max_threads = numba.config.NUMBA_NUM_THREADS  # type: ignore[attr-defined]
-        numba.set_num_threads(max(1, min(args.threads, max_threads)))
+    parameters = resolve_parameters_3d(table_from_file(args.config))
     out = args.out if args.out is not None else args.config.with_suffix("")
-    s = run3d(cfg, out, given)
-    print(f"{'steady' if s['steady'] else 'not levelled off by t_end'}: {s['steps']} steps, "
-          f"{s['particles']} particles, K_final = {s['K_final']:.5g} m2"
+    result = run_3d(parameters, out, threads=args.threads or 1)
+    s = result.summary
+    steady = s["steady"] is not None and s["steady"]["reached"]
+    print(f"{'steady' if steady else 'not levelled off by t_end'}: {s['steps']} steps, "
+          f"{s['geometry']['n_particles']} particles, K_final = {s['K_final']:.5g} m2"
           + (f", Zick-Homsy drag {s['zick_homsy_drag']:.4g}" if "zick_homsy_drag" in s else "")
           + f", max density variation {100 * s['max_density_error']:.2f} %; outputs in {out}")
+    for warning in s["warnings"]:
+        print(f"warning: {warning}")
     return 0
 
 

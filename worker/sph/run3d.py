@@ -1,19 +1,17 @@
-"""3-D steady-permeability runs from a file: read the configuration, size the drive, run,
-write the outputs (``python -m worker.sph run3d``; the solver is :mod:`worker.sph.solver3d`).
+"""3-D run files and the sizing rule (``python -m worker.sph run3d``; the solver is
+:mod:`worker.sph.solver3d`, the time loop and outputs :mod:`worker.sph.simulation3d`).
 
-The file is TOML or JSON with the fields of :class:`~worker.sph.solver3d.Config3D` under a
-``[sph3d]`` table. Without ``g`` (and with the force drive) the body force is sized as the
-validation runs size it (docs/sph3d.md): a superficial velocity of 0.005 c with the
-permeability estimated beforehand (Zick and Homsy's table interpolated for simple-cubic
-arrays, Kozeny-Carman otherwise), and at most ``g L / c^2 = 0.003`` so that the pores'
-pressure differences keep the density variation small. Without ``t_end`` the ceiling is 30
-acoustic crossings of the cube. Outputs: ``summary.json`` and ``series.csv`` (``t, K,
-max_speed, max_density_error, fluid_mass``).
+The file is TOML or JSON with the fields of :class:`~worker.sph.solver3d.Config3D` (and
+``snapshot_times``) under a ``[sph3d]`` table. Without ``g`` (and with the force drive) the
+body force is sized as the validation runs size it (docs/sph3d.md): a superficial velocity
+of 0.005 c with the permeability estimated beforehand (Zick and Homsy's table interpolated
+for simple-cubic arrays, Kozeny-Carman otherwise), and at most ``g L / c^2 = 0.003`` so that
+the pores' pressure differences keep the density variation small. Without ``t_end`` the
+ceiling is 30 acoustic crossings of the cube.
 """
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 import tomllib
@@ -23,16 +21,12 @@ from typing import Any
 
 import numpy as np
 
+from worker.sph.config import toml_value
 from worker.sph.geometry3d import Geometry3D
-from worker.sph.solver3d import (
-    ZICK_HOMSY_SC,
-    Config3D,
-    Result3D,
-    Solver3D,
-    build_geometry,
-    matched_sound_speed,
-    zick_homsy_drag,
-)
+from worker.sph.solver3d import ZICK_HOMSY_SC, Config3D, matched_sound_speed
+
+#: Keys of a ``[sph3d]`` table besides Config3D's fields.
+FILE_ONLY_KEYS = ("snapshot_times",)
 
 #: Bounds of the automatic body force (docs/sph3d.md, "Choosing g").
 MACH_TARGET = 0.005
@@ -40,21 +34,36 @@ PRESSURE_DENSITY_BOUND = 0.003
 CEILING_CROSSINGS = 30.0
 
 
-def config3d_from_file(path: str | Path) -> tuple[Config3D, set[str]]:
-    """The configuration of a ``[sph3d]`` file and the names it sets (unknown names are an
-    error that lists them)."""
+def table_from_file(path: str | Path) -> dict[str, Any]:
+    """The ``[sph3d]`` table of a run file (unknown names are an error that lists them)."""
     path = Path(path)
     text = path.read_text()
     data = json.loads(text) if path.suffix == ".json" else tomllib.loads(text)
     if "sph3d" not in data:
         raise ValueError(f"{path}: expected a [sph3d] table with the 3-D run's fields")
     table = dict(data["sph3d"])
-    names = {f.name for f in fields(Config3D)}
+    names = {f.name for f in fields(Config3D)} | set(FILE_ONLY_KEYS)
     unknown = sorted(set(table) - names)
     if unknown:
         raise ValueError(f"{path}: unknown [sph3d] keys {unknown}")
-    cfg = Config3D(**table)
-    return cfg, set(table)
+    return table
+
+
+def config3d_from_file(path: str | Path) -> tuple[Config3D, set[str]]:
+    """The configuration of a ``[sph3d]`` file and the names it sets."""
+    table = {k: v for k, v in table_from_file(path).items() if k not in FILE_ONLY_KEYS}
+    return Config3D(**table), set(table)
+
+
+def config_toml_3d(parameters: dict[str, Any], header: list[str] | None = None) -> str:
+    """A 3-D run's parameters as the ``[sph3d]`` file the CLI reads (None values left out:
+    the default or the sizing rule applies); :func:`table_from_file` reads it back."""
+    lines = [f"# {line}" for line in header or []]
+    lines.append("[sph3d]")
+    for name in [f.name for f in fields(Config3D)] + list(FILE_ONLY_KEYS):
+        if parameters.get(name) is not None:
+            lines.append(f"{name} = {toml_value(parameters[name])}")
+    return "\n".join(lines) + "\n"
 
 
 def estimated_permeability(cfg: Config3D, geom: Geometry3D) -> float:
@@ -84,45 +93,3 @@ def size_run(cfg: Config3D, given: set[str], geom: Geometry3D) -> None:
         cfg.g = min(MACH_TARGET * c * cfg.nu / K, PRESSURE_DENSITY_BOUND * c * c / L)
     if "t_end" not in given:
         cfg.t_end = CEILING_CROSSINGS * L / c
-
-
-def summary3d(cfg: Config3D, solver: Solver3D, result: Result3D) -> dict[str, Any]:
-    geom = solver.geom
-    out: dict[str, Any] = {
-        "config": cfg.to_dict(), "particles": result.n_particles, "fluid": result.n_fluid,
-        "dx": geom.dx, "h": geom.h, "c": result.c, "dt": result.dt, "steps": result.steps,
-        "t_end": float(result.t[-1]) if result.t.size else 0.0, "steady": result.steady,
-        "K_final": result.K_final, "wall_s": result.wall_time,
-        "particle_steps_per_s": result.particle_steps_per_s,
-        "max_density_error": float(result.max_density_error.max()),
-        "bhat_fallbacks": result.bhat_fallbacks,
-    }
-    if geom.pack is not None:
-        out["porosity"] = 1.0 - geom.pack.solid_volume_fraction()
-        out["K_estimate"] = estimated_permeability(cfg, geom)
-        if cfg.geometry in ("sc", "bcc", "fcc"):
-            per_cell = {"sc": 1, "bcc": 2, "fcc": 4}[cfg.geometry]
-            a = float(geom.pack.radii[0])
-            out["zick_homsy_drag"] = zick_homsy_drag(result.K_final, geom.pack.L, a) / per_cell
-    return out
-
-
-def run3d(cfg: Config3D, out_dir: str | Path, given: set[str] | None = None
-          ) -> dict[str, Any]:
-    """Run to steady state (or the ceiling) and write ``summary.json`` and ``series.csv``."""
-    cfg.validate()
-    geom = build_geometry(cfg)
-    size_run(cfg, given if given is not None else {f.name for f in fields(Config3D)}, geom)
-    solver = Solver3D(cfg, geom)
-    result = solver.run()
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    summary = summary3d(cfg, solver, result)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    with open(out / "series.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["t", "K", "max_speed", "max_density_error", "fluid_mass"])
-        for row in zip(result.t, result.K, result.max_speed, result.max_density_error,
-                       result.fluid_mass):
-            w.writerow([f"{v:.10g}" for v in row])
-    return summary

@@ -18,7 +18,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numba
 import numpy as np
@@ -32,6 +32,9 @@ from worker.sph.kernel import KIND_DEPOSIT, KIND_FLUID
 from worker.sph.similarity import config_from_file
 from worker.sph.snapshots import write_series, write_snapshot
 from worker.sph.steady import SteadyCriterion, SteadyVerdict
+
+if TYPE_CHECKING:
+    from worker.sph.solver3d import State3D
 
 ProgressCallback = Callable[[float, float, float], None]
 CancelCheck = Callable[[], bool]
@@ -48,7 +51,7 @@ class RunResult:
     status: str                          # "finished" or "cancelled"
     series: dict[str, np.ndarray]
     summary: dict[str, Any]
-    state: State
+    state: State | State3D               # the 2-D run's or a 3-D run's (simulation3d)
     out_dir: Path | None
     checkpoints: list[Path] = field(default_factory=list)
     snapshots: list[Path] = field(default_factory=list)

@@ -18,6 +18,11 @@ mean_speed (m/s, fluid), max_density_error (max |rho/rho0 - 1|), mach (max speed
 fluid_mass (kg per m of depth, fluid plus deposits), then the drive columns and per-cell
 deposit counts of :func:`worker.sph.diagnostics.series_columns`. Snapshots also carry
 ``t_dimensionless`` (``t U / S``).
+
+3-D snapshot (:func:`write_snapshot_3d`, same name pattern): ``dimension = 3``, ``t``, ``x, y,
+z``, ``kind``, ``vx, vy, vz``, ``speed``, ``c_ratio`` (zeros in a run without concentration),
+``pressure``, ``Lx, Ly, Lz``, and the solid: ``sphere_centres`` (n x 3, m) and
+``sphere_radii`` of a pack (empty for the channel), ``channel_gap`` (0 for a pack).
 """
 
 from __future__ import annotations
@@ -36,6 +41,21 @@ def write_snapshot(path: Path, t: float, state, C_in: float, Lx: float, Ly: floa
     np.savez_compressed(path, t=t, t_dimensionless=t_dimensionless, x=state.x, y=state.y,
                         kind=state.kind, vx=state.vx, vy=state.vy, speed=speed,
                         c_ratio=state.C / C_in, pressure=state.P, Lx=Lx, Ly=Ly)
+
+
+def write_snapshot_3d(path: Path, t: float, state, geom, *, C_in: float = 1.0) -> None:
+    """A 3-D run's particles and its solid (the format in the module docstring)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    speed = np.sqrt(state.vx ** 2 + state.vy ** 2 + state.vz ** 2)
+    C = getattr(state, "C", None)
+    c_ratio = C / C_in if C is not None else np.zeros(state.x.size)
+    pack = geom.pack
+    centres = pack.centres if pack is not None else np.zeros((0, 3))
+    radii = pack.radii if pack is not None else np.zeros(0)
+    np.savez_compressed(path, dimension=3, t=t, x=state.x, y=state.y, z=state.z,
+                        kind=state.kind, vx=state.vx, vy=state.vy, vz=state.vz, speed=speed,
+                        c_ratio=c_ratio, pressure=state.P, Lx=geom.Lx, Ly=geom.Ly, Lz=geom.Lz,
+                        sphere_centres=centres, sphere_radii=radii, channel_gap=geom.gap)
 
 
 def write_series(out_dir: Path, series: np.ndarray,

@@ -20,7 +20,12 @@ from pydantic import (
 )
 from pydantic.json_schema import SkipJsonSchema
 
-from backend.specs.simulations import SimilarityGroups, SPHParameters, split_service_fields
+from backend.specs.simulations import (
+    SimilarityGroups,
+    SPH3DParameters,
+    SPHParameters,
+    split_service_fields,
+)
 from backend.specs.text import Line, Text
 
 
@@ -34,6 +39,12 @@ class SimulationRequest(BaseModel):
     parameters: SPHParameters = Field(default_factory=SPHParameters)  # type: ignore[valid-type]
     groups: SimilarityGroups | None = Field(
         default=None, description="Instead of parameters: the dimensionless groups")
+    dimension: Literal[2, 3] = Field(
+        default=2, description="2: the paper's 2-D model (parameters or groups); 3: a 3-D run "
+        "on a sphere pack, given by parameters_3d")
+    parameters_3d: SPH3DParameters | None = Field(  # type: ignore[valid-type]
+        default=None, description="With dimension 3: the 3-D run's fields (defaults: a "
+        "simple-cubic cell at solid fraction 0.125)")
     new_run: bool = Field(
         default=False, description="Start a new run even if one with identical parameters exists")
     # set by the validator below, never by the client (and not in the API document)
@@ -50,6 +61,15 @@ class SimulationRequest(BaseModel):
             data["groups"], ignored_groups = split_service_fields(data["groups"])
             ignored = sorted(set(ignored) | set(ignored_groups))
         data["ignored_fields"] = ignored
+        if data.get("dimension", 2) == 3:
+            if data.get("parameters") or data.get("groups") is not None:
+                raise ValueError("dimension 3: give the run's fields in parameters_3d, not "
+                                 "parameters or groups")
+            data.setdefault("parameters_3d", None)
+            if data["parameters_3d"] is None:
+                data["parameters_3d"] = {}
+        elif data.get("parameters_3d") is not None:
+            raise ValueError("parameters_3d needs dimension 3")
         if data.get("groups") is not None:
             if data.get("parameters"):
                 raise ValueError("give either parameters or groups, not both")
@@ -66,6 +86,8 @@ class SimulationRequest(BaseModel):
         return data
 
     def normalised(self) -> dict[str, Any]:
+        if self.parameters_3d is not None:
+            return self.parameters_3d.normalised()  # type: ignore[attr-defined]
         return self.parameters.normalised()  # type: ignore[attr-defined]
 
 

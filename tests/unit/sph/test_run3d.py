@@ -23,7 +23,7 @@ def test_the_example_runs_from_the_command_line_to_zick_and_homsy(tmp_path, caps
     s = json.loads((tmp_path / "sc" / "summary.json").read_text())
     with open(tmp_path / "sc" / "series.csv") as fh:
         rows = list(csv.DictReader(fh))
-    assert s["steady"] and len(rows) > 10
+    assert s["steady"]["reached"] and len(rows) > 10
     assert float(rows[-1]["K"]) == pytest.approx(s["K_final"], rel=1e-9)
     assert abs(s["zick_homsy_drag"] / ZICK_HOMSY_SC[0.125] - 1) < 0.06
     assert s["max_density_error"] < 0.01

@@ -1,0 +1,61 @@
+"""The 3-D solver's parameter table: unit, range and description of every
+:class:`~worker.sph.solver3d.Config3D` field, for the API's 3-D parameter schema and the
+new-run form's 3-D choice.
+
+A field that means what its 2-D namesake means (the fluid, the numerics, the asphaltene
+rule) takes its entry from :data:`worker.sph.parameters.PARAMETERS`; the 3-D geometry, and
+the fields whose default or meaning differs in 3-D (``g`` and ``t_end`` may be left to the
+sizing rule, ``c`` to the matched sound speed), have their own entries here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from worker.sph.config import PAIR_VISCOSITIES
+from worker.sph.parameters import PARAMETERS, Parameter
+from worker.sph.solver3d import DENSITY_DIFFUSIONS_3D, DRIVES_3D, GEOMETRIES_3D, Config3D
+
+#: Fields of the 3-D run file that the service adds to Config3D's (the run's outputs).
+RUN_FIELDS_3D = ("snapshot_times",)
+
+OWN_3D: dict[str, Parameter] = {
+    "geometry": Parameter("", "sc, bcc, fcc: one unit cell of a cubic array of spheres; "
+                          "random: a periodic random pack of beads; channel: plane gap"),
+    "solid_fraction": Parameter("", "solid volume fraction of a cubic array", gt=0, le=0.74),
+    "L": Parameter("m", "cube side of a cubic array's unit cell", gt=0, le=1e-2),
+    "n_beads": Parameter("", "beads in a random pack", ge=2, le=2000),
+    "r_min": Parameter("m", "smallest bead radius (random pack)", gt=0, le=1e-2),
+    "r_max": Parameter("m", "largest bead radius (random pack; uniform in between)", gt=0,
+                       le=1e-2),
+    "porosity": Parameter("", "target porosity of a random pack", ge=0.1, le=0.95),
+    "seed": Parameter("", "random pack's seed (same seed, same pack)", ge=0, le=2**31 - 1),
+    "channel_gap": Parameter("m", "plate spacing (channel)", gt=0, le=1e-2),
+    "dx": Parameter("m", "particle spacing (when spacings is unset)", gt=0, le=1e-3),
+    "spacings": Parameter("", "particle spacings per cube side (pack) or across the gap "
+                          "(channel); fixes dx", ge=4, le=200),
+    "c": Parameter("m/s", "artificial sound speed (unset: matched, the acoustic and viscous "
+                   "steps equal)", gt=0, le=1e3),
+    "g": Parameter("m/s2", "body force along +x (unset: sized for a superficial velocity of "
+                   "0.005 c on the estimated K and g L / c^2 <= 0.003)", gt=0, le=1e3),
+    "t_end": Parameter("s", "simulated time, the ceiling in steady mode (unset: 30 acoustic "
+                       "crossings of the cube)", gt=0),
+    "sample_every": Parameter("steps", "steps between time-series samples", ge=1, le=100000),
+}
+
+
+def parameter_3d(name: str) -> Parameter:
+    """The table entry of a 3-D field: its own, else its 2-D namesake's."""
+    return OWN_3D.get(name) or PARAMETERS[name]
+
+
+PARAMETERS_3D: dict[str, Parameter] = {
+    f.name: parameter_3d(f.name) for f in dataclasses.fields(Config3D)}
+PARAMETERS_3D["snapshot_times"] = PARAMETERS["snapshot_times"]
+
+#: The allowed values of the 3-D solver's string-valued choices.
+CHOICES_3D: dict[str, list[str]] = {
+    name: values for name, values in (
+        ("geometry", list(GEOMETRIES_3D)), ("drive", list(DRIVES_3D)),
+        ("density_diffusion", list(DENSITY_DIFFUSIONS_3D)),
+        ("deposit_pair_viscosity", list(PAIR_VISCOSITIES))) if name in PARAMETERS_3D}
