@@ -2,7 +2,8 @@
 
 The files are the solver's ``snapshots/snap_NNNN.npz`` (format: :mod:`worker.sph.snapshots`);
 the payload adds the solid (grains or plate) the run's parameters describe, so that a plot can
-draw it under the particles.
+draw it under the particles. A 3-D snapshot (``dimension = 3`` in the file) adds ``z`` (and
+``vz``) and carries its solid itself: the spheres of the pack, or the channel's plates.
 """
 
 from __future__ import annotations
@@ -21,6 +22,8 @@ from worker.sph.geometry import solid_layout
 #: Per-particle columns always sent, and the velocity columns sent when asked for.
 FIELDS = ("x", "y", "kind", "c_ratio", "speed")
 VELOCITY_FIELDS = ("vx", "vy")
+FIELDS_3D = ("x", "y", "z", "kind", "c_ratio", "speed")
+VELOCITY_FIELDS_3D = ("vx", "vy", "vz")
 
 
 class SnapshotFileMissing(FileNotFoundError):
@@ -44,6 +47,20 @@ def solid(parameters: dict[str, Any]) -> dict[str, Any] | None:
             "plates": [asdict(p) for p in layout.plates]}
 
 
+def solid_3d(z: Any) -> dict[str, Any]:
+    """The solid a 3-D snapshot file carries: its pack's spheres, or the channel's two plates
+    (normal to y, each spanning x and z)."""
+    centres, radii = z["sphere_centres"], z["sphere_radii"]
+    if radii.size:
+        return {"geometry": "pack", "grains": [], "plates": [], "spheres": [
+            {"x": float(c[0]), "y": float(c[1]), "z": float(c[2]), "radius": float(r)}
+            for c, r in zip(centres, radii)]}
+    Ly, gap = float(z["Ly"]), float(z["channel_gap"])
+    y0 = 0.5 * (Ly - gap)   # geometry3d.channel_geometry: one plate's depth below the gap
+    return {"geometry": "channel", "grains": [], "spheres": [],
+            "plates": [{"y_low": 0.0, "y_high": y0}, {"y_low": y0 + gap, "y_high": Ly}]}
+
+
 def read_snapshot(path: Path, index: int, parameters: dict[str, Any], *, max_particles: int = 0,
                   velocity: bool = False) -> dict[str, Any]:
     """The payload of one snapshot: times, domain, the solid, and the per-particle columns
@@ -52,8 +69,10 @@ def read_snapshot(path: Path, index: int, parameters: dict[str, Any], *, max_par
     Raises :class:`SnapshotFileMissing` when the file is not there."""
     if not path.is_file():
         raise SnapshotFileMissing(path)
-    names = [*FIELDS, *(VELOCITY_FIELDS if velocity else ())]
     with np.load(path) as z:
+        three_d = "dimension" in z.files and int(z["dimension"]) == 3
+        names = ([*FIELDS_3D, *(VELOCITY_FIELDS_3D if velocity else ())] if three_d
+                 else [*FIELDS, *(VELOCITY_FIELDS if velocity else ())])
         n = int(z["kind"].size)
         keep = fixed_subset(n, max_particles, seed=index)
         fields = {k: z[k][keep] for k in names}
@@ -61,8 +80,13 @@ def read_snapshot(path: Path, index: int, parameters: dict[str, Any], *, max_par
         body = {"index": index, "t": float(z["t"]),
                 "t_dimensionless": t_star if np.isfinite(t_star) else None,
                 "Lx": float(z["Lx"]), "Ly": float(z["Ly"]),
-                "n_total": n, "n_returned": int(fields["x"].size)}
-    body["solid"] = solid(parameters)
+                "n_total": n, "n_returned": int(fields["x"].size),
+                "dimension": 3 if three_d else 2}
+        if three_d:
+            body["Lz"] = float(z["Lz"])
+            body["solid"] = solid_3d(z)
+    if not three_d:
+        body["solid"] = solid(parameters)
     body["fields"] = {k: (v.astype(np.float32) if v.dtype.kind == "f" else v.astype(np.int8))
                       for k, v in fields.items()}
     return body

@@ -346,3 +346,92 @@ def test_the_estimate_works_for_groups(client) -> None:
     assert estimate["n_steps"] == spin_steps + run_steps
     assert estimate["dt_s"] == pytest.approx(report["dt"])
     assert estimate["dimensionless_groups"]["V_cr_over_U"] == pytest.approx(spec.V_cr_over_U)
+
+
+# --- 3-D runs (issue 17) --------------------------------------------------------------------
+CELL_3D = {"geometry": "sc", "solid_fraction": 0.125, "L": 1.0e-4, "spacings": 10}
+
+
+def test_the_3d_parameter_table_has_its_own_defaults(client) -> None:
+    from worker.sph.solver3d import Config3D
+
+    rows = client.get("/api/v1/simulations/parameters", params={"dimension": 3}).json()
+    table = {row["name"]: row for row in rows}
+    defaults = Config3D()
+    for name in ("geometry", "solid_fraction", "L", "n_beads", "porosity", "mu", "Cr"):
+        assert table[name]["default"] == getattr(defaults, name), name
+    assert table["g"]["default"] is None and table["t_end"]["default"] is None  # sized
+    assert table["geometry"]["choices"] == ["sc", "bcc", "fcc", "random", "channel"]
+    assert table["spacings"]["type"] == "int | null" and table["L"]["unit"] == "m"
+    assert "D" not in table   # the 2-D grain, not a 3-D field
+
+
+def test_a_3d_estimate_counts_the_packs_particles_and_sizes_the_drive(client) -> None:
+    from worker.sph.solver3d import Config3D, Solver3D
+
+    response = client.post("/api/v1/simulations/estimate",
+                           json={"dimension": 3, "parameters_3d": CELL_3D})
+    assert response.status_code == 200, response.text
+    body = response.json()
+    p = body["parameters"]
+    assert p["dimension"] == 3 and p["g"] > 0 and p["t_end"] > 0   # resolved, stored so
+    solver = Solver3D(Config3D(**{k: v for k, v in p.items()
+                                  if k not in ("dimension", "snapshot_times")}))
+    estimate = body["estimate"]
+    assert estimate["n_particles"] == solver.geom.n_total
+    assert estimate["n_steps"] == math.ceil(p["t_end"] / solver.dt - 1e-9)
+    groups = estimate["dimensionless_groups"]
+    assert groups["spacings_per_side"] == pytest.approx(10)
+    assert groups["g_L_over_c2"] <= 0.003 * (1 + 1e-9)   # the sizing rule's bound
+    # a = 0.31 L is 3.1 spacings at 10 per side: flagged as unresolved, not at 16
+    assert len(estimate["warnings"]) == 1
+    assert estimate["warnings"][0].startswith("the smallest sphere is 3.1 spacings in radius")
+    finer = client.post("/api/v1/simulations/estimate", json={
+        "dimension": 3, "parameters_3d": {**CELL_3D, "spacings": 16}}).json()
+    assert finer["estimate"]["warnings"] == []
+
+
+@pytest.mark.parametrize(("body", "loc", "fragment"), [
+    ({"dimension": 3, "parameters_3d": {"solid_fraction": 0.8}},
+     ["body", "parameters_3d", "solid_fraction"], "less than or equal to 0.74"),
+    ({"dimension": 3, "parameters_3d": {"geometry": "random", "r_min": 2e-4, "r_max": 1e-4}},
+     ["body", "parameters_3d"], "r_min must be in (0, r_max]"),
+    ({"dimension": 3, "parameters_3d": {"D": 1e-4}}, ["body", "parameters_3d", "D"],
+     "Extra inputs"),
+    ({"dimension": 3, "parameters": {"D": 1e-4}}, ["body"], "parameters_3d"),
+    ({"parameters_3d": CELL_3D}, ["body"], "parameters_3d needs dimension 3"),
+    ({"dimension": 4}, ["body", "dimension"], "3"),
+])
+def test_bad_3d_requests_are_422_naming_the_field(client, body, loc, fragment) -> None:
+    response = client.post("/api/v1/simulations", json=body)
+    assert response.status_code == 422, response.text
+    errors = response.json()["detail"]
+    assert any(e["loc"][:len(loc)] == loc and fragment in e["msg"] for e in errors), errors
+
+
+def test_a_3d_run_past_the_particle_limit_is_refused_before_the_lattice(client) -> None:
+    response = client.post("/api/v1/simulations", json={
+        "dimension": 3, "parameters_3d": {**CELL_3D, "spacings": 200}})
+    assert response.status_code == 422, response.text
+    assert response.json()["detail"]["field"] == "parameters_3d.spacings"
+
+
+def test_a_3d_run_is_queued_found_again_and_its_file_round_trips(client) -> None:
+    first = client.post("/api/v1/simulations", json={"dimension": 3, "parameters_3d": CELL_3D})
+    assert first.status_code == 202, first.text
+    sim = first.json()["simulation"]
+    assert sim["dimension"] == 3 and sim["parameters"]["dimension"] == 3
+    again = client.post("/api/v1/simulations", json={"dimension": 3, "parameters_3d": CELL_3D})
+    assert again.status_code == 200 and again.json()["existing"]
+    text = client.get(f"/api/v1/simulations/{sim['id']}/config.toml").text
+    assert "[sph3d]" in text and "run3d" in text
+    via_file = client.post("/api/v1/simulations/from-file",
+                           files={"file": ("run.toml", text.encode(), "application/toml")})
+    assert via_file.status_code == 200, via_file.text   # the same run, found by its parameters
+    assert via_file.json()["simulation"]["id"] == sim["id"]
+    rerun = client.post(f"/api/v1/simulations/{sim['id']}/rerun",
+                        json={"changes": {"spacings": 12}})
+    assert rerun.status_code == 202, rerun.text
+    child = rerun.json()["simulation"]
+    assert child["dimension"] == 3 and child["parent_id"] == sim["id"]
+    assert child["parameters"]["spacings"] == 12

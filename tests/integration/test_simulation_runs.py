@@ -162,3 +162,40 @@ def test_a_sweep_is_shared_by_two_workers(client, queue) -> None:
                                     .join(Simulation, Simulation.job_id == Job.id)
                                     .where(Simulation.id.in_(ids))))
     assert {n.split("@")[0] for n in nodes} == {"left", "right"}, nodes
+
+
+def test_a_3d_run_through_the_api_on_the_real_worker(client, queue) -> None:
+    """A coarse simple-cubic cell (c = 0.125, 10 spacings per side, about 1,000 particles)
+    in steady mode, on a real worker: it stops levelled off, and its K, as Zick and Homsy's
+    drag coefficient, is within 12 % of their 4.292 (the resolution's error: about -6 % at
+    12 spacings, -4.5 % at 16, docs/sph3d.md). The series, the 3-D snapshots (with z and
+    the sphere) and the run file come back through the API."""
+    from worker.sph.solver3d import ZICK_HOMSY_SC
+
+    queue["start"]("sph3d")
+    response = client.post("/api/v1/simulations", json={
+        "dimension": 3, "new_run": True, "parameters_3d": {
+            "geometry": "sc", "solid_fraction": 0.125, "L": 1.0e-4, "spacings": 10,
+            "stop_when_steady": True}})
+    assert response.status_code == 202, response.text
+    sim = response.json()["simulation"]
+    final = wait_for(client, sim["id"], lambda s: s["status"] in FINAL, timeout_s=300)
+    assert final["status"] == "succeeded", final["error"]
+    summary = final["summary"]
+    assert summary["dimension"] == 3 and summary["steady"]["reached"]
+    assert summary["particle_steps_per_second"] > 0
+    drag = summary["zick_homsy_drag"]
+    assert abs(drag / ZICK_HOMSY_SC[0.125] - 1) < 0.12, drag
+    series = client.get(f"/api/v1/simulations/{sim['id']}/series").json()
+    assert series["data"]["K"][-1] == summary["K_final"]
+    snapshots = client.get(f"/api/v1/simulations/{sim['id']}/snapshots").json()
+    assert snapshots, "no snapshots"
+    last = client.get(snapshots[-1]["url"], params={"velocity": True}).json()
+    assert last["dimension"] == 3 and last["Lz"] == pytest.approx(1.0e-4)
+    assert {"x", "y", "z", "vz"} <= set(last["fields"])
+    assert last["n_total"] == final["n_particles"] == len(last["fields"]["z"])
+    (sphere,) = last["solid"]["spheres"]
+    assert sphere["radius"] == pytest.approx(
+        (0.125 * 3 / (4 * np.pi)) ** (1 / 3) * 1.0e-4, rel=1e-9)
+    text = client.get(f"/api/v1/simulations/{sim['id']}/config.toml").text
+    assert text.splitlines()[2] == "[sph3d]"

@@ -36,13 +36,20 @@ from backend.db import series_store
 from backend.db.snapshot_files import SnapshotFileMissing, read_snapshot, snapshot_path
 from backend.db.tables import Experiment, JobStatus, Simulation, SimulationSnapshot
 from backend.settings import Settings
-from backend.specs.simulations import SERVICE_FIELDS, SPHParameters, parameter_table
+from backend.specs.simulations import (
+    SERVICE_FIELDS,
+    SPH3DParameters,
+    SPHParameters,
+    parameter_table,
+)
 from backend.specs.text import Line, Text
 from worker.models.points import fixed_subset
 from worker.models.prediction import MIN_POINTS, PredictionError, predict_slim_tube
 from worker.sph.config import SPHConfig, config_toml
 from worker.sph.diagnostics import ordered_columns
 from worker.sph.presets import presets
+from worker.sph.run3d import config_toml_3d
+from worker.sph.simulation3d import DIMENSION_KEY, is_3d
 
 router = APIRouter(prefix="/simulations", tags=["simulations"])
 
@@ -60,6 +67,7 @@ def simulation_out(sim: Simulation) -> SimulationOut:
     base = f"/api/v1/simulations/{sim.id}"
     return SimulationOut(
         id=sim.id, name=sim.name or "", notes=sim.notes or "", groups=sim.groups,
+        dimension=3 if is_3d(sim.parameters) else 2,
         status=job.status, progress=job.progress,
         progress_message=job.progress_message, error=job.error, created_at=sim.created_at,
         started_at=job.started_at, finished_at=job.finished_at, heartbeat_at=job.heartbeat_at,
@@ -100,6 +108,9 @@ def relocated(exc: ValidationError, loc: tuple[str | int, ...]) -> RequestValida
 def validated_parameters(data: dict[str, Any], loc: tuple[str | int, ...]) -> dict[str, Any]:
     """Parameters from a merged dict, with pydantic's errors reported at ``loc``."""
     try:
+        if is_3d(data):
+            fields = {k: v for k, v in data.items() if k != DIMENSION_KEY}
+            return SPH3DParameters.model_validate(fields).normalised()
         return SPHParameters.model_validate(data).normalised()
     except ValidationError as exc:
         raise relocated(exc, loc) from None
@@ -124,9 +135,11 @@ def accepted(sim: Simulation, existing: bool, response: Response,
 
 
 @router.get("/parameters", operation_id="list_simulation_parameters")
-def list_parameters(_user: CurrentUser) -> list[dict[str, Any]]:
-    """Every solver parameter: default (the paper's Table 3), unit, range, description."""
-    return parameter_table()
+def list_parameters(_user: CurrentUser, dimension: Annotated[int, Query(
+        ge=2, le=3, description="2: the paper's 2-D model; 3: runs on sphere packs")] = 2,
+) -> list[dict[str, Any]]:
+    """Every solver parameter: default (2-D: the paper's Table 3), unit, range, description."""
+    return parameter_table(dimension)
 
 
 @router.get("/presets", operation_id="list_simulation_presets")
@@ -150,7 +163,7 @@ def estimate_simulation(session: SessionDep, settings: SettingsDep, _user: Curre
                         request: SimulationRequest) -> EstimateOut:
     """Validate parameters and estimate the cost (particles, steps, minutes); stores nothing."""
     parameters = request.normalised()
-    cost = costed(session, settings, parameters)
+    cost = costed(session, settings, parameters, request.parameters_loc)
     return EstimateOut(parameters=parameters, estimate=crud.estimate_report(cost, parameters),
                        ignored_fields=request.ignored_fields)
 
@@ -164,14 +177,14 @@ def create_simulation(session: SessionDep, settings: SettingsDep, user: StaffUse
     """Queue a pore-scale run; identical parameters return the existing run unless
     ``new_run`` is set. Poll the simulation URL for progress."""
     parameters = request.normalised()
-    costed(session, settings, parameters)
+    costed(session, settings, parameters, request.parameters_loc)
     groups = request.groups.model_dump() if request.groups is not None else None
     try:
         sim, existing = crud.submit(session, settings, parameters, owner_id=user.id,
                                     new_run=request.new_run, name=request.name,
                                     notes=request.notes, groups=groups)
     except ParameterLimitError as exc:
-        raise HTTPException(422, exc.detail()) from None
+        raise HTTPException(422, exc.detail(request.parameters_loc)) from None
     return accepted(sim, existing, response, request.ignored_fields)
 
 
@@ -185,7 +198,8 @@ MAX_CONFIG_FILE_BYTES = 64 * 1024
 def create_simulation_from_file(
     session: SessionDep, settings: SettingsDep, user: StaffUser, response: Response,
     file: Annotated[UploadFile, File(description="A run file of the CLI (TOML or JSON): "
-                                     "[sph] solver fields or [similarity] groups")],
+                                     "[sph] solver fields, [similarity] groups or [sph3d] "
+                                     "3-D fields")],
     name: Annotated[Line, Form(max_length=200)] = "",
     notes: Annotated[Text, Form(max_length=10_000)] = "",
     new_run: Annotated[bool, Form()] = False,
@@ -202,13 +216,15 @@ def create_simulation_from_file(
         data = orjson.loads(text) if is_json else tomllib.loads(text)
     except (UnicodeDecodeError, orjson.JSONDecodeError, tomllib.TOMLDecodeError) as exc:
         raise HTTPException(422, {"message": f"file: not a TOML/JSON run file: {exc}",
-                                  "field": "file", "expected": "[sph] or [similarity] table"}
+                                  "field": "file", "expected": "[sph], [similarity] or [sph3d] table"}
                             ) from None
     if not isinstance(data, dict):
         raise HTTPException(422, {"message": "file: the run file must be a table",
-                                  "field": "file", "expected": "[sph] or [similarity] table"})
-    if "similarity" in data:
-        body: dict[str, Any] = {"groups": data["similarity"]}
+                                  "field": "file", "expected": "[sph], [similarity] or [sph3d] table"})
+    if "sph3d" in data:
+        body: dict[str, Any] = {"dimension": 3, "parameters_3d": data["sph3d"]}
+    elif "similarity" in data:
+        body = {"groups": data["similarity"]}
         if data.get("sph"):
             raise HTTPException(422, {"message": "file: [sph] overrides beside [similarity] are "
                                       "not accepted by the service", "field": "file.sph",
@@ -254,6 +270,11 @@ def get_config_file(session: SessionDep, _user: CurrentUser,
     """The run's parameters as the TOML file ``python -m worker.sph run`` takes, so a run
     started in the browser can be repeated on a workstation."""
     sim = simulation_or_404(session, simulation_id)
+    if is_3d(sim.parameters):
+        header = [f"simulation {sim.id}" + (f": {sim.name}" if sim.name else ""),
+                  "run with: python -m worker.sph run3d this-file.toml -o out/"]
+        return Response(config_toml_3d(sim.parameters, header), media_type="application/toml",
+                        headers={"Content-Disposition": attachment(f"simulation-{sim.id}.toml")})
     header = [f"simulation {sim.id}" + (f": {sim.name}" if sim.name else ""),
               "run with: python -m worker.sph run this-file.toml -o out/"]
     if sim.groups:

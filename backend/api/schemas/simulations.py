@@ -85,6 +85,11 @@ class SimulationRequest(BaseModel):
                                  f"{first.get('input')!r}, refused: {first['msg']}") from None
         return data
 
+    @property
+    def parameters_loc(self) -> tuple[str, str]:
+        """Where this request's run fields are, for errors found after validation."""
+        return ("body", "parameters_3d") if self.dimension == 3 else ("body", "parameters")
+
     def normalised(self) -> dict[str, Any]:
         if self.parameters_3d is not None:
             return self.parameters_3d.normalised()  # type: ignore[attr-defined]
@@ -139,6 +144,7 @@ class SimulationOut(BaseModel):
     notes: str
     groups: dict[str, Any] | None = Field(
         description="The dimensionless groups the run was specified by, if it was")
+    dimension: Literal[2, 3] = Field(description="2: the paper's 2-D model; 3: a sphere pack")
     status: str
     progress: float
     progress_message: str
@@ -205,10 +211,19 @@ class PlateOut(BaseModel):
     y_high: float = Field(description="Upper edge (m)")
 
 
+class SphereOut(BaseModel):
+    x: float = Field(description="Centre x (m)")
+    y: float = Field(description="Centre y (m)")
+    z: float = Field(description="Centre z (m)")
+    radius: float = Field(description="Radius (m)")
+
+
 class SolidOut(BaseModel):
-    geometry: Literal["array", "channel"]
+    geometry: Literal["array", "channel", "pack"]
     grains: list[GrainOut] = Field(description="The grains of an array (empty for a channel)")
     plates: list[PlateOut] = Field(description="The solid band of a channel (empty for an array)")
+    spheres: list[SphereOut] = Field(
+        default_factory=list, description="3-D runs: the spheres of the pack (periodic cube)")
 
 
 class SnapshotOut(BaseModel):
@@ -217,14 +232,16 @@ class SnapshotOut(BaseModel):
     t_dimensionless: float | None = Field(description="t U / S (None for runs made before it)")
     Lx: float
     Ly: float
+    Lz: float | None = Field(default=None, description="3-D runs: the box's depth (m)")
+    dimension: Literal[2, 3] = Field(default=2, description="2 or 3 (3: the fields add z)")
     n_total: int
     n_returned: int
     solid: SolidOut | None = Field(
         description="The solid to draw under the particles, from the run's parameters (None "
         "when they no longer describe a geometry)")
     fields: dict[str, list[float]] = Field(
-        description="Per-particle columns: x, y (m), kind (0 fluid, 1 wall, 2 deposit), "
-        "c_ratio (C/C_in), speed (m/s), and vx, vy when asked for")
+        description="Per-particle columns: x, y (and z in 3-D) (m), kind (0 fluid, 1 wall, "
+        "2 deposit), c_ratio (C/C_in), speed (m/s), and vx, vy (vz) when asked for")
 
 
 class CellFitOut(BaseModel):
