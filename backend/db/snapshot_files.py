@@ -84,6 +84,7 @@ def read_snapshot(path: Path, index: int, parameters: dict[str, Any], *, max_par
                 "dimension": 3 if three_d else 2}
         if three_d:
             body["Lz"] = float(z["Lz"])
+            body["dx"] = float(z["dx"])
             body["solid"] = solid_3d(z)
     if not three_d:
         body["solid"] = solid(parameters)

@@ -41,7 +41,7 @@ export function parameterProblems(err, names) {
   if (Array.isArray(d)) {
     for (const e of d) {
       const loc = (e.loc ?? []).filter((x) => x !== "body");
-      const at = loc.findIndex((x) => x === "parameters" || x === "changes");
+      const at = loc.findIndex((x) => x === "parameters" || x === "parameters_3d" || x === "changes");
       const name = at >= 0 ? loc[at + 1] : loc.at(-1);
       const msg = String(e.msg ?? "").replace(/^Value error, /, "");
       if (known.has(name)) out.push({ name, message: msg });

@@ -525,3 +525,63 @@ def test_sweep_page_draws_the_design_chart_from_the_api(open_page, api, live_wor
     assert _close(tau_trace["y"], [p["tau_dimensionless"] for p in with_tau])
     assert page.locator("#sweep-table tbody tr").count() == 3
     bp.screenshot("sweep-chart")
+
+
+def test_a_3d_run_from_the_form_to_its_slices_and_3d_view(open_page, api, live_worker,
+                                                        settle) -> None:
+    """The dimension choice opens the form on the 3-D table (one simple-cubic cell, steady
+    mode on); a coarse cell runs on the real worker, and its page plots K(t) in m2, a slice
+    normal to z with the sphere's cross section, and the 3-D view of the grain."""
+    bp = open_page("staff", WIDE)
+    page = bp.page
+    bp.goto("/runs/new")
+    page.locator("#dimension-3").check()
+    page.wait_for_url(re.compile(r"dimension=3"))
+    bp.wait_state("ready")
+    assert page.locator("#p-solid_fraction").is_visible()
+    assert page.locator("#p-D").count() == 0 and page.locator("#table3-form").count() == 0
+    assert page.locator("#p-stop_when_steady").is_checked()
+    assert page.locator("#p-n_beads").is_hidden()          # random packs only
+    page.locator("#p-geometry").select_option("random")
+    assert page.locator("#p-n_beads").is_visible() and page.locator("#p-L").is_hidden()
+    page.locator("#p-geometry").select_option("sc")
+    page.locator("#p-spacings").fill("10")
+    cell = {"geometry": "sc", "spacings": 10, "stop_when_steady": True}
+    expected = api("viewer").post("/simulations/estimate", json={
+        "dimension": 3, "parameters_3d": cell}).json()["estimate"]
+    _wait_estimate(page, expected["n_particles"])
+    assert "spacings per cube side" in page.locator("#est-groups").inner_text()
+    page.get_by_role("button", name="Start the run").click()
+    page.wait_for_url(re.compile(r"#/runs/\d+$"))
+    bp.wait_state("ready")
+    sim_id = int(page.url.rsplit("/", 1)[1])
+    created = api("viewer").get(f"/simulations/{sim_id}").json()
+    assert created["dimension"] == 3 and created["parameters"]["spacings"] == 10
+    page.wait_for_function("() => document.getElementById('run-live').dataset.final === '1'",
+                           timeout=300_000)
+    done = api("viewer").get(f"/simulations/{sim_id}").json()
+    assert done["status"] == "succeeded", done["error"]
+    assert "3-D simple cubic cell" in page.locator("#run-facts").inner_text()
+
+    series = api("viewer").get(f"/simulations/{sim_id}/series").json()
+    (k_trace,) = bp.plot_data("k-plot")
+    assert _close(k_trace["y"], series["data"]["K"])
+
+    snapshots = api("viewer").get(f"/simulations/{sim_id}/snapshots").json()
+    last = api("viewer").get(f"/simulations/{sim_id}/snapshots/{snapshots[-1]['index']}").json()
+    page.wait_for_function(
+        "(k) => document.getElementById('snapshot-plot').dataset.index === String(k)",
+        arg=snapshots[-1]["index"], timeout=30_000)
+    plot = page.locator("#snapshot-plot")
+    z0 = float(plot.get_attribute("data-z"))
+    in_plane = sum(abs(z - z0) < 0.5 * last["dx"] for z in last["fields"]["z"])
+    drawn = sum(len(t["x"]) for t in bp.plot_data("snapshot-plot"))
+    assert drawn == in_plane > 0          # exactly the particles of one lattice plane
+    shapes = plot.evaluate("d => d.layout.shapes.length")
+    assert shapes >= 1                    # the sphere's cross section (and periodic images)
+    traces3d = bp.plot_data("snapshot-plot-3d")
+    assert [t["type"] for t in traces3d] == ["surface", "scatter3d", "scatter3d"]
+    page.locator("#slice-slider").fill("0")
+    page.wait_for_function(
+        "(z) => document.getElementById('snapshot-plot').dataset.z !== String(z)", arg=z0)
+    assert float(plot.get_attribute("data-z")) == pytest.approx(0.5 * last["dx"])

@@ -21,8 +21,9 @@ deposit counts of :func:`worker.sph.diagnostics.series_columns`. Snapshots also 
 
 3-D snapshot (:func:`write_snapshot_3d`, same name pattern): ``dimension = 3``, ``t``, ``x, y,
 z``, ``kind``, ``vx, vy, vz``, ``speed``, ``c_ratio`` (zeros in a run without concentration),
-``pressure``, ``Lx, Ly, Lz``, and the solid: ``sphere_centres`` (n x 3, m) and
-``sphere_radii`` of a pack (empty for the channel), ``channel_gap`` (0 for a pack).
+``pressure``, ``Lx, Ly, Lz``, ``dx`` (the lattice spacing), and the solid: ``sphere_centres``
+(n x 3, m) and ``sphere_radii`` of a pack (empty for the channel), ``channel_gap`` (0 for a
+pack).
 """
 
 from __future__ import annotations
@@ -55,6 +56,7 @@ def write_snapshot_3d(path: Path, t: float, state, geom, *, C_in: float = 1.0) -
     np.savez_compressed(path, dimension=3, t=t, x=state.x, y=state.y, z=state.z,
                         kind=state.kind, vx=state.vx, vy=state.vy, vz=state.vz, speed=speed,
                         c_ratio=c_ratio, pressure=state.P, Lx=geom.Lx, Ly=geom.Ly, Lz=geom.Lz,
+                        dx=geom.dx,
                         sphere_centres=centres, sphere_radii=radii, channel_gap=geom.gap)
 
 

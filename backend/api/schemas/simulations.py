@@ -233,6 +233,7 @@ class SnapshotOut(BaseModel):
     Lx: float
     Ly: float
     Lz: float | None = Field(default=None, description="3-D runs: the box's depth (m)")
+    dx: float | None = Field(default=None, description="3-D runs: the lattice spacing (m)")
     dimension: Literal[2, 3] = Field(default=2, description="2 or 3 (3: the fields add z)")
     n_total: int
     n_returned: int

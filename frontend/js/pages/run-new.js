@@ -14,13 +14,17 @@ const NEW_RUN_LEAD = "The form opens on the paper's Figure 7 run: its geometry a
   + "each field's hint gives Table 3's value, and \"Table 3 (literal values)\" loads them all; \"Steady permeability (one cell)\" loads the "
   + "run that gives one cell's K in the fewest steps). The estimate follows every change.";
 const RERUN_LEAD = "The form holds the parent's parameters; only what you change is sent, and the new run links back to its parent.";
+const NEW_3D_LEAD = "A 3-D run on a periodic sphere pack: one unit cell of a simple-cubic, body-centred or face-centred cubic array, "
+  + "or a random pack of beads at a target porosity (seeded). The form opens on one simple-cubic cell at solid fraction 0.125; "
+  + "left empty, the body force g and t_end are sized by the solver (a Mach number of 0.005 on the estimated K, 30 acoustic "
+  + "crossings), and steady mode stops the run once K has levelled off. The estimate follows every change.";
 
 export async function render(view, ctx) {
   const page = await loadStart(ctx);
   const form = buildForm(page);
   const estimateBox = estimateSection(page);
   wireForm(page);
-  view.append(titleRow(page.parent), h("p", { class: "lead" }, page.parent ? RERUN_LEAD : NEW_RUN_LEAD),
+  view.append(titleRow(page.parent), h("p", { class: "lead" }, page.parent ? RERUN_LEAD : (page.dimension === 3 ? NEW_3D_LEAD : NEW_RUN_LEAD)),
     h("div", { class: "run-form-layout" }, form, estimateBox));
   showGeometry(page);
   await estimate(page);

@@ -47,11 +47,11 @@ export async function render(view, ctx) {
         h("td", { class: "run-name", title: s.notes || null }, s.name || ""),
         h("td", {}, badge(s.status)),
         h("td", { class: "num" }, h("progress", { max: 1, value: s.progress, "aria-label": `Progress of run ${s.id}` }), ` ${pct} %`),
-        h("td", {}, p.geometry === "array" ? `array ${p.nx}×${p.ny}` : "channel"),
+        h("td", {}, geometryCell(s)),
         h("td", {}, p.drive === "rate" ? (p.Re !== null && p.Re !== undefined ? `rate, Re ${fmt(p.Re, 3)}` : `rate, U ${fmt(p.U, 3)} m/s`) : "force"),
         h("td", { class: "num" }, String(s.n_particles)),
         h("td", { class: "num" }, ms(s.t_end_s)),
-        h("td", { class: "num" }, fmt(p.dx * 1e6, 4)),
+        h("td", { class: "num" }, s.dimension === 3 ? (s.summary?.geometry ? fmt(s.summary.geometry.dx * 1e6, 4) : "") : fmt(p.dx * 1e6, 4)),
         h("td", {}, s.created_at.slice(0, 16).replace("T", " ")),
         h("td", {}, s.parent_id ? h("a", { href: `#/runs/${s.parent_id}` }, `#${s.parent_id}`) : ""),
         h("td", {}, s.sweep_id ? h("a", { href: `#/sweeps/${s.sweep_id}` }, `#${s.sweep_id}`) : ""));
@@ -88,4 +88,11 @@ export async function render(view, ctx) {
       }
     }
   })().catch(() => { /* aborted: the page was left */ });
+}
+
+/** The geometry column: the 2-D array or channel, or the 3-D pack. */
+function geometryCell(s) {
+  const p = s.parameters;
+  if (s.dimension === 3) return p.geometry === "random" ? `3-D random pack, ${p.n_beads} beads` : `3-D ${p.geometry}`;
+  return p.geometry === "array" ? `array ${p.nx}×${p.ny}` : "channel";
 }

@@ -5,11 +5,12 @@ import { definition as dt, fmt, h } from "../../dom.js";
 import { duration, groupTerms, warningsBox } from "../../runs.js";
 import { showGeometry } from "./form.js";
 import { clearErrors, showProblems, showRefusal } from "./problems.js";
-import { estimateParameters, readForm, request, same } from "./values.js";
+import { estimateParameters, readForm, request, runBody, same } from "./values.js";
 
 const DEBOUNCE_MS = 300;
 const GROUP_LABELS = { U: "U, Darcy velocity (m/s)", Re: "Re", Pe: "Pe", Ma: "Ma", V_cr_over_U: "V_cr / U",
-  cell_Reynolds: "cell Reynolds c dx / ν" };
+  cell_Reynolds: "cell Reynolds c dx / ν", spacings_per_side: "spacings per cube side", K_estimate: "K estimated (m²)",
+  U_estimate: "U estimated (m/s)", Ma_estimate: "Ma estimated", g_L_over_c2: "g L / c²", radius_over_dx: "smallest radius / dx" };
 
 export function estimateSection(page) {
   const ui = page.ui;
@@ -53,7 +54,7 @@ export async function estimate(page) {
   const signature = JSON.stringify(request(page, values));
   ui.status.set("Estimating the cost…");
   try {
-    const answer = await api("/simulations/estimate", { method: "POST", json: { parameters: estimateParameters(page, values) }, signal: page.signal });
+    const answer = await api("/simulations/estimate", { method: "POST", json: runBody(page, estimateParameters(page, values)), signal: page.signal });
     if (mine !== page.seq) return;  // a newer change is on its way
     drawEstimate(page, answer.estimate);
     page.okFor = signature;
@@ -80,7 +81,7 @@ function changesText(page, changes, values) {
   const { parent, startName } = page;
   if (parent) return changes.length ? `Changes from run #${parent.id}: ${changes.join(", ")}.` : `No changes: the re-run repeats run #${parent.id}.`;
   const sent = request(page, values);
-  if (!Object.keys(sent).length) return "Table 3 as it is (literal values).";
+  if (!Object.keys(sent).length) return page.dimension === 3 ? "The 3-D defaults as they are." : "Table 3 as it is (literal values).";
   if (page.steadySent && JSON.stringify(sent) === page.steadySent) {
     return "The steady permeability of one cell as it is.";
   }

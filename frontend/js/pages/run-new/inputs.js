@@ -15,7 +15,7 @@ function rangeText(p) {
 function hintText(page, p) {
   const { parent } = page;
   const parentValue = p.name === "snapshot_times" && page.parentDefaultSnapshots ? "default" : shown(parent?.parameters[p.name], p.type);
-  const from = parent ? `parent: ${parentValue || "automatic"}` : `Table 3: ${shown(p.default, p.type) || "automatic"}`;
+  const from = parent ? `parent: ${parentValue || "automatic"}` : `${page.defaultsName}: ${shown(p.default, p.type) || "automatic"}`;
   return [p.description, rangeText(p), from].filter(Boolean).join(" · ");
 }
 
@@ -23,8 +23,8 @@ function inputFor(p, value, id) {
   if (p.type === "bool") return h("input", { id, name: p.name, type: "checkbox", checked: !!value });
   if (p.choices) return h("select", { id, name: p.name }, p.choices.map((c) => h("option", { value: c, selected: c === value }, c)));
   const input = h("input", { id, name: p.name, type: "text", autocomplete: "off", spellcheck: false,
-    inputmode: p.type === "int" ? "numeric" : "decimal",
-    placeholder: p.type === "list[float]" ? "default: 11 evenly over [0, t_end]" : p.type === "float | null" ? "automatic" : null });
+    inputmode: p.type.startsWith("int") ? "numeric" : "decimal",
+    placeholder: p.type === "list[float]" ? "default: 11 evenly over [0, t_end]" : p.type.endsWith("| null") ? "automatic" : null });
   input.value = shown(value, p.type);
   return input;
 }

@@ -1,14 +1,14 @@
 // New-run page, submit: start the run (or the re-run with its changes) once the estimate stands.
 import { api } from "../../api.js";
 import { clearErrors, showRefusal } from "./problems.js";
-import { readForm, request } from "./values.js";
+import { readForm, request, runBody } from "./values.js";
 
 /** POST the run; the answer's run opens (with ?existing=1 when an identical one was found). */
 async function startRun(page, changes) {
   const { parent, signal, ui } = page;
   if (parent) return api(`/simulations/${parent.id}/rerun`, { method: "POST", json: { changes }, signal });
   return api("/simulations", { method: "POST", signal, json: {
-    parameters: changes, new_run: false, name: ui.nameInput.value.trim(), notes: ui.notesInput.value } });
+    ...runBody(page, changes), new_run: false, name: ui.nameInput.value.trim(), notes: ui.notesInput.value } });
 }
 
 export async function submitRun(page, ev) {

@@ -36,14 +36,15 @@ function readText(name, type, raw, values, problems) {
     values[name] = list;
     return;
   }
+  const nullable = type.endsWith("| null");
   if (!raw) {
-    if (type === "float | null") values[name] = null;
+    if (nullable) values[name] = null;
     else problems.push({ name, message: "a value is needed" });
     return;
   }
   const v = Number(raw);
   if (!Number.isFinite(v)) problems.push({ name, message: `"${raw}" is not a number` });
-  else if (type === "int" && !Number.isInteger(v)) problems.push({ name, message: "a whole number is needed" });
+  else if (type.startsWith("int") && !Number.isInteger(v)) problems.push({ name, message: "a whole number is needed" });
   values[name] = v;
 }
 
@@ -64,6 +65,12 @@ export function estimateParameters(page, values) {
   const changes = request(page, values);
   if (!page.parent) return changes;
   const merged = { ...page.parent.parameters, ...changes };
+  delete merged.dimension;   // said by the request's own dimension field
   if ("t_end" in changes && !("snapshot_times" in changes)) merged.snapshot_times = null;
   return merged;
+}
+
+/** The body of an estimate or a new run: 2-D parameters, or a 3-D run's parameters_3d. */
+export function runBody(page, parameters) {
+  return page.dimension === 3 ? { dimension: 3, parameters_3d: parameters } : { parameters };
 }

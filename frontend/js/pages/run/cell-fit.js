@@ -5,6 +5,7 @@ const scaled = (v, scale) => (v === null || v === undefined ? null : v * scale);
 
 export function drawCellFit(page) {
   const box = page.ui.cellFitBox;
+  if (!box) return;   // a steady 3-D run: no K/K_init to fit
   if (page.cellFit) box.replaceChildren(...fitTable(page.cellFit));
   else box.replaceChildren(noFitLine(page.cellFitReason));
 }

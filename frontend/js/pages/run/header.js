@@ -48,8 +48,9 @@ export function showExistingNotice(page) {
 async function newRunAnyway(page, ev) {
   ev.target.disabled = true;
   try {
-    const accepted = await api("/simulations", { method: "POST", json: { parameters: page.sim.parameters, new_run: true },
-      signal: page.signal });
+    const { dimension, ...rest } = page.sim.parameters;
+    const body = page.sim.dimension === 3 ? { dimension: 3, parameters_3d: rest } : { parameters: page.sim.parameters };
+    const accepted = await api("/simulations", { method: "POST", json: { ...body, new_run: true }, signal: page.signal });
     page.ctx.navigate(`/runs/${accepted.simulation.id}`);
   } catch (err) {
     if (err.name === "AbortError") return;

@@ -2,13 +2,17 @@
 // the fit's table and the deposits per cell.
 import { fmt, h, statusLine } from "../../dom.js";
 import { draw, TOP_LEGEND } from "../../plot.js";
-import { FINAL } from "../../runs.js";
+import { FINAL, ms } from "../../runs.js";
 import { drawCells } from "./cells.js";
 import { drawSlider } from "./snapshots.js";
 import { onAxis, timeAxisSelect, timeScale } from "./time-axis.js";
 
+/** A run whose K is the result (a 3-D run without deposition): K(t) in m2, not K/K_init. */
+const absoluteK = (page) => page.sim.dimension === 3 && !page.sim.parameters.deposition;
+
 export function permeabilitySection(page) {
   const ui = page.ui;
+  if (absoluteK(page)) return permeabilitySection3d(page);
   ui.timeAxis = timeAxisSelect(page.sim);
   ui.kPlot = h("div", { id: "k-plot", class: "plot", role: "img", "aria-label": "K(t)/K_init of the run with the fitted single-cell curve" });
   ui.kStatus = statusLine({ id: "k-status" });
@@ -24,8 +28,33 @@ export function permeabilitySection(page) {
     ui.onsetBox);
 }
 
+/** A steady 3-D run: K(t) against time, levelling off to the run's permeability. */
+function permeabilitySection3d(page) {
+  const ui = page.ui;
+  ui.timeAxis = h("select", { id: "time-axis", "aria-label": "Time axis" }, h("option", { value: "ms", selected: true }, "time (ms)"));
+  ui.kPlot = h("div", { id: "k-plot", class: "plot", role: "img", "aria-label": "K(t) of the 3-D run" });
+  ui.kStatus = statusLine({ id: "k-status" });
+  return h("section", { "aria-labelledby": "k-h" }, h("h3", { id: "k-h" }, "Permeability K(t)"), ui.kPlot, ui.kStatus);
+}
+
+async function drawAbsoluteK(page) {
+  const { ui } = page;
+  const d = page.series?.data ?? {};
+  const t = d.t ?? [], k = d.K ?? [];
+  await draw(ui.kPlot, [{ type: "scattergl", mode: "lines+markers", name: "K (run)", x: t.map((v) => v * 1e3), y: k,
+    marker: { size: 3, color: "#1f4e9c" }, line: { color: "#1f4e9c", width: 1.5 } }], {
+    margin: { t: 40, r: 16, b: 48, l: 72 }, legend: TOP_LEGEND, xaxis: { title: { text: "time (ms)" } },
+    yaxis: { title: { text: "K (m²)" }, rangemode: "tozero", exponentformat: "e" } });
+  const soFar = FINAL.has(page.sim.status) ? "" : " so far (updated while the run goes)";
+  const st = page.sim.summary?.steady;
+  const note = !st ? "" : st.reached ? ` Steady mode: levelled off at ${ms(st.t_stop)}, before t_end.` : " Steady mode: not levelled off by t_end.";
+  const last = k.length ? ` K = ${fmt(k[k.length - 1], 4)} m².` : "";
+  ui.kStatus.set(`${page.series?.n_samples ?? 0} samples${soFar}.${last}${note}`);
+}
+
 /** Draw K/K_init (and the fit), its status line, then the deposits per cell. */
 export async function drawK(page) {
+  if (absoluteK(page)) { await drawAbsoluteK(page); return; }
   const { ui } = page;
   const d = page.series?.data ?? {};
   const t = d.t ?? [], k = d.K_ratio ?? [];

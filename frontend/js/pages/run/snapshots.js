@@ -5,9 +5,11 @@ import { fmt, h, statusLine } from "../../dom.js";
 import { purge } from "../../plot.js";
 import { FINAL, ms } from "../../runs.js";
 import { drawSnapshot } from "./snapshot-plot.js";
+import { drawSnapshot3d } from "./snapshot-plot-3d.js";
 import { timeScaleSeconds } from "./time-axis.js";
 
 const MAX_PARTICLES = 20000;
+const MAX_PARTICLES_3D = 200000;   // a slice needs every particle of its plane: no subset
 const SLIDER_SETTLE_MS = 120;
 
 export function snapshotSection(page) {
@@ -19,12 +21,38 @@ export function snapshotSection(page) {
   ui.snapStatus = statusLine({ id: "snapshot-status" });
   ui.slider.addEventListener("input", () => onSliderInput(page));
   ui.arrows.addEventListener("change", () => showSnapshot(page));
+  if (page.sim.dimension === 3) return snapshotSection3d(page);
   return h("section", { "aria-labelledby": "snap-h" }, h("h3", { id: "snap-h" }, "Particle snapshots"),
     h("div", { class: "snapshot-controls" },
       h("div", { class: "field slider-field" }, h("label", { for: "snapshot-slider" }, "Snapshot (injection time)"), ui.slider, ui.sliderLabel),
       h("label", { class: "check", for: "show-velocity" }, ui.arrows, "velocity arrows")),
     ui.snapPlot, ui.snapStatus,
     h("p", { class: "hint" }, "Pore space coloured by C/C_in, deposits near-black, grains and walls grey; equal scales on both axes."));
+}
+
+/** A 3-D run's snapshots: the time slider, a slice normal to z with its own slider, and the
+ *  3-D view of deposits among the grains. */
+function snapshotSection3d(page) {
+  const ui = page.ui;
+  ui.zSlider = h("input", { type: "range", id: "slice-slider", min: 0, max: 0, step: 1, value: 0, disabled: true });
+  ui.zLabel = h("output", { id: "slice-label", for: "slice-slider" });
+  ui.snapPlot.setAttribute("aria-label", "Slice of the particle snapshot normal to z");
+  ui.snapPlot3d = h("div", { id: "snapshot-plot-3d", class: "plot snapshot", role: "img",
+    "aria-label": "3-D view of the deposits among the grains, with a sample of the fluid" });
+  ui.zSlider.addEventListener("input", () => {
+    ui.zSlider.dataset.touched = "1";
+    clearTimeout(page.snapTimer);
+    page.snapTimer = setTimeout(() => { if (page.lastSnap) drawSnapshot3d(page, page.lastSnap); }, SLIDER_SETTLE_MS);
+  });
+  return h("section", { "aria-labelledby": "snap-h" }, h("h3", { id: "snap-h" }, "Particle snapshots"),
+    h("div", { class: "snapshot-controls" },
+      h("div", { class: "field slider-field" }, h("label", { for: "snapshot-slider" }, "Snapshot (injection time)"), ui.slider, ui.sliderLabel),
+      h("div", { class: "field slider-field" }, h("label", { for: "slice-slider" }, "Slice (lattice plane normal to z)"), ui.zSlider, ui.zLabel)),
+    ui.snapPlot, ui.snapStatus,
+    h("p", { class: "hint" }, "The slice: the particles of one lattice plane, fluid coloured by speed (by C/C_in once flocs are "
+      + "injected), deposits near-black, grain walls grey over the spheres' cross sections; equal scales on both axes."),
+    ui.snapPlot3d,
+    h("p", { class: "hint" }, "3-D view: the grains, every deposit particle, and one fluid particle in k (drag to turn it)."));
 }
 
 /** Moving the slider stops following the latest snapshot (unless moved onto it while running). */
@@ -59,10 +87,13 @@ export async function showSnapshot(page) {
   snapPlot.dataset.loading = "1";
   snapStatus.set(`Loading snapshot ${k}…`);
   try {
-    const snap = await api(`/simulations/${page.id}/snapshots/${k}?max_particles=${MAX_PARTICLES}&velocity=${page.ui.arrows.checked}`,
+    const three = page.sim.dimension === 3;
+    const most = three ? MAX_PARTICLES_3D : MAX_PARTICLES;
+    const snap = await api(`/simulations/${page.id}/snapshots/${k}?max_particles=${most}&velocity=${!three && page.ui.arrows.checked}`,
       { signal: page.signal });
     if (mine !== page.snapSeq) return;
-    await drawSnapshot(page, snap);
+    page.lastSnap = snap;
+    await (three ? drawSnapshot3d(page, snap) : drawSnapshot(page, snap));
     if (mine !== page.snapSeq) return;
     page.shownIndex = k;
     delete snapPlot.dataset.loading;

@@ -2,7 +2,9 @@
 import { definition as dt, fmt, h, table } from "../../dom.js";
 import { groupTerms, ms, warningsBox } from "../../runs.js";
 
-const GROUP_LABELS = { U: "U (m/s)", Re: "Re", Pe: "Pe", Ma: "Ma", V_cr_over_U: "V_cr / U", cell_Reynolds: "cell Re" };
+const GROUP_LABELS = { U: "U (m/s)", Re: "Re", Pe: "Pe", Ma: "Ma", V_cr_over_U: "V_cr / U", cell_Reynolds: "cell Re",
+  spacings_per_side: "spacings per side", K_estimate: "K estimated (m²)", U_estimate: "U estimated (m/s)",
+  Ma_estimate: "Ma estimated", g_L_over_c2: "g L / c²", radius_over_dx: "smallest radius / dx" };
 const timestamp = (iso) => iso.slice(0, 19).replace("T", " ");
 
 /** The (empty) summary box; drawSummary fills it. */
@@ -22,7 +24,32 @@ function geometryText(p) {
     : `channel ${fmt(p.channel_width * 1e6, 4)} µm × ${fmt(p.channel_length * 1e6, 4)} µm`;
 }
 
+const LATTICES = { sc: "simple cubic", bcc: "body-centred cubic", fcc: "face-centred cubic" };
+
+function geometryText3d(p) {
+  if (LATTICES[p.geometry]) return `${LATTICES[p.geometry]} cell, c ${fmt(p.solid_fraction, 4)}, L ${fmt(p.L * 1e6, 4)} µm`;
+  if (p.geometry === "random") {
+    return `random pack: ${p.n_beads} beads of ${fmt(2e6 * p.r_min, 4)}-${fmt(2e6 * p.r_max, 4)} µm, porosity ${fmt(p.porosity, 3)} (seed ${p.seed})`;
+  }
+  return `channel, gap ${fmt(p.channel_gap * 1e6, 4)} µm`;
+}
+
+/** A 3-D run's facts: the pack, the resolution, and (once finished) its K. */
+function factsList3d(sim) {
+  const p = sim.parameters, e = sim.estimate ?? {}, s = sim.summary ?? {};
+  const dx = s.geometry?.dx;
+  return h("dl", { class: "summary inline", id: "run-facts" },
+    dt("Geometry", `3-D ${geometryText3d(p)}`), dx ? dt("dx", `${fmt(dx * 1e6, 4)} µm`) : null,
+    dt("Particles", String(sim.n_particles)), dt("Steps", String(sim.n_steps)), dt("dt (s)", fmt(e.dt_s, 4)),
+    dt("t_end", ms(sim.t_end_s)), dt("μ (Pa s)", fmt(p.mu, 4)), dt("g (m/s²)", fmt(p.g, 4)),
+    s.K_final ? dt("K final (m²)", h("span", { id: "run-k-final" }, fmt(s.K_final, 4))) : null,
+    s.porosity ? dt("Porosity", fmt(s.porosity, 4)) : null,
+    s.zick_homsy_drag ? dt("Zick-Homsy drag K", fmt(s.zick_homsy_drag, 4)) : null,
+    dt("Created", timestamp(sim.created_at ?? "")), sim.finished_at ? dt("Finished", timestamp(sim.finished_at)) : null);
+}
+
 function factsList(sim) {
+  if (sim.dimension === 3) return factsList3d(sim);
   const p = sim.parameters;
   const e = sim.estimate ?? {};
   return h("dl", { class: "summary inline", id: "run-facts" },
