@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit, prange
+from scipy import ndimage
 
 from worker.sph.kernel import KIND_FLUID, KIND_WALL
 from worker.sph.neighbours import min_image
@@ -137,12 +138,49 @@ def _check(dx: float, h_factor: float, wall_depth_factor: float) -> None:
                          f"got {wall_depth_factor}")
 
 
+#: Default share of fluid in a site's kernel sum below which the site is a crevice (below).
+CREVICE_SHARE = 0.3
+
+
+def crevice_sites(fluid: np.ndarray, h_factor: float, share_min: float) -> np.ndarray:
+    """The fluid sites of a periodic lattice (``fluid``: a boolean grid) whose kernel sum is
+    less than ``share_min`` fluid, found again after each fill until none is left.
+
+    Where two beads touch or overlap, the pore closes to a wedge thinner than a spacing: a
+    fluid particle there sees a kernel sum mostly of wall (a share of 0.15-0.35 at a 0.27
+    porosity pack, where a plane wall leaves 0.5 or more), its pressure and viscous terms are
+    dominated by the wall extrapolation, and its density runs away (to 18 % in 100 steps,
+    then the run diverges). Such wedges carry no flow worth resolving at this spacing: their
+    sites are filled (made wall, at rest on the surface). The share is that of the 2-D
+    ``enclosed_share`` rule for fluid closed in by deposits.
+    """
+    r = int(math.floor(h_factor))
+    offs = np.arange(-r, r + 1, dtype=float)
+    dz, dy, dx = np.meshgrid(offs, offs, offs, indexing="ij")
+    q = np.sqrt(dx * dx + dy * dy + dz * dz) / h_factor
+    stencil = np.where(q < 1.0, (1.0 - q) ** 4 * (1.0 + 4.0 * q), 0.0)   # Wendland C2 shape
+    total = stencil.sum()
+    filled = np.zeros_like(fluid)
+    current = fluid.copy()
+    for _ in range(20):
+        share = ndimage.convolve(current.astype(float), stencil, mode="wrap") / total
+        new = current & (share < share_min)
+        if not new.any():
+            break
+        current &= ~new
+        filled |= new
+    return filled
+
+
 def pack_geometry(pack: SpherePack, dx: float, h_factor: float = 2.5,
-                  wall_depth_factor: float = 1.0) -> Geometry3D:
+                  wall_depth_factor: float = 1.0,
+                  crevice_share: float = CREVICE_SHARE) -> Geometry3D:
     """Fluid and wall particles of a sphere pack's periodic cube (see the module docstring).
 
     The spacing is adjusted to ``L / round(L / dx)`` so that the cube holds whole spacings;
-    ``h = h_factor dx``, walls reach ``wall_depth_factor h`` below the surfaces.
+    ``h = h_factor dx``, walls reach ``wall_depth_factor h`` below the surfaces. Fluid sites
+    in crevices (:func:`crevice_sites`, ``crevice_share``; 0: none) are walls on the surface
+    (``sd = 0``).
     """
     _check(dx, h_factor, wall_depth_factor)
     n = max(1, round(pack.L / dx))
@@ -152,6 +190,9 @@ def pack_geometry(pack: SpherePack, dx: float, h_factor: float = 2.5,
     sd, nxs, nys, nzs = (np.empty(x.size) for _ in range(4))
     sphere_distance(x, y, z, np.ascontiguousarray(pack.centres, dtype=float),
                     np.ascontiguousarray(pack.radii, dtype=float), pack.L, sd, nxs, nys, nzs)
+    if crevice_share > 0.0:
+        filled = crevice_sites((sd > 0.0).reshape(n, n, n), h_factor, crevice_share).ravel()
+        sd[filled] = 0.0
     keep = sd > -wall_depth_factor * h
     kind = np.where(sd[keep] > 0.0, KIND_FLUID, KIND_WALL).astype(np.int8)
     return Geometry3D(x=x[keep], y=y[keep], z=z[keep], kind=kind, sd=sd[keep], nx=nxs[keep],

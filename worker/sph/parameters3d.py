@@ -32,6 +32,9 @@ OWN_3D: dict[str, Parameter] = {
     "seed": Parameter("", "random pack's seed (same seed, same pack)", ge=0, le=2**31 - 1),
     "channel_gap": Parameter("m", "plate spacing (channel)", gt=0, le=1e-2),
     "dx": Parameter("m", "particle spacing (when spacings is unset)", gt=0, le=1e-3),
+    "crevice_share": Parameter("", "pack fluid sites whose kernel sum is less fluid than "
+                               "this (the wedges where beads touch) are made wall (0: off)",
+                               ge=0, le=0.49),
     "spacings": Parameter("", "particle spacings per cube side (pack) or across the gap "
                           "(channel); fixes dx", ge=4, le=200),
     "c": Parameter("m/s", "artificial sound speed (unset: matched, the acoustic and viscous "

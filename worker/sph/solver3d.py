@@ -95,6 +95,7 @@ class Config3D:
     spacings: int | None = None        # or: spacings per cube side (pack) / across the gap
     h_factor: float = 2.5              # h = h_factor dx
     wall_depth_factor: float = 1.0     # walls fill this many h below a surface
+    crevice_share: float = 0.3         # pack fluid sites with less fluid kernel share: walls
     rho0: float = 1.0e3
     mu: float = 1.0e-3
     c: float | None = None             # artificial sound speed (None: matched, see above)
@@ -134,6 +135,7 @@ class Config3D:
         need(0.0 < self.solid_fraction < 0.75, "solid_fraction", "must be in (0, 0.75)")
         need(self.h_factor >= 1.5, "h_factor", "must be >= 1.5")
         need(self.wall_depth_factor >= 1.0, "wall_depth_factor", "must be >= 1")
+        need(0.0 <= self.crevice_share < 0.5, "crevice_share", "must be in [0, 0.5)")
         need(self.c is None or self.c > 0, "c", "must be > 0 or None")
         need(self.spacings is None or self.spacings >= 1, "spacings", "must be >= 1 or None")
         need(self.drive != "force" or self.g != 0, "g", "must be non-zero with drive 'force'")
@@ -172,7 +174,7 @@ def build_geometry(cfg: Config3D) -> Geometry3D:
     else:
         pack = cubic_array(cfg.geometry, cfg.solid_fraction, cfg.L)
     dx = pack.L / cfg.spacings if cfg.spacings else cfg.dx
-    return pack_geometry(pack, dx, cfg.h_factor, cfg.wall_depth_factor)
+    return pack_geometry(pack, dx, cfg.h_factor, cfg.wall_depth_factor, cfg.crevice_share)
 
 
 def time_step_limits(cfg: Config3D, geom: Geometry3D, c: float) -> dict[str, float]:
