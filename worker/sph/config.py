@@ -252,10 +252,7 @@ class SPHConfig:
         not set the time step. ``arithmetic``: ``(1 + k) / 2``, the earlier choice, 5.5 at
         ``k = 10``, which makes the viscous step 5.5 times smaller than the fluid needs.
         """
-        k = self.deposit_viscosity_factor
-        if self.deposit_pair_viscosity == "arithmetic":
-            return 0.5 * (1.0 + k)
-        return 2.0 * k / (1.0 + k)
+        return pair_viscosity_ratio(self.deposit_viscosity_factor, self.deposit_pair_viscosity)
 
     def time_step_limits(self) -> dict[str, float]:
         dx, h = self.dx_effective, self.h
@@ -309,8 +306,7 @@ class SPHConfig:
         ``rho c |v|``); ramping its velocity, as the fluid sees it, over several acoustic
         times ``h / c`` imposes the no-slip condition of the new solid quasi-statically.
         """
-        t = 10.0 * self.h / self.c if self.capture_relax_time is None else self.capture_relax_time
-        return max(0, math.ceil(t / dt - 1e-9))
+        return capture_relax_step_count(self.capture_relax_time, self.h, self.c, dt)
 
     @property
     def v_release(self) -> float:
@@ -318,12 +314,34 @@ class SPHConfig:
 
     def hysteresis_steps(self, dt: float) -> tuple[int, int]:
         """``(deposit_min_age, recapture_delay)`` in steps of ``dt`` (defaults h / V_release)."""
-        default = self.h / self.v_release if self.v_release > 0 else 0.0
-        out = []
-        for v in (self.deposit_min_age, self.recapture_delay):
-            t = default if v is None else v
-            out.append(math.ceil(t / dt - 1e-9) if t > 0 else 0)
-        return out[0], out[1]
+        return hysteresis_step_counts(self.deposit_min_age, self.recapture_delay, self.h,
+                                      self.v_release, dt)
+
+
+def pair_viscosity_ratio(k: float, mean: str) -> float:
+    """A fluid-deposit pair's viscosity over ``mu`` for the deposit viscosity factor ``k``:
+    the ``"harmonic"`` ``2 k / (1 + k)`` or the ``"arithmetic"`` ``(1 + k) / 2`` mean
+    (:attr:`SPHConfig.deposit_pair_viscosity_ratio`; shared with the 3-D config)."""
+    if mean == "arithmetic":
+        return 0.5 * (1.0 + k)
+    return 2.0 * k / (1.0 + k)
+
+
+def capture_relax_step_count(relax_time: float | None, h: float, c: float, dt: float) -> int:
+    """:meth:`SPHConfig.capture_relax_steps` from its parts (default time ``10 h / c``)."""
+    t = 10.0 * h / c if relax_time is None else relax_time
+    return max(0, math.ceil(t / dt - 1e-9))
+
+
+def hysteresis_step_counts(min_age: float | None, delay: float | None, h: float,
+                           v_release: float, dt: float) -> tuple[int, int]:
+    """:meth:`SPHConfig.hysteresis_steps` from its parts (defaults ``h / V_release``)."""
+    default = h / v_release if v_release > 0 else 0.0
+    out = []
+    for v in (min_age, delay):
+        t = default if v is None else v
+        out.append(math.ceil(t / dt - 1e-9) if t > 0 else 0)
+    return out[0], out[1]
 
 
 def toml_value(value: Any) -> str:

@@ -41,7 +41,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from worker.sph.kernel import FAST, KIND_FLUID, wendland_f3, wendland_w3
+from worker.sph.kernel import FAST, KIND_DEPOSIT, KIND_FLUID, wendland_f3, wendland_w3
 from worker.sph.neighbours import separation3, wrap
 from worker.sph.operators import BHAT_BROOKSHAW, BHAT_MAX, BHAT_MIN, BHAT_SINGULAR, BHAT_USED
 from worker.sph.operators3d import (
@@ -554,6 +554,34 @@ def pair_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, rho: np.ndarray,
                     gradrho[i, 2] = L13 * g1 + L23 * g2 + L33 * g3
 
 
+@njit(cache=True, fastmath=FAST_SUMS)
+def _conc_laplacian(i, C, kind, ptr, idx, pair_s, bs, bs2, bx, by, bz, bc, m, L11, L12, L13,
+                    L22, L23, L33, bv, pv, corr):
+    """``<lap C>`` (7) of fluid particle ``i`` over the pairs :func:`fluid_pass_3d` gathered
+    (the same order: the row's entries with ``s != 0``): ``C_j - C_i`` for fluid
+    neighbours, 0 for solids (no flux into them), the gradient ``L G_C`` (5), then
+    ``Bhat : (S_C - 2 corr P . grad C)``, as 2-D :func:`operators.fluid_rates`."""
+    Ci = C[i]
+    mm = 0
+    for k in range(ptr[i], ptr[i + 1]):
+        if pair_s[k] == 0.0:
+            continue
+        j = idx[k]
+        bc[mm] = C[j] - Ci if kind[j] == KIND_FLUID else 0.0
+        mm += 1
+    g1 = g2 = g3 = 0.0
+    for k in range(m):
+        sdc = bs[k] * bc[k]
+        g1 += sdc * bx[k]
+        g2 += sdc * by[k]
+        g3 += sdc * bz[k]
+    d1 = L11 * g1 + L12 * g2 + L13 * g3
+    d2 = L12 * g1 + L22 * g2 + L23 * g3
+    d3 = L13 * g1 + L23 * g2 + L33 * g3
+    s11, s12, s13, s22, s23, s33 = _sums_s(bs2, bx, by, bz, bc, m)
+    return _lap(bv, s11, s12, s13, s22, s23, s33, d1, d2, d3, pv, corr)
+
+
 @njit(cache=True, parallel=True, fastmath=FAST)
 def fluid_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarray, vy: np.ndarray,
                   vz: np.ndarray, rho: np.ndarray, vol: np.ndarray, kind: np.ndarray,
@@ -562,7 +590,8 @@ def fluid_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarray, v
                   h: float, c: float, mu: float, gx: float, gy: float, gz: float,
                   delta: float, gradrho: np.ndarray, ax: np.ndarray, ay: np.ndarray,
                   az: np.ndarray, drho: np.ndarray, grads: np.ndarray, lren: np.ndarray,
-                  status: np.ndarray) -> None:
+                  status: np.ndarray, mu_dep: float, C: np.ndarray, Dc: float,
+                  dC: np.ndarray, conc: bool) -> None:
     """``dv/dt`` without the pressure gradient and ``drho/dt`` of every fluid particle (see the
     module docstring); zeros for walls. ``pair_s`` holds the pair weights of
     :func:`pair_pass_3d` at the same positions and volumes. ``grads`` (N x 15,
@@ -574,7 +603,15 @@ def fluid_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarray, v
     ``s``, ``s / r^2``, velocity difference) into a chunk-owned buffer and sums the delta-SPH
     term; short loops over the buffer then sum a few moments each, so that every
     accumulator stays in a register. Each sum runs over the same pairs in the same order
-    with the same arithmetic as one fused loop would."""
+    with the same arithmetic as one fused loop would.
+
+    Deposits (as 2-D :func:`operators.fluid_rates`): a fluid-deposit pair's viscous terms
+    (its ``S`` and ``P`` correction terms) carry the pair viscosity ``mu_dep mu``; Bhat comes
+    from the plain moments. Those sums are redone with the weighted ``s / r^2`` only for a
+    particle that has a deposit in reach, so a run without deposits takes the same path.
+    ``conc``: also ``dC/dt = Dc <lap C>`` (7) into ``dC`` (solids carry the particle's own
+    ``C``: no flux into them), from one more gather over the row; otherwise ``dC`` is left
+    as it is."""
     n = x.size
     hLx = 0.5 * Lx
     hLy = 0.5 * Ly
@@ -601,7 +638,12 @@ def fluid_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarray, v
         bu = np.empty(width)
         bvv = np.empty(width)
         bw = np.empty(width)
+        bsm = np.empty(width if mu_dep != 1.0 else 1)
+        bc = np.empty(width if conc else 1)
+        pvm = np.empty(10)
         for i in range(i0, i1):
+            if conc:
+                dC[i] = 0.0
             for k in range(6):
                 lren[i, k] = 0.0
             for k in range(GRADS_COLUMNS):
@@ -625,6 +667,7 @@ def fluid_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarray, v
             gri2 = gradrho[i, 2]
             dd = 0.0
             m = 0
+            ndep = 0
             for k in range(ptr[i], ptr[i + 1]):
                 s = pair_s[k]
                 if s == 0.0:
@@ -645,6 +688,8 @@ def fluid_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarray, v
                     bu[m] = vwx[j] - ui
                     bvv[m] = vwy[j] - vi
                     bw[m] = vwz[j] - wi
+                    if kind[j] == KIND_DEPOSIT:
+                        ndep += 1
                 bx[m] = rx
                 by[m] = ry
                 bz[m] = rz
@@ -705,12 +750,32 @@ def fluid_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarray, v
                 az[i] = gz
                 continue
             corr = 1.0 if st == BHAT_USED else 0.0
-            su11, su12, su13, su22, su23, su33 = _sums_s(bs2, bx, by, bz, bu, m)
-            sv11, sv12, sv13, sv22, sv23, sv33 = _sums_s(bs2, bx, by, bz, bvv, m)
-            sw11, sw12, sw13, sw22, sw23, sw33 = _sums_s(bs2, bx, by, bz, bw, m)
-            lu = _lap(bv, su11, su12, su13, su22, su23, su33, du1, du2, du3, pv, corr)
-            lv = _lap(bv, sv11, sv12, sv13, sv22, sv23, sv33, dv1, dv2, dv3, pv, corr)
-            lw = _lap(bv, sw11, sw12, sw13, sw22, sw23, sw33, dw1, dw2, dw3, pv, corr)
+            if conc:
+                dC[i] = Dc * _conc_laplacian(i, C, kind, ptr, idx, pair_s, bs, bs2, bx, by,
+                                             bz, bc, m, L11, L12, L13, L22, L23, L33, bv, pv,
+                                             corr)
+            bsv = bs2
+            pvv = pv
+            if ndep > 0 and mu_dep != 1.0:
+                # fluid-deposit pairs at the pair viscosity: the weighted s / r^2 (row order)
+                mm = 0
+                for k in range(ptr[i], ptr[i + 1]):
+                    if pair_s[k] == 0.0:
+                        continue
+                    if kind[idx[k]] == KIND_DEPOSIT:
+                        bsm[mm] = mu_dep * bs2[mm]
+                    else:
+                        bsm[mm] = bs2[mm]
+                    mm += 1
+                _sums_3(bsm, bx, by, bz, m, pvm)
+                bsv = bsm
+                pvv = pvm
+            su11, su12, su13, su22, su23, su33 = _sums_s(bsv, bx, by, bz, bu, m)
+            sv11, sv12, sv13, sv22, sv23, sv33 = _sums_s(bsv, bx, by, bz, bvv, m)
+            sw11, sw12, sw13, sw22, sw23, sw33 = _sums_s(bsv, bx, by, bz, bw, m)
+            lu = _lap(bv, su11, su12, su13, su22, su23, su33, du1, du2, du3, pvv, corr)
+            lv = _lap(bv, sv11, sv12, sv13, sv22, sv23, sv33, dv1, dv2, dv3, pvv, corr)
+            lw = _lap(bv, sw11, sw12, sw13, sw22, sw23, sw33, dw1, dw2, dw3, pvv, corr)
             ax[i] = gx + mu * lu / rhoi
             ay[i] = gy + mu * lv / rhoi
             az[i] = gz + mu * lw / rhoi
@@ -834,6 +899,123 @@ def wall_prepare_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarray,
         base[i] = rho0 * (gx * nx_ + gy * ny_ + gz * nz_) * (nx_ * rax + ny_ * ray + nz_ * raz)
 
 
+@njit(cache=True, parallel=True, fastmath=FAST)
+def deposit_prepare_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarray,
+                       vy: np.ndarray, vz: np.ndarray, vol: np.ndarray, kind: np.ndarray,
+                       nsx: np.ndarray, nsy: np.ndarray, nsz: np.ndarray, ptr: np.ndarray,
+                       idx: np.ndarray, Lx: float, Ly: float, Lz: float, h: float,
+                       rho0: float, gx: float, gy: float, gz: float, rows: np.ndarray,
+                       vwx: np.ndarray, vwy: np.ndarray, vwz: np.ndarray, base: np.ndarray,
+                       den: np.ndarray, pair_w: np.ndarray, fluid_share: np.ndarray,
+                       vbx: np.ndarray, vby: np.ndarray, vbz: np.ndarray) -> None:
+    """The deposit rows ``rows`` of :func:`wall_prepare_3d`'s outputs, as 2-D
+    :func:`walls.wall_prepare` treats deposits (run after it, overwriting those rows).
+
+    A deposit has no analytic surface: its velocity is its own (zero once a new deposit has
+    come to rest), its normal is (10) over its fluid neighbours (the stored normal, set at
+    capture, where ``|sum| h <= 0.05``), and one that sees fluid extrapolates its pressure
+    from the fluid alone (the solid neighbours' weights are zeroed; see :mod:`walls`). Also
+    the fluid share of its kernel sum and the mean fluid velocity around it
+    (``fluid_share``, ``vb``: the re-entrainment rule)."""
+    h2 = h * h
+    for r in prange(rows.size):
+        i = rows[r]
+        sw = 0.0
+        sall = 0.0
+        su = sv = sz = 0.0
+        nx_ = ny_ = nz_ = 0.0
+        rax = ray = raz = 0.0
+        rfx = rfy = rfz = 0.0
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            rx, ry, rz, r2 = separation3(x[i], y[i], z[i], x[j], y[j], z[j], Lx, Ly, Lz)
+            if r2 >= h2:
+                pair_w[k] = 0.0
+                continue
+            rr = math.sqrt(r2)
+            ww = wendland_w3(rr, h) * vol[j]
+            pair_w[k] = ww
+            sall += ww
+            rax += ww * rx
+            ray += ww * ry
+            raz += ww * rz
+            if kind[j] != KIND_FLUID:
+                continue
+            rfx += ww * rx
+            rfy += ww * ry
+            rfz += ww * rz
+            sw += ww
+            su += ww * vx[j]
+            sv += ww * vy[j]
+            sz += ww * vz[j]
+            f = wendland_f3(rr, h) * vol[j]
+            nx_ += f * rx
+            ny_ += f * ry
+            nz_ += f * rz
+        nn = math.sqrt(nx_ * nx_ + ny_ * ny_ + nz_ * nz_)
+        if nn * h > 0.05:
+            nx_ /= nn
+            ny_ /= nn
+            nz_ /= nn
+        else:
+            nx_ = nsx[i]
+            ny_ = nsy[i]
+            nz_ = nsz[i]
+        fluid_only = sw > 0.0
+        den[i] = sw if fluid_only else sall
+        if fluid_only:
+            for k in range(ptr[i], ptr[i + 1]):
+                if kind[idx[k]] != KIND_FLUID:
+                    pair_w[k] = 0.0
+        fluid_share[i] = sw / sall if sall > 0.0 else 0.0
+        if fluid_only:
+            vbx[i] = su / sw
+            vby[i] = sv / sw
+            vbz[i] = sz / sw
+        else:
+            vbx[i] = 0.0
+            vby[i] = 0.0
+            vbz[i] = 0.0
+        vwx[i] = vx[i]
+        vwy[i] = vy[i]
+        vwz[i] = vz[i]
+        gn = gx * nx_ + gy * ny_ + gz * nz_
+        if fluid_only:
+            base[i] = rho0 * gn * (nx_ * rfx + ny_ * rfy + nz_ * rfz)
+        else:
+            base[i] = rho0 * gn * (nx_ * rax + ny_ * ray + nz_ * raz)
+
+
+@njit(cache=True, parallel=True)
+def fluid_normals_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vol: np.ndarray,
+                     kind: np.ndarray, ptr: np.ndarray, idx: np.ndarray, Lx: float, Ly: float,
+                     Lz: float, h: float, nx_out: np.ndarray, ny_out: np.ndarray,
+                     nz_out: np.ndarray, mask: np.ndarray) -> None:
+    """(10) over fluid neighbours for the particles flagged in ``mask`` (new deposits), as
+    2-D :func:`walls.fluid_normals`: the normal a deposit keeps for when it sees too
+    little fluid."""
+    h2 = h * h
+    for i in prange(x.size):
+        if not mask[i]:
+            continue
+        sx = sy = sz = 0.0
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            if kind[j] != KIND_FLUID:
+                continue
+            rx, ry, rz, r2 = separation3(x[i], y[i], z[i], x[j], y[j], z[j], Lx, Ly, Lz)
+            if r2 < h2:
+                f = wendland_f3(math.sqrt(r2), h) * vol[j]
+                sx += f * rx
+                sy += f * ry
+                sz += f * rz
+        nn = math.sqrt(sx * sx + sy * sy + sz * sz)
+        if nn > 0.0:
+            nx_out[i] = sx / nn
+            ny_out[i] = sy / nn
+            nz_out[i] = sz / nn
+
+
 @njit(cache=True, parallel=True)
 def prepare_3d(rho: np.ndarray, kind: np.ndarray, mass: np.ndarray, P: np.ndarray, rho0: float,
                c2: float, vol: np.ndarray) -> None:
@@ -850,15 +1032,21 @@ def prepare_3d(rho: np.ndarray, kind: np.ndarray, mass: np.ndarray, P: np.ndarra
 def kick_drift_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarray, vy: np.ndarray,
                   vz: np.ndarray, kind: np.ndarray, ax: np.ndarray, ay: np.ndarray,
                   az: np.ndarray, hdt: float, dt: float, Lx: float, Ly: float,
-                  Lz: float) -> None:
-    """Velocity Verlet: half kick with the stored accelerations, then drift (periodic wrap)."""
+                  Lz: float, C: np.ndarray, inject: bool, gx: float, C_in: float) -> None:
+    """Velocity Verlet: half kick with the stored accelerations, then drift (periodic wrap).
+
+    With ``inject``, a particle that leaves through the outflow face (``x = Lx`` for
+    ``gx >= 0``) re-enters at the inflow face carrying ``C_in`` (2-D ``_kick_drift``)."""
     for i in prange(x.size):
         if kind[i] != KIND_FLUID:
             continue
         vx[i] += hdt * ax[i]
         vy[i] += hdt * ay[i]
         vz[i] += hdt * az[i]
-        x[i] = wrap(x[i] + dt * vx[i], Lx)
+        xn = x[i] + dt * vx[i]
+        if inject and ((gx >= 0.0 and xn >= Lx) or (gx < 0.0 and xn < 0.0)):
+            C[i] = C_in
+        x[i] = wrap(xn, Lx)
         y[i] = wrap(y[i] + dt * vy[i], Ly)
         z[i] = wrap(z[i] + dt * vz[i], Lz)
 
@@ -875,13 +1063,17 @@ def drift_density_3d(rho: np.ndarray, P: np.ndarray, kind: np.ndarray, drho: np.
 
 @njit(cache=True, parallel=True)
 def kick_3d(vx: np.ndarray, vy: np.ndarray, vz: np.ndarray, kind: np.ndarray, ax: np.ndarray,
-            ay: np.ndarray, az: np.ndarray, hdt: float) -> None:
-    """Velocity Verlet: the second half kick."""
+            ay: np.ndarray, az: np.ndarray, hdt: float, C: np.ndarray, dC: np.ndarray,
+            dt: float, conc: bool) -> None:
+    """Velocity Verlet: the second half kick; with ``conc``, ``C += dt dC`` (one explicit
+    step, as 2-D ``_kick``)."""
     for i in prange(vx.size):
         if kind[i] == KIND_FLUID:
             vx[i] += hdt * ax[i]
             vy[i] += hdt * ay[i]
             vz[i] += hdt * az[i]
+            if conc:
+                C[i] += dt * dC[i]
 
 
 @njit(cache=True, parallel=True)

@@ -33,16 +33,32 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
 
+from worker.sph.config import (
+    PAIR_VISCOSITIES,
+    capture_relax_step_count,
+    hysteresis_step_counts,
+    pair_viscosity_ratio,
+)
+from worker.sph.deposition import (
+    deposition_candidates_3d,
+    enclosed_fluid_3d,
+    nearest_solid_3d,
+    relax_new_deposits_3d,
+    release_candidates_3d,
+    sealed_pockets_3d,
+)
 from worker.sph.drive import ConstantForce, ConstantRate
 from worker.sph.fluid3d import (
     GRADS_COLUMNS,
+    deposit_prepare_3d,
     drift_density_3d,
     flow_moments_3d,
+    fluid_normals_3d,
     fluid_pass_3d,
     kick_3d,
     kick_drift_3d,
@@ -53,7 +69,7 @@ from worker.sph.fluid3d import (
     wall_prepare_3d,
 )
 from worker.sph.geometry3d import Geometry3D, channel_geometry, pack_geometry, signed_distance_of
-from worker.sph.kernel import KIND_FLUID
+from worker.sph.kernel import KIND_DEPOSIT, KIND_FLUID
 from worker.sph.neighbours import NeighbourList3D
 from worker.sph.sphere_packs import cubic_array, random_pack
 from worker.sph.steady import SteadyCriterion
@@ -63,6 +79,8 @@ from worker.sph.walls import wall_pressure_sweep
 GEOMETRIES_3D = ("sc", "bcc", "fcc", "random", "channel")
 DRIVES_3D = ("force", "rate")
 DENSITY_DIFFUSIONS_3D = ("antuono", "molteni")
+#: Applications of the deposition rules between sealed-pocket checks (2-D's value).
+SEAL_CHECK_EVERY = 25
 #: Zick and Homsy (1982), simple-cubic arrays: drag coefficient K at solid fractions c.
 ZICK_HOMSY_SC = {0.125: 4.292, 0.343: 15.4, 0.5236: 42.1}
 
@@ -117,6 +135,27 @@ class Config3D:
     steady_tolerance: float = 0.002
     steady_window: float = 0.25
     steady_min_time: float = 0.0
+    # --- asphaltene (SPHConfig's fields, names and defaults; deposition off by default) ----
+    Dc: float = 1.0e-13                # floc diffusivity, m2/s
+    C_in: float = 1.0                  # injected concentration (outputs use C / C_in)
+    C_cr_ratio: float = 0.5            # C_cr = C_cr_ratio C_in
+    V_cr: float = 2.0e-4               # critical speed for deposition
+    capture_factor: float = 1.0        # capture distance = capture_factor h (<= 1)
+    deposit_viscosity_factor: float = 10.0
+    deposit_pair_viscosity: str = "harmonic"  # fluid-deposit pair: "harmonic" / "arithmetic"
+    enclosed_share: float = 0.3        # fluid next to a deposit with less fluid share joins it
+    seal_pockets: bool = True          # fluid cut off from every flow path joins the deposit
+    capture_time: float | None = None  # s: attachment at rate 1 / capture_time (None: at once)
+    capture_relax_time: float | None = None  # s over which a new deposit's velocity goes to 0
+    deposition: bool = False           # off: the steady permeability run of issue 17
+    deposition_every: int = 1          # apply the rules every this many steps
+    reentrainment: bool = False
+    V_release: float | None = None     # release speed (default 2 V_cr)
+    release_exposure: float = 0.25     # minimum fluid share of a released deposit's kernel sum
+    deposit_min_age: float | None = None  # s before a deposit may be released (h / V_release)
+    recapture_delay: float | None = None  # s before a released particle may deposit again
+    spinup_time: float = 0.0           # flow establishment before injection starts
+    inject: bool = True                # inflow concentration rule (with deposition)
 
     def validate(self) -> None:
         """Raise ``ValueError`` naming the first invalid field."""
@@ -147,6 +186,28 @@ class Config3D:
         need(self.sample_every >= 1, "sample_every", "must be >= 1")
         need(self.steady_tolerance > 0, "steady_tolerance", "must be > 0")
         need(0.0 < self.steady_window <= 1.0, "steady_window", "must be in (0, 1]")
+        need(self.Dc >= 0, "Dc", "must be >= 0")
+        need(self.C_in > 0, "C_in", "must be > 0")
+        need(self.C_cr_ratio >= 0, "C_cr_ratio", "must be >= 0")
+        need(self.V_cr >= 0, "V_cr", "must be >= 0")
+        need(0.0 < self.capture_factor <= 1.0, "capture_factor",
+             "must be in (0, 1] (the neighbour list reaches h)")
+        need(self.deposit_viscosity_factor > 0, "deposit_viscosity_factor", "must be > 0")
+        need(self.deposit_pair_viscosity in PAIR_VISCOSITIES, "deposit_pair_viscosity",
+             f"must be one of {PAIR_VISCOSITIES}")
+        need(0.0 <= self.enclosed_share < 0.5, "enclosed_share", "must be in [0, 0.5) (0: off)")
+        need(self.capture_time is None or self.capture_time > 0, "capture_time",
+             "must be > 0 (or None: capture at once)")
+        need(self.capture_relax_time is None or self.capture_relax_time >= 0,
+             "capture_relax_time", "must be >= 0 or None")
+        need(self.deposition_every >= 1, "deposition_every", "must be >= 1")
+        need(self.V_release is None or self.V_release >= self.V_cr, "V_release",
+             "must be >= V_cr (release above the capture speed) or None")
+        need(0.0 <= self.release_exposure <= 1.0, "release_exposure", "must be in [0, 1]")
+        for name in ("deposit_min_age", "recapture_delay"):
+            need(getattr(self, name) is None or getattr(self, name) >= 0, name,
+                 "must be >= 0 or None")
+        need(self.spinup_time >= 0, "spinup_time", "must be >= 0")
         if self.geometry == "random":
             need(self.n_beads >= 2, "n_beads", "must be >= 2")
             need(0.0 < self.r_min <= self.r_max, "r_min", "must be in (0, r_max]")
@@ -158,6 +219,25 @@ class Config3D:
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
+
+    @property
+    def C_cr(self) -> float:
+        return self.C_cr_ratio * self.C_in
+
+    @property
+    def v_release(self) -> float:
+        return self.V_release if self.V_release is not None else 2.0 * self.V_cr
+
+    @property
+    def deposit_pair_viscosity_ratio(self) -> float:
+        """A fluid-deposit pair's viscosity over ``mu`` (``SPHConfig``'s property)."""
+        return pair_viscosity_ratio(self.deposit_viscosity_factor, self.deposit_pair_viscosity)
+
+    @property
+    def viscosity_ratio_max(self) -> float:
+        """The largest pair viscosity over ``mu`` the step must resolve: the fluid-deposit
+        pair's with deposition on (``SPHConfig.time_step_limits``), else 1."""
+        return max(self.deposit_pair_viscosity_ratio, 1.0) if self.deposition else 1.0
 
 
 def build_geometry(cfg: Config3D) -> Geometry3D:
@@ -176,17 +256,25 @@ def build_geometry(cfg: Config3D) -> Geometry3D:
 
 
 def time_step_limits(cfg: Config3D, geom: Geometry3D, c: float) -> dict[str, float]:
-    """The 2-D rule (``SPHConfig.time_step_limits``) at the geometry's spacing."""
+    """The 2-D rule (``SPHConfig.time_step_limits``) at the geometry's spacing: with
+    deposition on, the viscous limit at the fluid-deposit pair viscosity (deposits are
+    immobile, so the deposit's own viscosity does not enter) and the diffusion limit of
+    ``Dc``."""
     limits = {"acoustic": cfg.Cr * geom.dx / c,
-              "viscous": cfg.viscous_coefficient * geom.h ** 2 / cfg.nu}
+              "viscous": cfg.viscous_coefficient * geom.h ** 2
+              / (cfg.nu * cfg.viscosity_ratio_max)}
     if cfg.drive == "force":
         limits["body_force"] = 0.25 * math.sqrt(geom.h / abs(cfg.g))
+    if cfg.deposition and cfg.Dc > 0:
+        limits["diffusion"] = 0.125 * geom.h ** 2 / cfg.Dc
     return limits
 
 
 def matched_sound_speed(cfg: Config3D, geom: Geometry3D) -> float:
-    """The sound speed at which ``Cr dx / c`` equals the viscous step."""
-    return cfg.Cr * geom.dx * cfg.nu / (cfg.viscous_coefficient * geom.h ** 2)
+    """The sound speed at which ``Cr dx / c`` equals the viscous step (with deposition on,
+    the step at the pair viscosity, as ``SPHConfig.matched_sound_speed``)."""
+    return (cfg.Cr * geom.dx * cfg.nu * cfg.viscosity_ratio_max
+            / (cfg.viscous_coefficient * geom.h ** 2))
 
 
 def zick_homsy_drag(K: float, L: float, a: float) -> float:
@@ -217,6 +305,8 @@ class State3D:
     ax: np.ndarray
     ay: np.ndarray
     az: np.ndarray
+    C: np.ndarray            # concentration (a Lagrangian label, with diffusion Dc)
+    changed_at: np.ndarray   # step of each particle's last change of kind (-1: never)
     step: int = 0
 
     @classmethod
@@ -226,7 +316,8 @@ class State3D:
                    vy=np.zeros(n), vz=np.zeros(n), rho=np.full(n, cfg.rho0), P=np.zeros(n),
                    kind=geom.kind.copy(), mass=np.full(n, cfg.rho0 * geom.dx ** 3),
                    nsx=geom.nx.copy(), nsy=geom.ny.copy(), nsz=geom.nz.copy(),
-                   sd=geom.sd.copy(), ax=np.zeros(n), ay=np.zeros(n), az=np.zeros(n))
+                   sd=geom.sd.copy(), ax=np.zeros(n), ay=np.zeros(n), az=np.zeros(n),
+                   C=np.zeros(n), changed_at=np.full(n, -1, np.int64))
 
 
 @dataclass
@@ -246,6 +337,7 @@ class Result3D:
     dt: float
     c: float
     bhat_fallbacks: int
+    deposits: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
 
     @property
     def K_final(self) -> float:
@@ -257,14 +349,23 @@ class Result3D:
 
 
 class Solver3D:
-    """Holds the state, scratch arrays and neighbour list; :meth:`step` advances by ``dt``."""
+    """Holds the state, scratch arrays and neighbour list; :meth:`step` advances by ``dt``.
 
-    def __init__(self, cfg: Config3D, geom: Geometry3D | None = None) -> None:
+    With ``cfg.deposition`` the step ends with the 2-D deposition scheme (module notes,
+    "Deposition"): after ``spinup_steps`` the inflow carries ``C_in`` and the rules of
+    :mod:`worker.sph.deposition` (their ``*_3d`` kernels) apply every ``deposition_every``
+    steps; the counters ``deposits_made``, ``deposits_released``, ``deposits_enclosed``,
+    ``deposits_sealed`` are as in the 2-D :class:`~worker.sph.integrator.Solver`.
+    Deposits laid in ``state`` by hand (tests) are taken as they are.
+    """
+
+    def __init__(self, cfg: Config3D, geom: Geometry3D | None = None,
+                 state: State3D | None = None) -> None:
         cfg.validate()
         self.cfg = cfg
         self.geom = build_geometry(cfg) if geom is None else geom
         g = self.geom
-        self.state = State3D.initial(cfg, g)
+        self.state = State3D.initial(cfg, g) if state is None else state
         self.c = matched_sound_speed(cfg, g) if cfg.c is None else float(cfg.c)
         self.c2 = self.c * self.c
         self.dt = min(time_step_limits(cfg, g, self.c).values())
@@ -291,15 +392,59 @@ class Solver3D:
         self.status = np.zeros(n, np.int64)
         self.pair_w = np.zeros(0)
         self.antuono = cfg.density_diffusion == "antuono" and cfg.delta > 0.0
+        # deposition: the pair viscosity, concentration rates, the rules' scratch
+        self.mu_dep = cfg.deposit_pair_viscosity_ratio
+        self.conc = cfg.deposition and cfg.Dc > 0.0
+        self.dC, self.dmin = z(), z()
+        self.fluid_share, self.vbx, self.vby, self.vbz = z(), z(), z(), z()
+        self.flag = np.zeros(n, np.bool_)
+        self.pocket = np.zeros(n, np.bool_)
+        self.relax_steps = capture_relax_step_count(cfg.capture_relax_time, g.h, self.c,
+                                                    self.dt)
+        self.p_capture = (min(1.0, cfg.deposition_every * self.dt / cfg.capture_time)
+                          if cfg.capture_time else 1.0)
+        self.min_age_steps, self.recapture_steps = hysteresis_step_counts(
+            cfg.deposit_min_age, cfg.recapture_delay, g.h, cfg.v_release, self.dt)
+        self.spinup_steps = math.ceil(cfg.spinup_time / self.dt - 1e-9)
+        self.deposits_made = 0
+        self.deposits_released = 0
+        self.deposits_enclosed = 0
+        self.deposits_sealed = 0
         self.nlist = NeighbourList3D(g.Lx, g.Ly, g.Lz, g.h, cfg.skin_factor * g.h)
-        self.nlist.build(self.state.x, self.state.y, self.state.z)
-        self._fluid = self.state.kind == KIND_FLUID
+        s = self.state
+        self.nlist.build(s.x, s.y, s.z)
+        self._kinds_changed()
+        unset = (s.kind == KIND_DEPOSIT) & (s.nsx == 0.0) & (s.nsy == 0.0) & (s.nsz == 0.0)
+        if unset.any():   # deposits laid by hand without a normal: (10) from the fluid
+            fluid_normals_3d(s.x, s.y, s.z, s.mass / s.rho, s.kind, self.nlist.ptr,
+                             self.nlist.idx, g.Lx, g.Ly, g.Lz, g.h, s.nsx, s.nsy, s.nsz, unset)
         self._rates()            # accelerations of the initial state
 
     # ------------------------------------------------------------------------------------
     @property
     def time(self) -> float:
         return self.state.step * self.dt
+
+    @property
+    def injection_time(self) -> float:
+        """Time since injection started (negative during the spin-up; ``time`` without one)."""
+        return (self.state.step - self.spinup_steps) * self.dt
+
+    @property
+    def injecting(self) -> bool:
+        """Whether the inflow carries ``C_in`` now (deposition on, ``inject``, spun up)."""
+        return (self.cfg.deposition and self.cfg.inject
+                and self.state.step >= self.spinup_steps)
+
+    @property
+    def n_deposits(self) -> int:
+        return int(self._dep_rows.size)
+
+    def _kinds_changed(self) -> None:
+        """Refresh the masks that follow the particles' kinds."""
+        kind = self.state.kind
+        self._fluid = kind == KIND_FLUID
+        self._dep_rows = np.flatnonzero(kind == KIND_DEPOSIT)
 
     def superficial_velocity(self) -> float:
         s = self.state
@@ -313,7 +458,8 @@ class Solver3D:
     def _wall_pass(self) -> None:
         cfg, s, g = self.cfg, self.state, self.geom
         prepare_3d(s.rho, s.kind, s.mass, s.P, cfg.rho0, self.c2, self.vol)
-        # fluid particles' distances to the surface (the walls' are fixed)
+        # fluid particles' distances to the surface (the walls' are fixed; a deposit keeps
+        # the one it had when captured: its analytic distance, as 2-D gives it)
         f = self._fluid
         sd, nx, ny, nz = (np.empty(int(f.sum())) for _ in range(4))
         signed_distance_of(g, s.x[f], s.y[f], s.z[f], sd, nx, ny, nz)
@@ -325,6 +471,12 @@ class Solver3D:
                         s.nsz, ptr, idx, g.Lx, g.Ly, g.Lz, g.h, g.dx, cfg.wall_extrapolation_cap,
                         cfg.rho0, self.drive.g, 0.0, 0.0, self.vwx, self.vwy, self.vwz,
                         self.base, self.den, self.pair_w)
+        if self._dep_rows.size:
+            deposit_prepare_3d(s.x, s.y, s.z, s.vx, s.vy, s.vz, self.vol, s.kind, s.nsx, s.nsy,
+                               s.nsz, ptr, idx, g.Lx, g.Ly, g.Lz, g.h, cfg.rho0, self.drive.g,
+                               0.0, 0.0, self._dep_rows, self.vwx, self.vwy, self.vwz,
+                               self.base, self.den, self.pair_w, self.fluid_share, self.vbx,
+                               self.vby, self.vbz)
 
     def _fluid_pass(self) -> None:
         cfg, s, g = self.cfg, self.state, self.geom
@@ -335,7 +487,8 @@ class Solver3D:
         fluid_pass_3d(s.x, s.y, s.z, s.vx, s.vy, s.vz, s.rho, self.vol, s.kind, self.vwx,
                       self.vwy, self.vwz, ptr, idx, self.pair_w, g.Lx, g.Ly, g.Lz, g.h, self.c,
                       cfg.mu, self.drive.g, 0.0, 0.0, cfg.delta, self.gradrho, s.ax, s.ay,
-                      s.az, self.drho, self.grads, self.lren, self.status)
+                      s.az, self.drho, self.grads, self.lren, self.status, self.mu_dep, s.C,
+                      cfg.Dc, self.dC, self.conc)
 
     def _wall_pressure(self) -> None:
         s = self.state
@@ -361,18 +514,19 @@ class Solver3D:
         self._pressure_pass()
 
     def step(self) -> None:
-        """One velocity Verlet step (module docstring)."""
+        """One velocity Verlet step (module docstring), then the deposition rules."""
         cfg, s, g = self.cfg, self.state, self.geom
         dt = self.dt
         kick_drift_3d(s.x, s.y, s.z, s.vx, s.vy, s.vz, s.kind, s.ax, s.ay, s.az, 0.5 * dt, dt,
-                      g.Lx, g.Ly, g.Lz)
+                      g.Lx, g.Ly, g.Lz, s.C, self.injecting, self.drive.g, cfg.C_in)
         self.nlist.update(s.x, s.y, s.z)
         self._wall_pass()
         self._fluid_pass()
         drift_density_3d(s.rho, s.P, s.kind, self.drho, dt, cfg.rho0, self.c2)
         self._wall_pressure()
         self._pressure_pass()
-        kick_3d(s.vx, s.vy, s.vz, s.kind, s.ax, s.ay, s.az, 0.5 * dt)
+        kick_3d(s.vx, s.vy, s.vz, s.kind, s.ax, s.ay, s.az, 0.5 * dt, s.C, self.dC, dt,
+                self.conc)
         if cfg.shift_A > 0.0:
             umax = flow_moments_3d(s.vx, s.vy, s.vz, s.rho, s.mass, s.kind, cfg.rho0)[1]
             shift_3d(s.x, s.y, s.z, s.vx, s.vy, s.vz, s.rho, s.P, s.kind, self.grads,
@@ -381,34 +535,102 @@ class Solver3D:
         if cfg.volume_correction:
             volume_correction(s.rho, s.P, s.kind, s.mass, cfg.rho0, self.c2)
         self.nlist.update(s.x, s.y, s.z)
+        inject = self.injecting       # as 2-D: decided before the step count advances
         s.step += 1
         self.drive.update(self.superficial_velocity(), dt)
+        if self.relax_steps and self.deposits_made:
+            relax_new_deposits_3d(s.kind, s.vx, s.vy, s.vz, s.changed_at, s.step,
+                                  self.relax_steps)
+        if cfg.deposition and inject and s.step % cfg.deposition_every == 0:
+            self._deposit()
+
+    def _deposit(self) -> None:
+        """The 2-D ``Solver._deposit``: re-entrainment (from the last wall pass), then the
+        three-condition rule, enclosed fluid and (every ``SEAL_CHECK_EVERY`` applications)
+        sealed pockets, each decided on the state before any conversion."""
+        cfg, s, g = self.cfg, self.state, self.geom
+        ptr, idx = self.nlist.ptr, self.nlist.idx
+        changed = False
+        if cfg.reentrainment and self._dep_rows.size:
+            release_candidates_3d(s.kind, self.fluid_share, self.vbx, self.vby, self.vbz,
+                                  cfg.release_exposure, cfg.v_release, s.changed_at, s.step,
+                                  self.min_age_steps, self.flag)
+            rel = np.flatnonzero(self.flag)
+            if rel.size:
+                s.kind[rel] = KIND_FLUID
+                s.changed_at[rel] = s.step
+                s.vx[rel] = self.vbx[rel]
+                s.vy[rel] = self.vby[rel]
+                s.vz[rel] = self.vbz[rel]
+                s.rho[rel] = cfg.rho0 + s.P[rel] / self.c2   # as 2-D keeps solids' rho
+                self.deposits_released += int(rel.size)
+                changed = True
+        capture = cfg.capture_factor * g.h
+        nearest_solid_3d(s.x, s.y, s.z, s.kind, s.C, cfg.C_cr, ptr, idx, g.Lx, g.Ly, g.Lz,
+                         capture, self.dmin)
+        deposition_candidates_3d(s.kind, s.vx, s.vy, s.vz, s.C, self.dmin, cfg.C_cr, cfg.V_cr,
+                                 capture, s.changed_at, s.step, self.recapture_steps,
+                                 self.flag, self.p_capture)
+        if self.deposits_made and cfg.enclosed_share > 0.0:
+            enclosed_fluid_3d(s.x, s.y, s.z, self.vol, s.kind, ptr, idx, g.Lx, g.Ly, g.Lz, g.h,
+                              cfg.enclosed_share, self.pocket)
+            self.pocket &= ~self.flag
+            self.deposits_enclosed += int(self.pocket.sum())
+            self.flag |= self.pocket
+        if (cfg.seal_pockets and s.step % (SEAL_CHECK_EVERY * cfg.deposition_every) == 0
+                and (self.deposits_made or self.flag.any())):
+            if sealed_pockets_3d(s.x, s.y, s.z, s.kind, ptr, idx, g.Lx, g.Ly, g.Lz,
+                                 1.5 * g.dx, self.pocket):
+                self.pocket &= ~self.flag
+                self.deposits_sealed += int(self.pocket.sum())
+                self.flag |= self.pocket
+        new = np.flatnonzero(self.flag)
+        if new.size:
+            s.kind[new] = KIND_DEPOSIT
+            s.changed_at[new] = s.step
+            if not self.relax_steps:   # else the velocity ramps to zero (relax_new_deposits)
+                s.vx[new] = 0.0
+                s.vy[new] = 0.0
+                s.vz[new] = 0.0
+            fluid_normals_3d(s.x, s.y, s.z, self.vol, s.kind, ptr, idx, g.Lx, g.Ly, g.Lz, g.h,
+                             s.nsx, s.nsy, s.nsz, self.flag)
+            self.deposits_made += int(new.size)
+            changed = True
+        if changed:
+            self._kinds_changed()
 
     def sample(self, g_applied: float | None = None) -> dict[str, float]:
-        """The run's scalar diagnostics now (one row of the series): ``t``, ``K`` (with the
-        force ``g_applied`` of the last step, by default the drive's), ``max_speed``,
-        ``max_density_error``, ``fluid_mass`` and ``U`` (the superficial velocity)."""
+        """The run's scalar diagnostics now (one row of the series): ``t`` (the injection
+        time: ``time`` less the spin-up), ``K`` (with the force ``g_applied`` of the last
+        step, by default the drive's), ``max_speed``, ``mach`` (``max_speed / c``),
+        ``max_density_error``, ``fluid_mass``, ``U`` (the superficial velocity),
+        ``deposits`` (the current count) and ``mean_C`` (the fluid's mean ``C / C_in``)."""
         cfg, s = self.cfg, self.state
         g = self.drive.g if g_applied is None else g_applied
         sx, smax, de, mf = flow_moments_3d(s.vx, s.vy, s.vz, s.rho, s.mass, s.kind, cfg.rho0)
         u = sx / self.geom.volume
-        return {"t": self.time, "K": u * cfg.mu / (cfg.rho0 * g), "max_speed": smax,
-                "max_density_error": de, "fluid_mass": mf, "U": u}
+        f = self._fluid
+        mean_C = float(s.C[f].mean()) / cfg.C_in if f.any() else 0.0
+        return {"t": self.injection_time, "K": u * cfg.mu / (cfg.rho0 * g), "max_speed": smax,
+                "mach": smax / self.c, "max_density_error": de, "fluid_mass": mf, "U": u,
+                "deposits": float(self._dep_rows.size), "mean_C": mean_C}
 
     def run(self, max_steps: int | None = None) -> Result3D:
-        """Step to ``t_end`` (or ``max_steps``), sampling K every ``sample_every`` steps;
-        with ``stop_when_steady`` stop once the steady criterion holds."""
+        """Step through the spin-up and ``t_end`` (or ``max_steps``), sampling K every
+        ``sample_every`` steps; with ``stop_when_steady`` stop once the steady criterion
+        holds (K and the deposit count levelled off)."""
         cfg, s = self.cfg, self.state
-        n_steps = math.ceil(cfg.t_end / self.dt - 1e-9)
+        n_steps = self.spinup_steps + math.ceil(cfg.t_end / self.dt - 1e-9)
         if max_steps is not None:
             n_steps = min(n_steps, max_steps)
         crit = SteadyCriterion(tolerance=cfg.steady_tolerance, window=cfg.steady_window,
-                               min_time=cfg.steady_min_time)
+                               min_time=cfg.steady_min_time, with_deposits=cfg.deposition)
         ts: list[float] = []
         Ks: list[float] = []
         vmax: list[float] = []
         derr: list[float] = []
         mass: list[float] = []
+        deps: list[int] = []
         steady = False
         t0 = time.perf_counter()
         for _ in range(n_steps):
@@ -421,11 +643,14 @@ class Solver3D:
                 vmax.append(row["max_speed"])
                 derr.append(row["max_density_error"])
                 mass.append(row["fluid_mass"])
+                deps.append(int(row["deposits"]))
                 if not np.isfinite(Ks[-1]):
                     raise FloatingPointError(f"the run diverged at step {s.step}")
-                if cfg.stop_when_steady:
+                if cfg.stop_when_steady and row["t"] >= 0.0:
                     tt = np.asarray(ts)
-                    if crit.judge(tt, np.asarray(Ks), np.zeros(tt.size)).levelled:
+                    keep = tt >= 0.0
+                    if crit.judge(tt[keep], np.asarray(Ks)[keep],
+                                  np.asarray(deps, dtype=float)[keep]).levelled:
                         steady = True
                         break
         wall = time.perf_counter() - t0
@@ -434,4 +659,5 @@ class Solver3D:
                         max_density_error=np.asarray(derr), fluid_mass=np.asarray(mass),
                         steps=s.step, steady=steady, wall_time=wall,
                         n_particles=self.geom.n_total, n_fluid=self.geom.n_fluid, dt=self.dt,
-                        c=self.c, bhat_fallbacks=fallbacks)
+                        c=self.c, bhat_fallbacks=fallbacks,
+                        deposits=np.asarray(deps, dtype=np.int64))

@@ -64,7 +64,7 @@ def _pass(lat, u, rho=None, kind=None, delta=0.0, mu=1.0, g=(0.0, 0.0, 0.0)):
     pair_pass_3d(x, y, z, rho, vol, kind, nl.ptr, nl.idx, L, L, L, H, False, gradrho, pair_s)
     fluid_pass_3d(x, y, z, *uc, rho, vol, kind, *uc, nl.ptr, nl.idx, pair_s, L, L, L, H, 1.0,
                   mu, *g, delta, gradrho, out["ax"], out["ay"], out["az"], out["drho"],
-                  grads, lren, status)
+                  grads, lren, status, 1.0, np.zeros(n), 0.0, np.zeros(n), False)
     out["pair_s"] = pair_s
     return out, grads, lren, status
 
