@@ -32,6 +32,12 @@ pressure is the kernel-weighted Neumann extrapolation of (9),
 ``P_w = sum W w [P_j + rho0 (g . n)(n . r_wj)] / sum W w`` over all neighbours, iterated by
 the dimension-free :func:`walls.wall_pressure_sweep` on the weights stored here; ``n`` is the
 exact surface normal of :mod:`geometry3d`. That is the 2-D "paper" wall condition.
+
+Deposits (:func:`deposit_prepare_3d`, run after the wall pass on the deposit rows): as 2-D
+:func:`walls.wall_prepare` treats them, their own velocity, the normal (10) from their fluid
+neighbours (the one stored at capture, :func:`fluid_normals_3d`, where they see too little
+fluid), the Neumann extrapolation from the fluid alone where they see fluid. In the fluid
+pass a fluid-deposit pair's viscous terms carry the pair viscosity.
 """
 
 from __future__ import annotations

@@ -15,8 +15,8 @@ box periodic in x, y and z (:class:`~worker.sph.neighbours.NeighbourList3D`):
 Every particle carries its signed distance ``sd`` to the nearest solid surface (> 0 in the
 pore) and the surface's normal at the nearest point, pointing out of the solid into the pore:
 the wall conditions of :mod:`worker.sph.fluid3d` use the exact geometric normal (grains have
-an analytic surface; the (10) normal from the particles is for deposits, which 3-D runs do
-not have yet).
+an analytic surface; the (10) normal from the particles is for deposits,
+:func:`worker.sph.fluid3d.deposit_prepare_3d`).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
-"""3-D steady-permeability solver on periodic sphere packs (issue 17).
+"""3-D solver on periodic sphere packs (issue 17): steady permeability, and deposition.
 
 The 2-D scheme (spec section 2, :class:`worker.sph.integrator.Solver` with
-``integrator = "verlet"``) in 3-D, without concentration or deposition: weakly compressible
+``integrator = "verlet"``) in 3-D: weakly compressible
 continuity with delta-SPH, momentum with the renormalised pressure gradient and the
 consistent Laplacian (:mod:`worker.sph.fluid3d`), the linear no-slip extrapolation and the
 kernel-weighted Neumann pressure on wall particles, on the lattice of
@@ -23,6 +23,20 @@ driven along +x by a constant body force or held at a superficial velocity by
 velocity ``sum_fluid v_x m / rho / V`` (V the box volume) and ``g`` the applied force, sampled
 every ``sample_every`` steps; ``stop_when_steady`` stops the run by
 :class:`~worker.sph.steady.SteadyCriterion`.
+
+Deposition (``Config3D.deposition``, off by default; docs/sph3d.md "Deposition in 3-D"):
+the 2-D scheme with the "paper" wall condition. ``C`` is a Lagrangian label with diffusion
+``Dc`` (the fluid pass's ``dC``); after ``spinup_time`` a particle that leaves through
+``x = Lx`` re-enters carrying ``C_in``; at the end of a step, every ``deposition_every``
+steps, re-entrainment, the three-condition rule (``|v|`` of all three components), enclosed
+fluid and sealed pockets of :mod:`worker.sph.deposition` (their ``*_3d`` kernels) convert
+particles, decided on the state before any conversion. Deposits are immobile solids: the
+Neumann pressure (fluid-only extrapolation where they see fluid), their own velocity in the
+no-slip sums (a new deposit's ramped to zero over ``capture_relax_time``), the pair
+viscosity ``deposit_pair_viscosity_ratio mu`` with the fluid
+(:func:`~worker.sph.fluid3d.deposit_prepare_3d`, :func:`~worker.sph.fluid3d.fluid_pass_3d`).
+With deposition on, the viscous step (and the matched sound speed) is at the pair
+viscosity, as ``SPHConfig.time_step_limits``.
 
 For an array of spheres of radius ``a`` in cubes of side ``L`` driven by ``g`` (equivalent to a
 mean pressure gradient ``rho0 g``, the force per sphere ``F = rho0 g L^3``), Zick and Homsy's
