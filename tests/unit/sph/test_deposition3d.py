@@ -297,3 +297,147 @@ def test_deposition_sets_the_step_at_the_pair_viscosity():
         pytest.approx(20 / 11)
     s_off, s_on = Solver3D(off, geom), Solver3D(on, geom)
     assert s_off.dt / s_on.dt == pytest.approx(20 / 11)
+
+
+def _jittered_lattice(n_side: int = 12, h: float = 2.5):
+    rng = np.random.default_rng(5)
+    g = np.arange(n_side) + 0.5
+    X, Y, Z = np.meshgrid(g, g, g, indexing="ij")
+    x, y, z = (np.mod(a.ravel() + rng.uniform(-0.2, 0.2, n_side ** 3), n_side)
+               for a in (X, Y, Z))
+    L = float(n_side)
+    nl = NeighbourList3D(L, L, L, h, 0.1 * h)
+    nl.build(x, y, z)
+    vol = 1.0 + 0.1 * rng.uniform(-1, 1, x.size)
+    interior = ((np.abs(x - L / 2) < L / 2 - h) & (np.abs(y - L / 2) < L / 2 - h)
+                & (np.abs(z - L / 2) < L / 2 - h))
+    return x, y, z, L, h, nl, vol, interior
+
+
+def _fluid_pass(lat, u, kind, C, mu_dep=1.0, Dc=0.0, conc=False):
+    """fluid_pass_3d on the lattice, solids carrying the velocity ``u`` (as v_w)."""
+    from worker.sph.fluid3d import GRADS_COLUMNS, fluid_pass_3d, pair_pass_3d
+    x, y, z, L, h, nl, vol, _ = lat
+    n = x.size
+    out = {k: np.zeros(n) for k in ("ax", "ay", "az", "drho", "dC")}
+    uc = [np.ascontiguousarray(u[:, k]) for k in range(3)]
+    pair_s = np.zeros(nl.idx.size)
+    gradrho = np.zeros((n, 3))
+    rho = np.ones(n)
+    pair_pass_3d(x, y, z, rho, vol, kind, nl.ptr, nl.idx, L, L, L, h, False, gradrho, pair_s)
+    fluid_pass_3d(x, y, z, *uc, rho, vol, kind, *uc, nl.ptr, nl.idx, pair_s, L, L, L, h, 1.0,
+                  1.0, 0.0, 0.0, 0.0, 0.0, gradrho, out["ax"], out["ay"], out["az"],
+                  out["drho"], np.zeros((n, GRADS_COLUMNS)), np.zeros((n, 6)),
+                  np.zeros(n, np.int64), mu_dep, C, Dc, out["dC"], conc)
+    return out
+
+
+def test_concentration_diffusion_is_the_consistent_laplacian():
+    """``dC/dt = Dc <lap C>`` of the fluid pass: exact for a quadratic C on a jittered
+    lattice with unequal volumes (particles whose supports do not wrap), ``lap C = 12`` for
+    ``C = x^2 + 2 y^2 + 3 z^2``; ``conc`` off leaves ``dC`` alone and the rest unchanged."""
+    lat = _jittered_lattice()
+    x, y, z, *_r, interior = lat
+    n = x.size
+    kind = np.zeros(n, np.int8)
+    C = x ** 2 + 2 * y ** 2 + 3 * z ** 2
+    u = np.column_stack([np.sin(y), np.cos(z), np.sin(x)])
+    on = _fluid_pass(lat, u, kind, C, Dc=0.5, conc=True)
+    np.testing.assert_allclose(on["dC"][interior], 0.5 * 12.0, rtol=1e-9)
+    off = _fluid_pass(lat, u, kind, C, Dc=0.5, conc=False)
+    assert np.all(off["dC"] == 0.0)
+    for k in ("ax", "ay", "az", "drho"):
+        np.testing.assert_array_equal(on[k], off[k])
+
+
+def test_deposit_pairs_carry_the_pair_viscosity():
+    """A fluid particle whose every neighbour is a deposit (carrying the same velocities)
+    has ``mu_dep`` times the viscous acceleration it has among fluid (the S and P
+    correction sums scale, Bhat does not); with ``mu_dep = 1`` deposits and fluid give the
+    same acceleration to the last bit; a deposit carries no flux of C."""
+    lat = _jittered_lattice()
+    x, y, z, L, h, nl, vol, interior = lat
+    n = x.size
+    u = np.column_stack([x ** 2 + y * z, y ** 2 - x * z, 0.5 * z ** 2 + x * y])
+    C = x ** 2
+    fluid = np.zeros(n, np.int8)
+    i = int(np.flatnonzero(interior)[len(np.flatnonzero(interior)) // 2])
+    dep = np.full(n, KIND_DEPOSIT, np.int8)
+    dep[i] = KIND_FLUID
+    ref = _fluid_pass(lat, u, fluid, C)
+    same = _fluid_pass(lat, u, dep, C, mu_dep=1.0)
+    for k in ("ax", "ay", "az"):
+        assert same[k][i] == ref[k][i]
+    m = 20.0 / 11.0
+    scaled = _fluid_pass(lat, u, dep, C, mu_dep=m, Dc=1.0, conc=True)
+    for k in ("ax", "ay", "az"):
+        assert scaled[k][i] == pytest.approx(m * ref[k][i], rel=1e-12)
+    assert scaled["dC"][i] == 0.0        # all neighbours solid: C_j = C_i
+
+
+def test_sealed_pocket_and_enclosed_fluid_3d():
+    """A plane channel (12 across) with a closed deposit shell (a cube 7 spacings a side,
+    walls one spacing thick) in its middle: the 27 fluid particles inside are cut off from
+    the flow along x and flagged; the fluid outside, which wraps across x, is not. A single
+    fluid particle buried in a deposit block is enclosed fluid; fluid beside a plane
+    deposit face is not."""
+    from worker.sph.deposition import enclosed_fluid_3d, sealed_pockets_3d
+    cfg = Config3D(geometry="channel", channel_gap=1.2e-4, spacings=12)
+    g = build_geometry(cfg)
+    st = State3D.initial(cfg, g)
+    dx = g.dx
+    ix, iy, iz = (np.floor(a / dx).astype(int) for a in (st.x, st.y, st.z))
+    cx, cy, cz = int(g.Lx / dx) // 2, int(round((g.y_bottom + 0.5 * g.gap) / dx)), \
+        int(g.Lz / dx) // 2
+    dist = np.maximum(np.maximum(abs(ix - cx), abs(iy - cy)), abs(iz - cz))
+    fluid = st.kind == KIND_FLUID
+    st.kind[fluid & (dist == 3) | fluid & (dist == 2)] = KIND_DEPOSIT
+    inside = fluid & (dist <= 1)
+    assert inside.sum() == 27
+    nl = NeighbourList3D(g.Lx, g.Ly, g.Lz, g.h, 0.1 * g.h)
+    nl.build(st.x, st.y, st.z)
+    flag = np.zeros(g.n_total, np.bool_)
+    count = sealed_pockets_3d(st.x, st.y, st.z, st.kind, nl.ptr, nl.idx, g.Lx, g.Ly, g.Lz,
+                              1.5 * dx, flag)
+    assert count == 27
+    np.testing.assert_array_equal(flag, inside)
+    # enclosed: a single fluid particle in a deposit block (the shell filled up to it)
+    # sees almost no fluid; fluid beside the block's plane faces keeps a share above 0.3
+    st.kind[fluid & (dist == 1)] = KIND_DEPOSIT
+    vol = st.mass / st.rho
+    enc = np.zeros(g.n_total, np.bool_)
+    enclosed_fluid_3d(st.x, st.y, st.z, vol, st.kind, nl.ptr, nl.idx, g.Lx, g.Ly, g.Lz, g.h,
+                      0.3, enc)
+    centre = fluid & (dist == 0)
+    assert centre.sum() == 1 and enc[centre].all()
+    face = fluid & (dist == 4) & (iy == cy) & (iz == cz)
+    assert face.sum() == 2 and not enc[face].any()
+    assert enc.sum() == 1
+
+
+def test_attachment_kinetics_and_hysteresis_in_the_3d_rule():
+    """``p_capture`` < 1: about that fraction of qualifying particles is captured per
+    application (the 2-D hash of particle and step); a particle released ``recapture_steps``
+    ago or less is not captured; ``relax_new_deposits_3d`` ramps all three components."""
+    from worker.sph.deposition import deposition_candidates_3d, relax_new_deposits_3d
+    n = 20000
+    kind = np.zeros(n, np.int8)
+    v = np.zeros(n)
+    C = np.ones(n)
+    dmin = np.zeros(n)
+    changed = np.full(n, -1, np.int64)
+    flag = np.zeros(n, np.bool_)
+    deposition_candidates_3d(kind, v, v, v, C, dmin, 0.5, 1.0, 1.0, changed, 7, 0, flag, 0.3)
+    assert flag.mean() == pytest.approx(0.3, abs=0.015)
+    changed[:] = 5
+    deposition_candidates_3d(kind, v, v, v, C, dmin, 0.5, 1.0, 1.0, changed, 7, 3, flag, 1.0)
+    assert not flag.any()
+    deposition_candidates_3d(kind, v, v, v, C, dmin, 0.5, 1.0, 1.0, changed, 8, 3, flag, 1.0)
+    assert flag.all()
+    kd = np.full(3, KIND_DEPOSIT, np.int8)
+    vx, vy, vz = np.ones(3), 2 * np.ones(3), 3 * np.ones(3)
+    at = np.array([10, 10, 10], np.int64)
+    for step in range(11, 15):
+        relax_new_deposits_3d(kd, vx, vy, vz, at, step, 4)
+        f = max(0.0, 1.0 - (step - 10) / 4)
+        np.testing.assert_allclose([vx[0], vy[0], vz[0]], [f, 2 * f, 3 * f], atol=1e-15)
