@@ -111,7 +111,8 @@ class Config3D:
     in a low-permeability pack the second bound is the binding one (a random pack driven at a
     Mach number alone went to 20-170 % density errors). ``Result3D`` reports both.
     ``spacings`` (when set) fixes ``dx`` from the cube side (a random pack's is the pack's)
-    or the channel gap.
+    or the channel gap. The asphaltene fields are ``SPHConfig``'s (names, meanings,
+    defaults), but ``deposition`` is off by default.
     """
 
     geometry: str = "sc"               # "sc", "bcc", "fcc" (one unit cell), "random", "channel"
