@@ -43,9 +43,10 @@ from worker.sph.steady import SteadyCriterion
 DIMENSION_KEY = "dimension"
 #: Columns of a 3-D run's series: injection time (s), K (m2), K / K_init (NaN before
 #: injection or without deposition), deposits, max speed (m/s), max |rho/rho0 - 1|, Mach,
-#: fluid mass (kg), the applied body force (m/s2) and the superficial velocity (m/s).
+#: fluid mass (kg), the applied body force (m/s2), the superficial velocity (m/s) and the
+#: fluid's mean C / C_in.
 SERIES_COLUMNS_3D = ("t", "K", "K_ratio", "deposits", "max_speed", "max_density_error",
-                     "mach", "fluid_mass", "g", "U")
+                     "mach", "fluid_mass", "g", "U", "mean_C")
 #: Run-control fields a continuation may change (the 2-D set and the 3-D sample cadence).
 RUN_CONTROL_FIELDS_3D = RUN_CONTROL_FIELDS | {"sample_every"}
 #: Density variation and Mach number above which the summary warns (the 2-D thresholds).
@@ -112,10 +113,9 @@ class Recorder3D:
         if with_ratio and self.K_init is None and row["t"] >= 0 and row["K"] != 0:
             self.K_init, self.U_init = row["K"], row["U"]
         ratio = row["K"] / self.K_init if self.K_init else float("nan")
-        deposits = float(row.get("deposits", 0.0))
-        self.rows.append((row["t"], row["K"], ratio, deposits, row["max_speed"],
-                          row["max_density_error"], row["max_speed"] / solver.c,
-                          row["fluid_mass"], g_applied, row["U"]))
+        self.rows.append((row["t"], row["K"], ratio, row["deposits"], row["max_speed"],
+                          row["max_density_error"], row["mach"], row["fluid_mass"], g_applied,
+                          row["U"], row["mean_C"]))
         return row
 
     def as_array(self) -> np.ndarray:
@@ -131,19 +131,12 @@ class Recorder3D:
         self.U_init = None if math.isnan(U_init) else U_init
 
 
+COUNTERS = ("deposits_enclosed", "deposits_made", "deposits_released", "deposits_sealed")
+
+
 def _counters(solver: Solver3D) -> dict[str, int]:
-    """The deposit counters (zero for a solver without deposition)."""
-    return {name: int(getattr(solver, name, 0)) for name in
-            ("deposits_made", "deposits_released", "deposits_enclosed", "deposits_sealed")}
-
-
-def _deposition_on(cfg: Config3D) -> bool:
-    return bool(getattr(cfg, "deposition", False))
-
-
-def _injection_time(solver: Solver3D) -> float:
-    t = getattr(solver, "injection_time", None)
-    return float(t) if t is not None else solver.time
+    """The solver's deposit counters."""
+    return {name: int(getattr(solver, name)) for name in COUNTERS}
 
 
 def save_checkpoint_3d(path: Path, state: State3D, extra: dict[str, Any],
@@ -193,11 +186,10 @@ class _Run3D:
         self.snapshots: list[Path] = []
         cfg = self.cfg
         self.steady = SteadyCriterion(cfg.steady_tolerance, cfg.steady_window,
-                                      cfg.steady_min_time, with_deposits=_deposition_on(cfg)) \
+                                      cfg.steady_min_time, with_deposits=cfg.deposition) \
             if cfg.stop_when_steady else None
         self.steady_reached = False
-        self.n_steps = math.ceil((cfg.t_end + getattr(cfg, "spinup_time", 0.0)) / self.solver.dt
-                                 - 1e-9)
+        self.n_steps = self.solver.spinup_steps + math.ceil(cfg.t_end / self.solver.dt - 1e-9)
 
     def config_dict(self) -> dict[str, Any]:
         return {DIMENSION_KEY: 3, **self.cfg.to_dict()}
@@ -218,13 +210,13 @@ class _Run3D:
         for name, arr in arrays.items():
             getattr(state, name)[:] = arr
         state.step = step
+        self.solver.kinds_changed()
         self.solver.nlist.build(state.x, state.y, state.z)
         self.solver.drive.load(extra["drive"])
         self.recorder.load(extra["series"], float(extra["K_init"]), float(extra["U_init"]))
         self.next_snap = int(extra["next_snapshot"])
-        for name, value in zip(sorted(_counters(self.solver)), extra["counters"]):
-            if hasattr(self.solver, name):
-                setattr(self.solver, name, int(value))
+        for name, value in zip(COUNTERS, extra["counters"]):
+            setattr(self.solver, name, int(value))
 
     def checkpoint(self) -> None:
         step = self.solver.state.step
@@ -237,27 +229,26 @@ class _Run3D:
         save_checkpoint_3d(path, self.solver.state, {
             "series": rec.as_array(), "K_init": rec.K_init if rec.K_init else math.nan,
             "U_init": rec.U_init if rec.U_init else math.nan, "next_snapshot": self.next_snap,
-            "counters": np.array([counters[k] for k in sorted(counters)]),
+            "counters": np.array([counters[k] for k in COUNTERS]),
             "drive": self.solver.drive.state_array()}, self.config_dict())
         self.checkpoints.append(path)
 
     def sample(self) -> dict[str, float]:
-        return self.recorder.sample(self.solver, self.solver.drive.g, _deposition_on(self.cfg))
+        return self.recorder.sample(self.solver, self.solver.drive.g, self.cfg.deposition)
 
     def take_snapshots(self, final: bool = False) -> None:
-        t = _injection_time(self.solver)
+        t = self.solver.injection_time
         due = self.snap_times
         while self.next_snap < len(due) and (
                 final or t >= due[self.next_snap] - 1e-12 * max(1.0, self.solver.dt)):
             if self.out is not None:
                 p = self.out / "snapshots" / f"snap_{self.next_snap:04d}.npz"
-                write_snapshot_3d(p, t, self.solver.state, self.geom,
-                                  C_in=float(getattr(self.cfg, "C_in", 1.0)))
+                write_snapshot_3d(p, t, self.solver.state, self.geom, C_in=self.cfg.C_in)
                 self.snapshots.append(p)
             self.next_snap = len(due) if final else self.next_snap + 1
 
     def levelled(self) -> bool:
-        if self.steady is None or not _injection_time(self.solver) > 0:
+        if self.steady is None or not self.solver.injection_time > 0:
             return False
         arr = self.recorder.as_array()
         after = arr[:, 0] >= 0
@@ -272,7 +263,7 @@ class _Run3D:
             solver.step()
             stopped = False
             if state.step % cfg.sample_every == 0 or state.step == self.n_steps:
-                row = self.recorder.sample(solver, g_applied, _deposition_on(cfg))
+                row = self.recorder.sample(solver, g_applied, cfg.deposition)
                 if not math.isfinite(row["K"]):
                     raise RunUnstable(
                         f"the 3-D run went unstable (non-finite velocities) by step "
@@ -317,7 +308,7 @@ class _Run3D:
             "steady": None if self.steady is None else {
                 "reached": self.steady_reached, "tolerance": cfg.steady_tolerance,
                 "window": cfg.steady_window,
-                "t_stop": _injection_time(solver) if self.steady_reached else None},
+                "t_stop": solver.injection_time if self.steady_reached else None},
             "wall_time_s": wall,
             "particle_steps_per_second": steps_done * n / wall if wall > 0 else None,
             "bhat_fallbacks": int(np.count_nonzero((solver.status != 0)
@@ -368,7 +359,7 @@ def run_3d(parameters: dict[str, Any], out_dir: str | Path | None = None, *,
         elapsed = time.perf_counter() - t_chunk
         rate = (state.step - before) * job.geom.n_total / elapsed if elapsed > 0 else math.inf
         if progress is not None:
-            progress(1.0 if stopped else state.step / job.n_steps, _injection_time(job.solver),
+            progress(1.0 if stopped else state.step / job.n_steps, job.solver.injection_time,
                      rate)
         if stopped:
             break

@@ -20,7 +20,7 @@ deposit counts of :func:`worker.sph.diagnostics.series_columns`. Snapshots also 
 ``t_dimensionless`` (``t U / S``).
 
 3-D snapshot (:func:`write_snapshot_3d`, same name pattern): ``dimension = 3``, ``t``, ``x, y,
-z``, ``kind``, ``vx, vy, vz``, ``speed``, ``c_ratio`` (zeros in a run without concentration),
+z``, ``kind``, ``vx, vy, vz``, ``speed``, ``c_ratio`` (``C / C_in``; zeros in a run without deposition),
 ``pressure``, ``Lx, Ly, Lz``, ``dx`` (the lattice spacing), and the solid: ``sphere_centres``
 (n x 3, m) and ``sphere_radii`` of a pack (empty for the channel), ``channel_gap`` (0 for a
 pack).
@@ -48,8 +48,7 @@ def write_snapshot_3d(path: Path, t: float, state, geom, *, C_in: float = 1.0) -
     """A 3-D run's particles and its solid (the format in the module docstring)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     speed = np.sqrt(state.vx ** 2 + state.vy ** 2 + state.vz ** 2)
-    C = getattr(state, "C", None)
-    c_ratio = C / C_in if C is not None else np.zeros(state.x.size)
+    c_ratio = state.C / C_in
     pack = geom.pack
     centres = pack.centres if pack is not None else np.zeros((0, 3))
     radii = pack.radii if pack is not None else np.zeros(0)

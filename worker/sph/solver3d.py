@@ -430,7 +430,7 @@ class Solver3D:
         self.nlist = NeighbourList3D(g.Lx, g.Ly, g.Lz, g.h, cfg.skin_factor * g.h)
         s = self.state
         self.nlist.build(s.x, s.y, s.z)
-        self._kinds_changed()
+        self.kinds_changed()
         unset = (s.kind == KIND_DEPOSIT) & (s.nsx == 0.0) & (s.nsy == 0.0) & (s.nsz == 0.0)
         if unset.any():   # deposits laid by hand without a normal: (10) from the fluid
             fluid_normals_3d(s.x, s.y, s.z, s.mass / s.rho, s.kind, self.nlist.ptr,
@@ -457,7 +457,7 @@ class Solver3D:
     def n_deposits(self) -> int:
         return int(self._dep_rows.size)
 
-    def _kinds_changed(self) -> None:
+    def kinds_changed(self) -> None:
         """Refresh the masks that follow the particles' kinds."""
         kind = self.state.kind
         self._fluid = kind == KIND_FLUID
@@ -614,7 +614,7 @@ class Solver3D:
             self.deposits_made += int(new.size)
             changed = True
         if changed:
-            self._kinds_changed()
+            self.kinds_changed()
 
     def sample(self, g_applied: float | None = None) -> dict[str, float]:
         """The run's scalar diagnostics now (one row of the series): ``t`` (the injection

@@ -93,3 +93,41 @@ def test_the_run_file_round_trips(tmp_path):
     assert resolve_parameters_3d(table) == p
     assert Config3D(**{k: v for k, v in table.items() if k != "snapshot_times"}).g == p["g"]
     json.dumps(p)   # stored as JSON
+
+
+def test_a_deposition_run_is_continued_bit_for_bit(tmp_path):
+    """Constant rate, 100 steps of spin-up then 900 of injection with deposition (the first
+    deposit at about step 550): cancelled at step 700, after deposits have formed, and
+    continued, the run ends with the uninterrupted series, kinds
+    and concentrations (the checkpoint carries C, changed_at, the counters and the drive)."""
+    from worker.sph.solver3d import build_geometry, matched_sound_speed
+
+    base = resolve_parameters_3d({**CELL, "spacings": 12, "drive": "rate", "U": 1.0,
+                                  "deposition": True, "g": 1.0, "t_end": 1.0})
+    geom = build_geometry(config_3d(base))
+    c = matched_sound_speed(config_3d(base), geom)
+    U = 0.02 * c
+    p = resolve_parameters_3d({**base, "U": U, "V_cr": 0.5 * U, "g": U * 1e-6 / 4.3e-10,
+                               "snapshot_times": None, "t_end": 1.0})
+    dt = Solver3D(config_3d(p)).dt
+    p.update(spinup_time=100 * dt, t_end=900 * dt, sample_every=10,
+             snapshot_times=[0.0, 450 * dt, 900 * dt])
+    whole = run_3d(p, tmp_path / "whole", chunk_steps=50)
+    assert whole.summary["deposits"] > 0 and whole.summary["K_init"] > 0
+    series = whole.series
+    assert np.isnan(series["K_ratio"][series["t"] < 0]).all()   # no K_init before injection
+    assert series["K_ratio"][-1] < 1.0 and series["mean_C"][-1] > 0
+    calls = []
+    cut = run_3d(p, tmp_path / "cut", chunk_steps=50,
+                 should_cancel=lambda: (calls.append(1), len(calls) >= 14)[1])
+    assert cut.status == "cancelled" and cut.state.step == 700
+    assert int((cut.state.kind == 2).sum()) > 0     # deposits exist at the cut
+    rest = run_3d(p, tmp_path / "cut", chunk_steps=50, restart_from=cut.checkpoints[-1])
+    for name in SERIES_COLUMNS_3D:
+        np.testing.assert_array_equal(rest.series[name], whole.series[name], err_msg=name)
+    np.testing.assert_array_equal(rest.state.kind, whole.state.kind)
+    np.testing.assert_array_equal(rest.state.C, whole.state.C)
+    assert rest.summary["deposits_made"] == whole.summary["deposits_made"]
+    with np.load(tmp_path / "whole" / "snapshots" / "snap_0002.npz") as z:
+        assert (z["kind"] == 2).sum() == whole.summary["deposits"]
+        assert z["c_ratio"].max() == pytest.approx(1.0)
