@@ -266,3 +266,49 @@ def test_only_the_newest_checkpoints_are_kept(client, fast, settings) -> None:
     assert len(kept) == 2, kept
     steps = [int(name.removeprefix("ckpt_").removesuffix(".npz")) for name in kept]
     assert steps[0] > n_steps // 2, (steps, n_steps)
+
+
+def test_a_3d_deposition_run_gets_its_cell_fit_and_a_slim_tube_prediction(client, fast) -> None:
+    """A coarse 3-D deposition run (simple-cubic cell, 12 spacings, constant rate U = 0.02 c,
+    V_cr / U = 0.5; 1,720 particles, 200 steps of spin-up and 1,800 of injection) as a job:
+    K falls once deposits form, (15) is fitted to its K(t)/K_init as for a 2-D run, and the
+    prediction endpoint up-scales that fit with (21) against an experiment's log."""
+    import json
+
+    from tests.synthetic import metadata_for, slim_tube_log
+    from worker.sph.simulation3d import config_3d, resolve_parameters_3d
+    from worker.sph.solver3d import Solver3D, build_geometry, matched_sound_speed
+
+    cell = {"geometry": "sc", "solid_fraction": 0.125, "L": 1.0e-4, "spacings": 12,
+            "drive": "rate", "U": 1.0, "deposition": True, "g": 1.0, "t_end": 1.0}
+    cfg = config_3d(resolve_parameters_3d(cell))
+    U = 0.02 * matched_sound_speed(cfg, build_geometry(cfg))
+    dt = Solver3D(config_3d(resolve_parameters_3d({**cell, "U": U}))).dt
+    parameters = {**cell, "U": U, "V_cr": 0.5 * U, "g": U * 1e-6 / 4.3e-10,
+                  "spinup_time": 200 * dt, "t_end": 1800 * dt, "sample_every": 20}
+    response = client.post("/api/v1/simulations", json={
+        "dimension": 3, "parameters_3d": parameters, "new_run": True})
+    assert response.status_code == 202, response.text
+    sim = response.json()["simulation"]
+    run_job(sim["job_id"], simulation_body, node="test@here", settings=fast)
+    done = client.get(f"/api/v1/simulations/{sim['id']}").json()
+    assert done["status"] == "succeeded", done["error"]
+    summary = done["summary"]
+    assert summary["deposits"] > 0 and summary["K_final"] < summary["K_init"]
+    series = client.get(f"/api/v1/simulations/{sim['id']}/series").json()["data"]
+    assert series["K_ratio"][-1] == pytest.approx(summary["K_final"] / summary["K_init"])
+    fit = client.get(f"/api/v1/simulations/{sim['id']}/cell-fit")
+    assert fit.status_code == 200, fit.text
+    k_fin = fit.json()["k_fin_over_k_init"]["value"]
+    assert 0 < k_fin < 1
+    assert fit.json()["time_scale_s"] == pytest.approx(1.0e-4 / U)   # L / U, the cube's
+
+    raw, truth = slim_tube_log(n_points=200, noise=0.0)
+    experiment = client.post("/api/v1/experiments", files={"file": ("l.csv", raw)},
+                             data={"metadata": json.dumps(metadata_for(truth))}).json()
+    prediction = client.get(f"/api/v1/simulations/{sim['id']}/prediction",
+                            params={"experiment": experiment["id"]})
+    assert prediction.status_code == 200, prediction.text
+    body = prediction.json()
+    assert body["k_fin_over_k_init"] == pytest.approx(k_fin)
+    assert len(body["predicted"]["k_over_k0"]) == 200
