@@ -34,12 +34,16 @@ LEGACY_DEFAULTS = {"integrator": "midpoint", "deposit_min_age": 0.0, "recapture_
                    "seal_pockets": False}
 
 
-def save_checkpoint(path: Path, state: State, extra: dict[str, Any], config: dict) -> None:
+def write_checkpoint(path: Path, arrays: dict[str, np.ndarray], step: int,
+                     extra: dict[str, Any], config: dict) -> None:
+    """The state's arrays, its step, ``extra`` (keys prefixed ``extra_``) and the
+    configuration (JSON) in one file, written to a temporary name and renamed (the 2-D and
+    3-D runs' checkpoints)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp.npz")
     # Any: mypy matches a ** dict against savez_compressed's allow_pickle: bool as well as **kwds
-    payload: dict[str, Any] = {k: v for k, v in state.arrays().items()}
-    payload["step"] = np.int64(state.step)
+    payload: dict[str, Any] = dict(arrays)
+    payload["step"] = np.int64(step)
     payload["config_json"] = np.array(json.dumps(config, sort_keys=True))
     for k, v in extra.items():
         payload["extra_" + k] = np.asarray(v)
@@ -47,13 +51,24 @@ def save_checkpoint(path: Path, state: State, extra: dict[str, Any], config: dic
     os.replace(tmp, path)
 
 
-def load_checkpoint(path: Path) -> tuple[State, dict[str, Any], dict]:
+def read_checkpoint(path: Path, names: tuple[str, ...]
+                    ) -> tuple[dict[str, np.ndarray], int, dict[str, Any], dict]:
+    """The arrays of ``names`` the file has, the step, the extras and the configuration."""
     with np.load(path, allow_pickle=False) as z:
-        arrays = {k: z[k].copy() for k in STATE_ARRAYS + OPTIONAL_ARRAYS if k in z.files}
+        arrays = {k: z[k].copy() for k in names if k in z.files}
         step = int(z["step"])
-        config = {**LEGACY_DEFAULTS, **json.loads(str(z["config_json"]))}
+        config = json.loads(str(z["config_json"]))
         extra = {k[6:]: z[k].copy() for k in z.files if k.startswith("extra_")}
-    return State(**arrays, step=step), extra, config
+    return arrays, step, extra, config
+
+
+def save_checkpoint(path: Path, state: State, extra: dict[str, Any], config: dict) -> None:
+    write_checkpoint(path, state.arrays(), state.step, extra, config)
+
+
+def load_checkpoint(path: Path) -> tuple[State, dict[str, Any], dict]:
+    arrays, step, extra, config = read_checkpoint(path, STATE_ARRAYS + OPTIONAL_ARRAYS)
+    return State(**arrays, step=step), extra, {**LEGACY_DEFAULTS, **config}
 
 
 def physics_mismatch(a: dict, b: dict) -> list[str]:

@@ -22,7 +22,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -31,7 +30,12 @@ from typing import Any
 import numba
 import numpy as np
 
-from worker.sph.checkpoint import RUN_CONTROL_FIELDS, physics_mismatch
+from worker.sph.checkpoint import (
+    RUN_CONTROL_FIELDS,
+    physics_mismatch,
+    read_checkpoint,
+    write_checkpoint,
+)
 from worker.sph.kernel import KIND_DEPOSIT, KIND_FLUID
 from worker.sph.parameters import DEFAULT_SNAPSHOTS
 from worker.sph.run3d import estimated_permeability, size_run
@@ -139,34 +143,23 @@ def _counters(solver: Solver3D) -> dict[str, int]:
     return {name: int(getattr(solver, name)) for name in COUNTERS}
 
 
+#: The State3D arrays a checkpoint holds (all but the step).
+STATE_ARRAYS_3D = tuple(f.name for f in dataclasses.fields(State3D) if f.name != "step")
+
+
 def save_checkpoint_3d(path: Path, state: State3D, extra: dict[str, Any],
                        config: dict[str, Any]) -> None:
-    """Every State3D array, the step, ``extra`` (prefixed ``extra_``) and the configuration;
-    written to a temporary name and renamed (never a truncated file under the final name)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp.npz")
-    payload: dict[str, Any] = {f.name: getattr(state, f.name) for f in dataclasses.fields(State3D)
-                               if f.name != "step"}
-    payload["step"] = np.int64(state.step)
-    payload["config_json"] = np.array(json.dumps(config, sort_keys=True))
-    for k, v in extra.items():
-        payload["extra_" + k] = np.asarray(v)
-    np.savez_compressed(tmp, **payload)
-    os.replace(tmp, path)
+    """Every State3D array, the step, ``extra`` and the configuration (checkpoint.py's file)."""
+    write_checkpoint(path, {k: getattr(state, k) for k in STATE_ARRAYS_3D}, state.step, extra,
+                     config)
 
 
 def load_checkpoint_3d(path: Path) -> tuple[dict[str, np.ndarray], int, dict[str, Any], dict]:
     """The state arrays, the step, the extras and the configuration of a 3-D checkpoint."""
-    with np.load(path, allow_pickle=False) as z:
-        names = [f.name for f in dataclasses.fields(State3D) if f.name != "step"]
-        missing = [n for n in names if n not in z.files]
-        if missing:
-            raise ValueError(f"{path.name}: not a 3-D checkpoint of this version (lacks "
-                             f"{missing})")
-        arrays = {n: z[n].copy() for n in names}
-        step = int(z["step"])
-        config = json.loads(str(z["config_json"]))
-        extra = {k[6:]: z[k].copy() for k in z.files if k.startswith("extra_")}
+    arrays, step, extra, config = read_checkpoint(path, STATE_ARRAYS_3D)
+    missing = [n for n in STATE_ARRAYS_3D if n not in arrays]
+    if missing:
+        raise ValueError(f"{path.name}: not a 3-D checkpoint of this version (lacks {missing})")
     return arrays, step, extra, config
 
 
