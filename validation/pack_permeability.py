@@ -2,7 +2,7 @@
 
     PYTHONPATH=. NUMBA_NUM_THREADS=1 python validation/pack_permeability.py \
         [--porosity 0.40 0.27] [--seeds 1 2 3] [--beads 30] [--spacings 30] [--voxels 120]
-        [--skip-sph] [--skip-pnm]
+        [--cap 1.5] [--crevice 0.45] [--skip-sph] [--skip-pnm]
 
 For each porosity and seed: the periodic pack of ``--beads`` beads of radius 75-85 um (the slim
 tube's 150-170 um glass beads; below the rigid limit, porosity ~0.36, the beads are
@@ -11,7 +11,8 @@ consolidated, ``worker/sph/sphere_packs.py``), and its permeability three ways:
 * **SPH**: :class:`worker.sph.solver3d.Solver3D` on the pack (``--spacings`` per cube side,
   the matched sound speed, a body force for a superficial velocity of 0.005 c or ``g L /
   c^2 = 0.003``, whichever is smaller, steady mode at 0.2 % with a ceiling of 30 acoustic
-  crossings);
+  crossings; the wedges where beads touch filled, ``--crevice``, and the wall extrapolation
+  capped at ``--cap``: docs/sph3d.md says why);
 * **Kozeny-Carman**: ``K = d^2 phi^3 / (180 (1 - phi)^2)`` with ``phi`` the voxel porosity and
   ``d`` the Sauter mean diameter of the (consolidated) grains, and with the bead diameter
   before consolidation (the lab's 160 um);
@@ -34,7 +35,8 @@ import time
 
 import numpy as np
 
-from worker.sph.solver3d import Config3D, Solver3D, build_geometry, matched_sound_speed
+from worker.sph.simulation3d import config_3d, resolve_parameters_3d
+from worker.sph.solver3d import Solver3D
 from worker.sph.sphere_packs import SpherePack, cubic_array, random_pack
 
 NU = 1.0e-6
@@ -53,21 +55,22 @@ def sauter_diameter(pack: SpherePack) -> float:
     return float(2.0 * (pack.radii ** 3).sum() / (pack.radii ** 2).sum())
 
 
-def sph_permeability(porosity: float, seed: int, beads: int, spacings: int,
-                     k_guess: float) -> dict:
-    cfg = Config3D(geometry="random", n_beads=beads, r_min=R_MIN, r_max=R_MAX,
-                   porosity=porosity, seed=seed, spacings=spacings, g=1.0, t_end=1.0,
-                   sample_every=10, stop_when_steady=True, steady_tolerance=0.002)
-    geom = build_geometry(cfg)
-    c = matched_sound_speed(cfg, geom)
-    L = geom.pack.L
-    cfg.g = min(0.005 * c * NU / k_guess, 0.003 * c * c / L)
-    cfg.t_end = 30.0 * L / c
-    solver = Solver3D(cfg, geom)
+def sph_permeability(porosity: float, seed: int, beads: int, spacings: int, cap: float,
+                     crevice: float) -> dict:
+    """The 3-D SPH steady K of the pack, sized as a service run is (worker/sph/run3d.py: a
+    superficial velocity of 0.005 c on Kozeny-Carman's K, or g L / c^2 = 0.003), steady mode
+    at 0.2 % with a ceiling of 30 acoustic crossings."""
+    parameters = resolve_parameters_3d({
+        "geometry": "random", "n_beads": beads, "r_min": R_MIN, "r_max": R_MAX,
+        "porosity": porosity, "seed": seed, "spacings": spacings, "sample_every": 20,
+        "stop_when_steady": True, "steady_tolerance": 0.002,
+        "wall_extrapolation_cap": cap, "crevice_share": crevice})
+    solver = Solver3D(config_3d(parameters))
     r = solver.run()
     return {"K": r.K_final, "particles": r.n_particles, "steady": r.steady, "steps": r.steps,
             "wall": r.wall_time, "pps": r.particle_steps_per_s,
-            "drho": float(r.max_density_error[-1]), "Ma": float(r.max_speed[-1] / solver.c)}
+            "drho": float(r.max_density_error.max()), "Ma": float(r.max_speed[-1] / solver.c),
+            "porosity_sph": solver.geom.porosity_discrete}
 
 
 def network_permeability(pore: np.ndarray, voxel: float, tiles: tuple[int, int, int] = (2, 2, 2)
@@ -130,6 +133,9 @@ def main() -> None:
     ap.add_argument("--beads", type=int, default=30)
     ap.add_argument("--spacings", type=int, default=30, help="SPH spacings per cube side")
     ap.add_argument("--voxels", type=int, default=120, help="voxels per cube side (network)")
+    ap.add_argument("--cap", type=float, default=1.5,
+                    help="SPH wall_extrapolation_cap (3 diverges on consolidated packs)")
+    ap.add_argument("--crevice", type=float, default=0.45, help="SPH crevice_share")
     ap.add_argument("--skip-sph", action="store_true")
     ap.add_argument("--skip-pnm", action="store_true")
     ap.add_argument("--check-sc", action="store_true")
@@ -153,10 +159,12 @@ def main() -> None:
             sph, runinfo, ratio = "-", "-", "-"
             if not args.skip_sph:
                 t0 = time.perf_counter()
-                r = sph_permeability(phi, seed, args.beads, args.spacings, kc)
+                r = sph_permeability(phi, seed, args.beads, args.spacings, args.cap,
+                                     args.crevice)
                 sph = f"{r['K']:.3g}" + ("" if r["steady"] else " (not steady)")
                 runinfo = (f"{r['particles']}, {r['steps']}, {time.perf_counter() - t0:.0f} "
-                           f"(drho {100 * r['drho']:.2f} %, Ma {r['Ma']:.3f})")
+                           f"(drho {100 * r['drho']:.2f} %, Ma {r['Ma']:.3f}, porosity "
+                           f"{r['porosity_sph']:.3f})")
                 ratio = f"{r['K'] / K0_TUBE:.2f}"
             print(f"| {p:.4f} | {seed} | {pack.L * 1e6:.0f} | {d * 1e6:.1f} | {kc:.3g} | "
                   f"{kc_bead:.3g} | {pnm} | {sph} | {runinfo} | {ratio} |", flush=True)

@@ -139,20 +139,21 @@ def _check(dx: float, h_factor: float, wall_depth_factor: float) -> None:
 
 
 #: Default share of fluid in a site's kernel sum below which the site is a crevice (below).
-CREVICE_SHARE = 0.3
+CREVICE_SHARE = 0.45
 
 
 def crevice_sites(fluid: np.ndarray, h_factor: float, share_min: float) -> np.ndarray:
     """The fluid sites of a periodic lattice (``fluid``: a boolean grid) whose kernel sum is
     less than ``share_min`` fluid, found again after each fill until none is left.
 
-    Where two beads touch or overlap, the pore closes to a wedge thinner than a spacing: a
-    fluid particle there sees a kernel sum mostly of wall (a share of 0.15-0.35 at a 0.27
-    porosity pack, where a plane wall leaves 0.5 or more), its pressure and viscous terms are
-    dominated by the wall extrapolation, and its density runs away (to 18 % in 100 steps,
-    then the run diverges). Such wedges carry no flow worth resolving at this spacing: their
-    sites are filled (made wall, at rest on the surface). The share is that of the 2-D
-    ``enclosed_share`` rule for fluid closed in by deposits.
+    Where beads touch or overlap, the pore closes to a crease thinner than a spacing: a fluid
+    particle there sees a kernel sum mostly of wall (the lattice's share there is 0.27-0.45
+    at a 0.27-porosity pack, where a plane wall leaves 0.5 or more), its pressure and viscous
+    terms are dominated by the wall extrapolation, and its density runs away (to 18 % in 100
+    steps at a share of 0.3 filled, then the run diverges; 0.1 % at 0.45). Such creases carry
+    no flow worth resolving at this spacing: their sites are filled (made wall, at rest on
+    the surface). Sites near a lone convex surface or a plane wall are never filled (share
+    >= 0.5).
     """
     r = int(math.floor(h_factor))
     offs = np.arange(-r, r + 1, dtype=float)

@@ -128,7 +128,7 @@ class Config3D:
     spacings: int | None = None        # or: spacings per cube side (pack) / across the gap
     h_factor: float = 2.5              # h = h_factor dx
     wall_depth_factor: float = 1.0     # walls fill this many h below a surface
-    crevice_share: float = 0.3         # pack fluid sites with less fluid kernel share: walls
+    crevice_share: float = 0.45        # pack fluid sites with less fluid kernel share: walls
     rho0: float = 1.0e3
     mu: float = 1.0e-3
     c: float | None = None             # artificial sound speed (None: matched, see above)

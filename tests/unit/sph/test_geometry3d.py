@@ -55,7 +55,7 @@ def test_pack_geometry_walls_fill_the_support():
 
 def test_random_pack_geometry():
     pack = random_pack(4, 0.2, 0.25, porosity=0.6, seed=3)
-    geom = pack_geometry(pack, dx=pack.L / 16)
+    geom = pack_geometry(pack, dx=pack.L / 16, crevice_share=0.0)   # exact distances
     pts = np.column_stack([geom.x, geom.y, geom.z])
     np.testing.assert_allclose(geom.sd, pack.signed_distance(pts), atol=1e-12)
     assert geom.porosity_discrete == pytest.approx(pack.porosity(64), abs=0.03)
@@ -87,3 +87,28 @@ def test_geometry_rejects_bad_parameters(kwargs, field):
     args = {"dx": 0.05, "h_factor": 2.5, "wall_depth_factor": 1.0} | kwargs
     with pytest.raises(ValueError, match=field):
         pack_geometry(cubic_array("sc", 0.1), **args)
+
+
+def test_crevices_where_beads_touch_are_filled_and_nothing_else():
+    """A consolidated pack (8 beads, porosity 0.27, 24 spacings): the fluid sites whose kernel
+    sum is under 0.45 fluid are filled (made walls at rest on the surface, sd = 0), and every
+    one of them lies in a crease, within 2 dx of two or more beads (200 of 3,722 here); a lone
+    convex sphere has none at any share up to a plane wall's (0.5), nor has the open pore."""
+    from worker.sph.sphere_packs import SpherePack
+
+    pack = random_pack(8, 7.5e-5, 8.5e-5, 0.27, 1)
+    dx = pack.L / 24
+    open_geom = pack_geometry(pack, dx, crevice_share=0.0)
+    filled_geom = pack_geometry(pack, dx, crevice_share=0.45)
+    newly = (open_geom.kind == KIND_FLUID) & (filled_geom.kind != KIND_FLUID)
+    assert newly.sum() == open_geom.n_fluid - filled_geom.n_fluid > 0
+    assert np.all(filled_geom.sd[newly] == 0.0)
+    pts = np.column_stack([open_geom.x[newly], open_geom.y[newly], open_geom.z[newly]])
+    d = pts[:, None, :] - pack.centres[None]
+    d -= pack.L * np.round(d / pack.L)
+    gap = np.sqrt((d ** 2).sum(-1)) - pack.radii[None]
+    assert (gap < 2 * dx).sum(axis=1).min() >= 2
+    lone = SpherePack(L=1.0, centres=np.array([[0.5, 0.5, 0.5]]), radii=np.array([0.3]),
+                      kind="test")
+    assert pack_geometry(lone, 1 / 24, crevice_share=0.49).n_fluid == \
+        pack_geometry(lone, 1 / 24, crevice_share=0.0).n_fluid
