@@ -113,8 +113,9 @@ SPHParameters = create_model(  # type: ignore[call-overload]
     **_field_definitions())
 
 
-#: Fields of a 3-D request that may be left unset for the sizing rule (worker/sph/run3d.py).
-SIZED_3D = ("g", "t_end")
+#: Fields of a 3-D request that may be left unset: the sizing rule (worker/sph/run3d.py)
+#: and the geometry's wall cap (simulation3d.resolve_parameters_3d) fill them.
+SIZED_3D = ("g", "t_end", "wall_extrapolation_cap")
 
 
 def _field_definitions_3d() -> dict[str, Any]:

@@ -43,6 +43,8 @@ OWN_3D: dict[str, Parameter] = {
                    "0.005 c on the estimated K and g L / c^2 <= 0.003)", gt=0, le=1e3),
     "t_end": Parameter("s", "simulated time, the ceiling in steady mode (unset: 30 acoustic "
                        "crossings of the cube)", gt=0),
+    "wall_extrapolation_cap": Parameter("", "cap of the wall velocity extrapolation (unset: "
+                                        "3, or 1.5 for a random pack)", gt=0, le=100),
     "sample_every": Parameter("steps", "steps between time-series samples", ge=1, le=100000),
 }
 

@@ -76,16 +76,26 @@ def config_fields_3d(parameters: dict[str, Any]) -> dict[str, Any]:
     return data
 
 
+#: The wall extrapolation cap of a random pack left unset: 3 (Config3D's, the cubic arrays')
+#: ran a consolidated pack (porosity 0.27) to divergence at step ~1,300; 1.5 held its density
+#: error at 0.2 % to steady state (docs/sph3d.md, "Random packs").
+RANDOM_PACK_WALL_CAP = 1.5
+
+
 def resolve_parameters_3d(parameters: dict[str, Any]) -> dict[str, Any]:
     """Explicit parameters: ``g`` and ``t_end`` left unset (None) sized by
-    :func:`worker.sph.run3d.size_run`, snapshot times spread over ``[0, t_end]`` when none are
-    given, ``dimension = 3``. Raises ``ValueError`` naming a field that is wrong."""
+    :func:`worker.sph.run3d.size_run`, an unset ``wall_extrapolation_cap`` 1.5 for a random
+    pack (:data:`RANDOM_PACK_WALL_CAP`) and Config3D's 3 otherwise, snapshot times spread
+    over ``[0, t_end]`` when none are given, ``dimension = 3``. Raises ``ValueError`` naming
+    a field that is wrong."""
     data = config_fields_3d(parameters)
     given = {k for k, v in data.items() if v is not None}
-    unset = {k for k in ("g", "t_end") if data.get(k) is None}
+    unset = {k for k in ("g", "t_end", "wall_extrapolation_cap") if data.get(k) is None}
     cfg = Config3D(**{k: v for k, v in data.items() if k not in unset})
+    if "wall_extrapolation_cap" in unset and cfg.geometry == "random":
+        cfg.wall_extrapolation_cap = RANDOM_PACK_WALL_CAP
     cfg.validate()
-    if unset:
+    if unset & {"g", "t_end"}:
         size_run(cfg, given, build_geometry(cfg))
     out = {DIMENSION_KEY: 3, **cfg.to_dict()}
     times = parameters.get("snapshot_times")

@@ -41,6 +41,11 @@ def test_parameters_are_resolved_into_what_the_run_does():
     q = resolve_parameters_3d({**CELL, "g": 0.25, "t_end": 1e-3})
     assert q["g"] == 0.25 and q["t_end"] == 1e-3
     assert resolve_parameters_3d(p) == p   # resolving is idempotent: one stored form
+    assert p["wall_extrapolation_cap"] == 3.0     # a cubic array's: Config3D's
+    pack = {"geometry": "random", "n_beads": 4, "porosity": 0.4, "spacings": 12}
+    assert resolve_parameters_3d(pack)["wall_extrapolation_cap"] == 1.5
+    assert resolve_parameters_3d({**pack, "wall_extrapolation_cap": 2.0})[
+        "wall_extrapolation_cap"] == 2.0
     with pytest.raises(ValueError, match=r"unknown 3-D configuration keys: \['spacing'\]"):
         resolve_parameters_3d({"spacing": 10})
     with pytest.raises(ValueError, match="solid_fraction"):
