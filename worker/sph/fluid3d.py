@@ -475,6 +475,16 @@ def _min_image(d: float, L: float, half_L: float) -> float:
     return e + L if d < -half_L else e
 
 
+@njit(cache=True, inline="always")
+def _mi(d: float, L: float, inv_L: float) -> float:
+    """:func:`neighbours.min_image` by rounding: ``d - L rint(d / L)``, the same values
+    (``d``, ``d - L`` or ``d + L``, each rounded once) for every listed pair (``|d| <= h +
+    skin < L / 3`` or ``>= L - h - skin``: far from ``L / 2``, where the two may differ), in
+    three instructions without compares or selects: ~2x faster in the passes that walk the
+    list."""
+    return d - L * np.rint(d * inv_L)
+
+
 @njit(cache=True, fastmath=FAST)
 def _kernel_f3_row(br2: np.ndarray, w: int, h: float, bf: np.ndarray) -> None:
     """``F(r)`` of the separations ``sqrt(br2[:w])``, 0 at and beyond ``h``: a loop of its
@@ -787,22 +797,282 @@ def fluid_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarray, v
             az[i] = gz + mu * lw / rhoi
 
 
+@njit(cache=True, fastmath=FAST_SUMS)
+def _conc_sums(bs, bs2, bx, by, bz, bc, m, L11, L12, L13, L22, L23, L33, bv, pv, corr):
+    """The sums of :func:`_conc_laplacian` over ``C_j - C_i`` already gathered into ``bc``."""
+    g1 = g2 = g3 = 0.0
+    for k in range(m):
+        sdc = bs[k] * bc[k]
+        g1 += sdc * bx[k]
+        g2 += sdc * by[k]
+        g3 += sdc * bz[k]
+    d1 = L11 * g1 + L12 * g2 + L13 * g3
+    d2 = L12 * g1 + L22 * g2 + L23 * g3
+    d3 = L13 * g1 + L23 * g2 + L33 * g3
+    s11, s12, s13, s22, s23, s33 = _sums_s(bs2, bx, by, bz, bc, m)
+    return _lap(bv, s11, s12, s13, s22, s23, s33, d1, d2, d3, pv, corr)
+
+
+@njit(cache=True, parallel=True, fastmath=FAST)
+def pair_fluid_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarray,
+                       vy: np.ndarray, vz: np.ndarray, rho: np.ndarray, vol: np.ndarray,
+                       kind: np.ndarray, vwx: np.ndarray, vwy: np.ndarray, vwz: np.ndarray,
+                       ptr: np.ndarray, idx: np.ndarray, pair_s: np.ndarray, Lx: float,
+                       Ly: float, Lz: float, h: float, mu: float, gx: float, gy: float,
+                       gz: float, antuono: bool, gradrho: np.ndarray, ax: np.ndarray,
+                       ay: np.ndarray, az: np.ndarray, div: np.ndarray, grads: np.ndarray,
+                       lren: np.ndarray, status: np.ndarray, mu_dep: float, C: np.ndarray,
+                       Dc: float, dC: np.ndarray, conc: bool) -> None:
+    """:func:`pair_pass_3d` and :func:`fluid_pass_3d` in one pass over each fluid row,
+    without the delta-SPH sum (:func:`density_rate_3d` adds it once every particle's
+    density gradient is known): the same outputs, the same sums in the same order, bit for
+    bit, except ``drho``, for which ``div`` gets the velocity divergence
+    ``du/dx + dv/dy + dw/dz`` (0 where ``M`` is singular).
+
+    The separations and the kernel of the row are computed once (the pair pass's three
+    loops) and the pairs inside ``h`` compacted in place into the fluid pass's buffers, so
+    the fluid pass's second walk over the row (separations again, the neighbours' fields)
+    is gone. ``vw`` must hold every neighbour's velocity: a fluid particle's own (as
+    :func:`wall_prepare_3d` sets it), a wall's no-slip extrapolation, a deposit's own."""
+    n = x.size
+    iLx = 1.0 / Lx
+    iLy = 1.0 / Ly
+    iLz = 1.0 / Lz
+    nchunks = (n + CHUNK - 1) // CHUNK
+    for ch in prange(nchunks):
+        i0 = ch * CHUNK
+        i1 = min(n, (ch + 1) * CHUNK)
+        width = 1
+        for i in range(i0, i1):
+            width = max(width, ptr[i + 1] - ptr[i])
+        a6 = np.empty((6, 6))
+        rhs = np.empty(6)
+        pv = np.empty(10)
+        qv = np.empty(10)
+        tv = np.empty(15)
+        bv = np.empty(6)
+        bx = np.empty(width)
+        by = np.empty(width)
+        bz = np.empty(width)
+        br2 = np.empty(width)
+        bf = np.empty(width)
+        bs = np.empty(width)
+        bs2 = np.empty(width)
+        bu = np.empty(width)
+        bvv = np.empty(width)
+        bw = np.empty(width)
+        bsm = np.empty(width if mu_dep != 1.0 else 1)
+        bc = np.empty(width if conc else 1)
+        pvm = np.empty(10)
+        for i in range(i0, i1):
+            if conc:
+                dC[i] = 0.0
+            for k in range(6):
+                lren[i, k] = 0.0
+            for k in range(GRADS_COLUMNS):
+                grads[i, k] = 0.0
+            gradrho[i, 0] = 0.0
+            gradrho[i, 1] = 0.0
+            gradrho[i, 2] = 0.0
+            ax[i] = 0.0
+            ay[i] = 0.0
+            az[i] = 0.0
+            div[i] = 0.0
+            status[i] = BHAT_SINGULAR
+            if kind[i] != KIND_FLUID:
+                continue
+            xi = x[i]
+            yi = y[i]
+            zi = z[i]
+            ui = vx[i]
+            vi = vy[i]
+            wi = vz[i]
+            rhoi = rho[i]
+            Ci = C[i]
+            a = ptr[i]
+            w = ptr[i + 1] - a
+            for k in range(w):
+                j = idx[a + k]
+                rx = _mi(xi - x[j], Lx, iLx)
+                ry = _mi(yi - y[j], Ly, iLy)
+                rz = _mi(zi - z[j], Lz, iLz)
+                bx[k] = rx
+                by[k] = ry
+                bz[k] = rz
+                br2[k] = rx * rx + ry * ry + rz * rz
+            _kernel_f3_row(br2, w, h, bf)
+            m11 = m12 = m13 = m22 = m23 = m33 = 0.0
+            g1 = g2 = g3 = 0.0
+            m = 0
+            ndep = 0
+            for k in range(w):
+                j = idx[a + k]
+                s = vol[j] * bf[k]
+                pair_s[a + k] = s
+                if s == 0.0:
+                    continue
+                rx = bx[k]
+                ry = by[k]
+                rz = bz[k]
+                kj = kind[j]
+                if antuono and kj == KIND_FLUID:
+                    m11 += s * rx * rx
+                    m12 += s * rx * ry
+                    m13 += s * rx * rz
+                    m22 += s * ry * ry
+                    m23 += s * ry * rz
+                    m33 += s * rz * rz
+                    sd = s * (rho[j] - rhoi)
+                    g1 += sd * rx
+                    g2 += sd * ry
+                    g3 += sd * rz
+                s2 = s / br2[k]
+                bx[m] = rx           # compacted in place (m <= k)
+                by[m] = ry
+                bz[m] = rz
+                bs[m] = s
+                bs2[m] = s2
+                bu[m] = vwx[j] - ui
+                bvv[m] = vwy[j] - vi
+                bw[m] = vwz[j] - wi
+                if kj == KIND_DEPOSIT:
+                    ndep += 1
+                if mu_dep != 1.0:
+                    bsm[m] = mu_dep * s2 if kj == KIND_DEPOSIT else s2
+                if conc:
+                    bc[m] = C[j] - Ci if kj == KIND_FLUID else 0.0
+                m += 1
+            if antuono:
+                L11, L12, L13, L22, L23, L33, inv = renormalisation_3d(m11, m12, m13, m22, m23,
+                                                                       m33)
+                if inv:
+                    gradrho[i, 0] = L11 * g1 + L12 * g2 + L13 * g3
+                    gradrho[i, 1] = L12 * g1 + L22 * g2 + L23 * g3
+                    gradrho[i, 2] = L13 * g1 + L23 * g2 + L33 * g3
+            gs1, gs2, gs3, m11, m12, m13, m22, m23, m33 = _sums_m(bs, bx, by, bz, m)
+            grads[i, 9] = gs1
+            grads[i, 10] = gs2
+            grads[i, 11] = gs3
+            L11, L12, L13, L22, L23, L33, inv = renormalisation_3d(m11, m12, m13, m22, m23, m33)
+            if not inv:
+                ax[i] = gx       # too few neighbours for the renormalisation: body force only
+                ay[i] = gy
+                az[i] = gz
+                continue
+            gu1, gu2, gu3, gv1, gv2, gv3, gw1, gw2, gw3 = _sums_g(bs, bx, by, bz, bu, bvv, bw,
+                                                                  m)
+            lren[i, 0] = L11
+            lren[i, 1] = L12
+            lren[i, 2] = L13
+            lren[i, 3] = L22
+            lren[i, 4] = L23
+            lren[i, 5] = L33
+            du1 = L11 * gu1 + L12 * gu2 + L13 * gu3
+            du2 = L12 * gu1 + L22 * gu2 + L23 * gu3
+            du3 = L13 * gu1 + L23 * gu2 + L33 * gu3
+            dv1 = L11 * gv1 + L12 * gv2 + L13 * gv3
+            dv2 = L12 * gv1 + L22 * gv2 + L23 * gv3
+            dv3 = L13 * gv1 + L23 * gv2 + L33 * gv3
+            dw1 = L11 * gw1 + L12 * gw2 + L13 * gw3
+            dw2 = L12 * gw1 + L22 * gw2 + L23 * gw3
+            dw3 = L13 * gw1 + L23 * gw2 + L33 * gw3
+            grads[i, 0] = du1
+            grads[i, 1] = du2
+            grads[i, 2] = du3
+            grads[i, 3] = dv1
+            grads[i, 4] = dv2
+            grads[i, 5] = dv3
+            grads[i, 6] = dw1
+            grads[i, 7] = dw2
+            grads[i, 8] = dw3
+            div[i] = du1 + dv2 + dw3
+            _sums_3(bs2, bx, by, bz, m, pv)
+            _sums_3(bs, bx, by, bz, m, qv)
+            _sums_t(bs2, bx, by, bz, m, tv)
+            st = _bhat_fast(L11, L12, L13, L22, L23, L33, pv, qv, tv, a6, rhs, bv)
+            status[i] = st
+            if st == BHAT_SINGULAR:
+                ax[i] = gx
+                ay[i] = gy
+                az[i] = gz
+                continue
+            corr = 1.0 if st == BHAT_USED else 0.0
+            if conc:
+                dC[i] = Dc * _conc_sums(bs, bs2, bx, by, bz, bc, m, L11, L12, L13, L22, L23,
+                                        L33, bv, pv, corr)
+            bsv = bs2
+            pvv = pv
+            if ndep > 0 and mu_dep != 1.0:
+                _sums_3(bsm, bx, by, bz, m, pvm)
+                bsv = bsm
+                pvv = pvm
+            su11, su12, su13, su22, su23, su33 = _sums_s(bsv, bx, by, bz, bu, m)
+            sv11, sv12, sv13, sv22, sv23, sv33 = _sums_s(bsv, bx, by, bz, bvv, m)
+            sw11, sw12, sw13, sw22, sw23, sw33 = _sums_s(bsv, bx, by, bz, bw, m)
+            lu = _lap(bv, su11, su12, su13, su22, su23, su33, du1, du2, du3, pvv, corr)
+            lv = _lap(bv, sv11, sv12, sv13, sv22, sv23, sv33, dv1, dv2, dv3, pvv, corr)
+            lw = _lap(bv, sw11, sw12, sw13, sw22, sw23, sw33, dw1, dw2, dw3, pvv, corr)
+            ax[i] = gx + mu * lu / rhoi
+            ay[i] = gy + mu * lv / rhoi
+            az[i] = gz + mu * lw / rhoi
+
+
+@njit(cache=True, parallel=True, fastmath=FAST)
+def density_rate_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, rho: np.ndarray,
+                    kind: np.ndarray, ptr: np.ndarray, idx: np.ndarray, pair_s: np.ndarray,
+                    Lx: float, Ly: float, Lz: float, h: float, c: float, delta: float,
+                    gradrho: np.ndarray, lren: np.ndarray, div: np.ndarray,
+                    drho: np.ndarray) -> None:
+    """``drho/dt = -rho div v - 2 delta h c sum`` of :func:`fluid_pass_3d` from the
+    divergence ``div`` and the pair weights of :func:`pair_fluid_pass_3d`: the delta-SPH sum
+    over fluid neighbours inside ``h``, in row order (0 where ``M`` is singular, as
+    :func:`fluid_pass_3d`). Without branches: solids and pairs beyond ``h`` add exact
+    zeros."""
+    n = x.size
+    iLx = 1.0 / Lx
+    iLy = 1.0 / Ly
+    iLz = 1.0 / Lz
+    for i in prange(n):
+        drho[i] = 0.0
+        if kind[i] != KIND_FLUID or (lren[i, 0] == 0.0 and lren[i, 3] == 0.0
+                                     and lren[i, 5] == 0.0):
+            continue
+        xi = x[i]
+        yi = y[i]
+        zi = z[i]
+        rhoi = rho[i]
+        gri0 = gradrho[i, 0]
+        gri1 = gradrho[i, 1]
+        gri2 = gradrho[i, 2]
+        dd = 0.0
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            s = pair_s[k] if kind[j] == KIND_FLUID else 0.0
+            rx = _mi(xi - x[j], Lx, iLx)
+            ry = _mi(yi - y[j], Ly, iLy)
+            rz = _mi(zi - z[j], Lz, iLz)
+            dd += s * (rho[j] - rhoi + 0.5 * ((gri0 + gradrho[j, 0]) * rx
+                                              + (gri1 + gradrho[j, 1]) * ry
+                                              + (gri2 + gradrho[j, 2]) * rz))
+        drho[i] = -rhoi * div[i] - 2.0 * delta * h * c * dd
+
+
 @njit(cache=True, fastmath=FAST)
 def _pressure_row(a, b, xi, yi, zi, Pi, x, y, z, P, idx, pair_s, Lx, Ly, Lz):
     """``sum s (P_j - P_i) r`` over one row, without branches (entries beyond ``h`` have
     ``s = 0`` and add zeros). In order, not in SIMD lanes: the sum is a small residual of
     large terms, and reassociating it moved the states of a 200-step run by ~1e-12 relative
     (the in-order sum: ~4e-16) for ~1 ms a step at 13k particles."""
-    hLx = 0.5 * Lx
-    hLy = 0.5 * Ly
-    hLz = 0.5 * Lz
+    iLx = 1.0 / Lx
+    iLy = 1.0 / Ly
+    iLz = 1.0 / Lz
     g1 = g2 = g3 = 0.0
     for k in range(a, b):
         j = idx[k]
         sd = pair_s[k] * (P[j] - Pi)
-        g1 += sd * _min_image(xi - x[j], Lx, hLx)
-        g2 += sd * _min_image(yi - y[j], Ly, hLy)
-        g3 += sd * _min_image(zi - z[j], Lz, hLz)
+        g1 += sd * _mi(xi - x[j], Lx, iLx)
+        g2 += sd * _mi(yi - y[j], Ly, iLy)
+        g3 += sd * _mi(zi - z[j], Lz, iLz)
     return g1, g2, g3
 
 
@@ -858,6 +1128,9 @@ def wall_prepare_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarray,
     :func:`walls.wall_pressure_sweep`. Fluid rows are left as they are."""
     n = x.size
     h2 = h * h
+    iLx = 1.0 / Lx
+    iLy = 1.0 / Ly
+    iLz = 1.0 / Lz
     for i in prange(n):
         if kind[i] == KIND_FLUID:
             vwx[i] = vx[i]
@@ -871,7 +1144,10 @@ def wall_prepare_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarray,
         rax = ray = raz = 0.0
         for k in range(ptr[i], ptr[i + 1]):
             j = idx[k]
-            rx, ry, rz, r2 = separation3(x[i], y[i], z[i], x[j], y[j], z[j], Lx, Ly, Lz)
+            rx = _mi(x[i] - x[j], Lx, iLx)
+            ry = _mi(y[i] - y[j], Ly, iLy)
+            rz = _mi(z[i] - z[j], Lz, iLz)
+            r2 = rx * rx + ry * ry + rz * rz
             if r2 >= h2:
                 pair_w[k] = 0.0
                 continue

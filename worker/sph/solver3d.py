@@ -69,14 +69,14 @@ from worker.sph.deposition import (
 from worker.sph.drive import ConstantForce, ConstantRate
 from worker.sph.fluid3d import (
     GRADS_COLUMNS,
+    density_rate_3d,
     deposit_prepare_3d,
     drift_density_3d,
     flow_moments_3d,
     fluid_normals_3d,
-    fluid_pass_3d,
     kick_3d,
     kick_drift_3d,
-    pair_pass_3d,
+    pair_fluid_pass_3d,
     prepare_3d,
     pressure_gradient_3d,
     shift_3d,
@@ -400,7 +400,7 @@ class Solver3D:
         def z() -> np.ndarray:
             return np.zeros(n)
 
-        self.vol, self.drho = z(), z()
+        self.vol, self.drho, self.div = z(), z(), z()
         self.vwx, self.vwy, self.vwz = z(), z(), z()
         self.base, self.den, self.Ptmp = z(), z(), z()
         self.grads = np.zeros((n, GRADS_COLUMNS))
@@ -496,16 +496,19 @@ class Solver3D:
                                self.vby, self.vbz)
 
     def _fluid_pass(self) -> None:
+        """The pair and fluid passes in one walk over each fluid row (the pair weights of
+        this step into the fluid rows of ``pair_w``; wall rows: the walls'), then the
+        density rate once every density gradient is known. ``vw`` holds the velocities the
+        wall pass just set (fluid: their own)."""
         cfg, s, g = self.cfg, self.state, self.geom
         ptr, idx = self.nlist.ptr, self.nlist.idx
-        # fluid rows of pair_w: the pair weights w_j F of this step (wall rows: the walls')
-        pair_pass_3d(s.x, s.y, s.z, s.rho, self.vol, s.kind, ptr, idx, g.Lx, g.Ly, g.Lz, g.h,
-                     self.antuono, self.gradrho, self.pair_w)
-        fluid_pass_3d(s.x, s.y, s.z, s.vx, s.vy, s.vz, s.rho, self.vol, s.kind, self.vwx,
-                      self.vwy, self.vwz, ptr, idx, self.pair_w, g.Lx, g.Ly, g.Lz, g.h, self.c,
-                      cfg.mu, self.drive.g, 0.0, 0.0, cfg.delta, self.gradrho, s.ax, s.ay,
-                      s.az, self.drho, self.grads, self.lren, self.status, self.mu_dep, s.C,
-                      cfg.Dc, self.dC, self.conc)
+        pair_fluid_pass_3d(s.x, s.y, s.z, s.vx, s.vy, s.vz, s.rho, self.vol, s.kind, self.vwx,
+                           self.vwy, self.vwz, ptr, idx, self.pair_w, g.Lx, g.Ly, g.Lz, g.h,
+                           cfg.mu, self.drive.g, 0.0, 0.0, self.antuono, self.gradrho, s.ax,
+                           s.ay, s.az, self.div, self.grads, self.lren, self.status,
+                           self.mu_dep, s.C, cfg.Dc, self.dC, self.conc)
+        density_rate_3d(s.x, s.y, s.z, s.rho, s.kind, ptr, idx, self.pair_w, g.Lx, g.Ly, g.Lz,
+                        g.h, self.c, cfg.delta, self.gradrho, self.lren, self.div, self.drho)
 
     def _wall_pressure(self) -> None:
         s = self.state
