@@ -856,6 +856,7 @@ def pair_fluid_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarr
         bz = np.empty(width)
         br2 = np.empty(width)
         bf = np.empty(width)
+        bj = np.empty(width, np.int64)
         bs = np.empty(width)
         bs2 = np.empty(width)
         bu = np.empty(width)
@@ -901,21 +902,26 @@ def pair_fluid_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarr
                 bz[k] = rz
                 br2[k] = rx * rx + ry * ry + rz * rz
             _kernel_f3_row(br2, w, h, bf)
-            m11 = m12 = m13 = m22 = m23 = m33 = 0.0
-            g1 = g2 = g3 = 0.0
-            m = 0
-            ndep = 0
+            # the weights (stored) and the neighbours
+            nz = 0
             for k in range(w):
                 j = idx[a + k]
                 s = vol[j] * bf[k]
                 pair_s[a + k] = s
-                if s == 0.0:
-                    continue
-                rx = bx[k]
-                ry = by[k]
-                rz = bz[k]
-                kj = kind[j]
-                if antuono and kj == KIND_FLUID:
+                bs[k] = s
+                bj[k] = j
+                nz += 1 if s != 0.0 else 0
+            # the density-gradient sums over fluid neighbours, in row order (solids and
+            # pairs beyond h add exact zeros: no branch)
+            m11 = m12 = m13 = m22 = m23 = m33 = 0.0
+            g1 = g2 = g3 = 0.0
+            if antuono:
+                for k in range(w):
+                    j = bj[k]
+                    s = bs[k] if kind[j] == KIND_FLUID else 0.0
+                    rx = bx[k]
+                    ry = by[k]
+                    rz = bz[k]
                     m11 += s * rx * rx
                     m12 += s * rx * ry
                     m13 += s * rx * rz
@@ -926,22 +932,36 @@ def pair_fluid_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarr
                     g1 += sd * rx
                     g2 += sd * ry
                     g3 += sd * rz
-                s2 = s / br2[k]
-                bx[m] = rx           # compacted in place (m <= k)
-                by[m] = ry
-                bz[m] = rz
-                bs[m] = s
-                bs2[m] = s2
-                bu[m] = vwx[j] - ui
-                bvv[m] = vwy[j] - vi
-                bw[m] = vwz[j] - wi
-                if kj == KIND_DEPOSIT:
-                    ndep += 1
-                if mu_dep != 1.0:
-                    bsm[m] = mu_dep * s2 if kj == KIND_DEPOSIT else s2
-                if conc:
-                    bc[m] = C[j] - Ci if kj == KIND_FLUID else 0.0
-                m += 1
+            # the pairs inside h, compacted in place (m <= k; none to drop on a lattice)
+            m = w
+            if nz != w:
+                m = 0
+                for k in range(w):
+                    s = bs[k]
+                    bx[m] = bx[k]
+                    by[m] = by[k]
+                    bz[m] = bz[k]
+                    br2[m] = br2[k]
+                    bs[m] = s
+                    bj[m] = bj[k]
+                    m += 1 if s != 0.0 else 0
+            for k in range(m):
+                bs2[k] = bs[k] / br2[k]
+            for k in range(m):
+                j = bj[k]
+                bu[k] = vwx[j] - ui
+                bvv[k] = vwy[j] - vi
+                bw[k] = vwz[j] - wi
+            ndep = 0
+            if mu_dep != 1.0:
+                for k in range(m):
+                    dep = kind[bj[k]] == KIND_DEPOSIT
+                    ndep += 1 if dep else 0
+                    bsm[k] = mu_dep * bs2[k] if dep else bs2[k]
+            if conc:
+                for k in range(m):
+                    j = bj[k]
+                    bc[k] = C[j] - Ci if kind[j] == KIND_FLUID else 0.0
             if antuono:
                 L11, L12, L13, L22, L23, L33, inv = renormalisation_3d(m11, m12, m13, m22, m23,
                                                                        m33)
