@@ -19,12 +19,14 @@ from worker.sph.fluid3d import (
     GRADS_COLUMNS,
     _bhat_fast,
     bhat_into,
+    density_rate_3d,
     fluid_pass_3d,
+    pair_fluid_pass_3d,
     pair_pass_3d,
     pressure_gradient_3d,
     wall_prepare_3d,
 )
-from worker.sph.kernel import KIND_FLUID, KIND_WALL, wendland_f3, wendland_w3
+from worker.sph.kernel import KIND_DEPOSIT, KIND_FLUID, KIND_WALL, wendland_f3, wendland_w3
 from worker.sph.neighbours import NeighbourList3D
 from worker.sph.operators import BHAT_BROOKSHAW, BHAT_USED
 from worker.sph.operators3d import bhat_3d, laplacian_3d
@@ -217,3 +219,50 @@ def test_wall_extrapolation_and_neumann_pressure(lattice):
         wall_pressure_sweep(P, Pt, kind, nl.ptr, nl.idx, base, den, pair_w)
         P, Pt = Pt, P
     np.testing.assert_allclose(P[sees_fluid], rho0 * gz * z[sees_fluid], rtol=0, atol=1e-6)
+
+
+@pytest.mark.parametrize("antuono, mu_dep, conc", [(True, 1.0, False), (True, 4.0, True),
+                                                   (False, 1.0, True)])
+def test_fused_pass_is_the_two_passes_bit_for_bit(lattice, antuono, mu_dep, conc):
+    """The solver's :func:`pair_fluid_pass_3d` + :func:`density_rate_3d` give exactly what
+    :func:`pair_pass_3d` + :func:`fluid_pass_3d` give (the same sums in the same order), with
+    walls, deposits, pairs beyond h (the jitter), density gradients, the pair viscosity and
+    the concentration: every output equal to the last bit."""
+    x, y, z, L, nl, vol, _ = lattice
+    n = x.size
+    rng = np.random.default_rng(11)
+    kind = np.full(n, KIND_FLUID, np.int8)
+    kind[z < 2.0] = KIND_WALL
+    kind[(z >= 2.0) & (z < 3.0) & (rng.random(n) < 0.3)] = KIND_DEPOSIT
+    v = [rng.normal(size=n) for _ in range(3)]
+    vw = [np.where(kind == KIND_WALL, rng.normal(size=n), c) for c in v]   # fluid: own v
+    rho = 1.0 + 0.01 * rng.normal(size=n)
+    C = rng.random(n)
+    args = (L, L, L, H)
+
+    def outputs():
+        return {k: np.zeros(n) for k in ("ax", "ay", "az", "drho", "dC", "div")} | {
+            "grads": np.zeros((n, GRADS_COLUMNS)), "lren": np.zeros((n, 6)),
+            "status": np.zeros(n, np.int64), "gradrho": np.zeros((n, 3)),
+            "pair_s": np.zeros(nl.idx.size)}
+
+    a, b = outputs(), outputs()
+    pair_pass_3d(x, y, z, rho, vol, kind, nl.ptr, nl.idx, *args, antuono, a["gradrho"],
+                 a["pair_s"])
+    fluid_pass_3d(x, y, z, *v, rho, vol, kind, *vw, nl.ptr, nl.idx, a["pair_s"], *args, 2.0,
+                  0.7, 0.1, 0.2, 0.3, 0.1, a["gradrho"], a["ax"], a["ay"], a["az"], a["drho"],
+                  a["grads"], a["lren"], a["status"], mu_dep, C, 0.5, a["dC"], conc)
+    pair_fluid_pass_3d(x, y, z, *v, rho, vol, kind, *vw, nl.ptr, nl.idx, b["pair_s"], *args,
+                       0.7, 0.1, 0.2, 0.3, antuono, b["gradrho"], b["ax"], b["ay"], b["az"],
+                       b["div"], b["grads"], b["lren"], b["status"], mu_dep, C, 0.5, b["dC"],
+                       conc)
+    density_rate_3d(x, y, z, rho, kind, nl.ptr, nl.idx, b["pair_s"], *args, 2.0, 0.1,
+                    b["gradrho"], b["lren"], b["div"], b["drho"])
+    fluid = kind == KIND_FLUID
+    row_fluid = fluid[np.repeat(np.arange(n), np.diff(nl.ptr))]
+    assert (a["pair_s"][row_fluid] == 0.0).any()         # pairs beyond h in fluid rows
+    assert (kind[nl.idx[row_fluid]] == KIND_DEPOSIT).any()
+    assert np.abs(a["drho"][fluid]).min() > 0.0 and (not conc or np.abs(a["dC"]).max() > 0)
+    for k in a:
+        if k != "div":
+            np.testing.assert_array_equal(a[k], b[k], err_msg=k)
