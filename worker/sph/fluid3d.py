@@ -902,23 +902,29 @@ def pair_fluid_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarr
                 bz[k] = rz
                 br2[k] = rx * rx + ry * ry + rz * rz
             _kernel_f3_row(br2, w, h, bf)
-            # the weights (stored) and the neighbours
+            # the weights (stored), the neighbours and, with antuono, the density-gradient
+            # sums over fluid neighbours in row order (solids and pairs beyond h add exact
+            # zeros: no branch)
             nz = 0
-            for k in range(w):
-                j = idx[a + k]
-                s = vol[j] * bf[k]
-                pair_s[a + k] = s
-                bs[k] = s
-                bj[k] = j
-                nz += 1 if s != 0.0 else 0
-            # the density-gradient sums over fluid neighbours, in row order (solids and
-            # pairs beyond h add exact zeros: no branch)
             m11 = m12 = m13 = m22 = m23 = m33 = 0.0
             g1 = g2 = g3 = 0.0
-            if antuono:
+            if not antuono:
                 for k in range(w):
-                    j = bj[k]
-                    s = bs[k] if kind[j] == KIND_FLUID else 0.0
+                    j = idx[a + k]
+                    s = vol[j] * bf[k]
+                    pair_s[a + k] = s
+                    bs[k] = s
+                    bj[k] = j
+                    nz += 1 if s != 0.0 else 0
+            else:
+                for k in range(w):
+                    j = idx[a + k]
+                    sa = vol[j] * bf[k]
+                    pair_s[a + k] = sa
+                    bs[k] = sa
+                    bj[k] = j
+                    nz += 1 if sa != 0.0 else 0
+                    s = sa if kind[j] == KIND_FLUID else 0.0
                     rx = bx[k]
                     ry = by[k]
                     rz = bz[k]
