@@ -25,6 +25,12 @@ pressures of the same positions are known (velocity Verlet, as the 2-D solver). 
 solve needs a few small arrays: they are allocated once per chunk of particles, not per
 particle (chunks are fixed by the particle count, so results do not depend on threads).
 
+The solver runs the two in one walk over each fluid row (:func:`pair_fluid_pass_3d`: the
+row's separations and kernel once, the pairs inside ``h`` compacted in place into the fluid
+pass's buffers), then the delta-SPH sum and ``drho/dt`` (:func:`density_rate_3d`) once
+every particle's density gradient is known: the same sums in the same order, bit for bit
+with :func:`pair_pass_3d` and :func:`fluid_pass_3d`, which stay as the reference.
+
 Walls (:func:`wall_prepare_3d`): a wall particle at depth ``-sd_w`` carries the linear
 no-slip extrapolation ``v_w = -min(-sd_w / dbar, cap) vbar`` of its fluid neighbours'
 kernel-weighted mean velocity ``vbar`` (``dbar`` their mean distance to the surface), and its

@@ -9,7 +9,7 @@ kernel-weighted Neumann pressure on wall particles, on the lattice of
 
     v += dt/2 a;  x += dt v                      (kick, drift; periodic wrap)
     wall pass (v_w, Neumann weights)             at the new positions
-    fluid pass (drho/dt, viscous a)              at the new positions, half-step velocities
+    pair + fluid pass (viscous a), drho/dt       at the new positions, half-step velocities
     rho += dt drho;  P = c^2 (rho - rho0)
     wall pressure sweeps (Jacobi, 3)
     pressure-gradient pass (stored renormalisation)
@@ -34,7 +34,8 @@ particles, decided on the state before any conversion. Deposits are immobile sol
 Neumann pressure (fluid-only extrapolation where they see fluid), their own velocity in the
 no-slip sums (a new deposit's ramped to zero over ``capture_relax_time``), the pair
 viscosity ``deposit_pair_viscosity_ratio mu`` with the fluid
-(:func:`~worker.sph.fluid3d.deposit_prepare_3d`, :func:`~worker.sph.fluid3d.fluid_pass_3d`).
+(:func:`~worker.sph.fluid3d.deposit_prepare_3d`,
+:func:`~worker.sph.fluid3d.pair_fluid_pass_3d`).
 With deposition on, the viscous step (and the matched sound speed) is at the pair
 viscosity, as ``SPHConfig.time_step_limits``.
 
