@@ -78,7 +78,7 @@ def config_fields_3d(parameters: dict[str, Any]) -> dict[str, Any]:
 
 #: The wall extrapolation cap of a random pack left unset: 3 (Config3D's, the cubic arrays')
 #: ran a consolidated pack (porosity 0.27) to divergence at step ~1,300; 1.5 held its density
-#: error at 0.2 % to steady state (docs/sph3d.md, "Random packs").
+#: error at 0.2 % to steady state (docs/sph3d.md, "The tube's K0 from SPH").
 RANDOM_PACK_WALL_CAP = 1.5
 
 
