@@ -178,7 +178,8 @@ def _estimate_3d(session: Session, settings: Settings, parameters: dict[str, Any
         raise _too_many(geometry.n_total, settings, "spacings")
     c = cfg.c if cfg.c is not None else solver3d.matched_sound_speed(cfg, geometry)
     dt = min(solver3d.time_step_limits(cfg, geometry, c).values())
-    n_steps = math.ceil((cfg.t_end + getattr(cfg, "spinup_time", 0.0)) / dt - 1e-9)
+    # as Solver3D counts them: the spin-up's steps, then the injection's
+    n_steps = math.ceil(cfg.spinup_time / dt - 1e-9) + math.ceil(cfg.t_end / dt - 1e-9)
     if n_steps * geometry.n_total > settings.sph_max_particle_steps:
         raise ParameterLimitError(
             "t_end", f"the run needs {n_steps * geometry.n_total:.3g} particle-steps "

@@ -293,6 +293,7 @@ def test_a_3d_deposition_run_gets_its_cell_fit_and_a_slim_tube_prediction(client
     run_job(sim["job_id"], simulation_body, node="test@here", settings=fast)
     done = client.get(f"/api/v1/simulations/{sim['id']}").json()
     assert done["status"] == "succeeded", done["error"]
+    assert done["steps_done"] == done["n_steps"] == 2000   # the estimate counts as the run
     summary = done["summary"]
     assert summary["deposits"] > 0 and summary["K_final"] < summary["K_init"]
     series = client.get(f"/api/v1/simulations/{sim['id']}/series").json()["data"]
