@@ -50,6 +50,12 @@ def test_start_a_calibration_from_the_experiment_page_and_see_its_chart(open_pag
     prediction = {t["name"].split(" (")[0]: t for t in bp.plot_data("cal-prediction")}
     assert prediction["predicted"]["y"] == cal["prediction"]["predicted"]
     assert prediction["measured"]["y"] == cal["prediction"]["measured"]
+    # the table is drawn after the plots' draw() resolves (two frames after plotly holds the
+    # data read above): wait for it rather than read it in between
+    page.wait_for_function(
+        """() => [...document.querySelectorAll('#cal-summary-table tbody tr')]
+                 .some((r) => r.innerText.startsWith('calibrated V_cr_over_U'))""",
+        timeout=10_000)
     rows = page.locator("#cal-summary-table tbody tr").all_inner_texts()
     assert any(r.startswith("calibrated V_cr_over_U") for r in rows)
     bp.screenshot("calibration")
