@@ -1,0 +1,101 @@
+"""The Stokes reference for cubic sphere arrays (validation/stokes_sphere_arrays.py).
+
+It is what BCC and FCC SPH runs are checked against, so it is checked itself: the periodic
+Green's function against its own splitting and Hasimoto's constant, the drag against Zick
+and Homsy's simple-cubic values, and the stored table against a fresh solve."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from validation.stokes_sphere_arrays import (
+    HASIMOTO_SC,
+    REFERENCE,
+    ZICK_HOMSY_SC,
+    PeriodicStokeslet,
+    dilute_constant,
+    drag,
+    reference_drag,
+)
+
+
+@pytest.mark.parametrize("lattice", ["sc", "bcc", "fcc"])
+def test_ewald_sum_does_not_depend_on_the_splitting(lattice):
+    """The real- and reciprocal-space shares move by orders of magnitude between xi = 3 and
+    xi = 6; their sum is the one periodic Stokeslet. Bound 1e-12 relative (both sums are cut
+    at 1e-14 of their leading term; measured 3e-15 to 8e-15)."""
+    rng = np.random.default_rng(7)
+    X, Y = rng.uniform(-0.3, 0.3, (15, 3)), rng.uniform(-0.3, 0.3, (12, 3))
+    g3 = PeriodicStokeslet(lattice, reach=1.1, xi=3.0).matrix(X, Y)
+    g6 = PeriodicStokeslet(lattice, reach=1.1, xi=6.0).matrix(X, Y)
+    assert np.abs(g3 - g6).max() < 1e-12 * np.abs(g3).max()
+    # symmetric tensor, and G(-d) = G(d)
+    blocks = g3.reshape(15, 3, 12, 3)
+    assert np.allclose(blocks, blocks.transpose(0, 3, 2, 1), rtol=0, atol=1e-13)
+    assert np.allclose(PeriodicStokeslet(lattice, reach=1.1).matrix(Y, X),
+                       g3.reshape(15, 3, 12, 3).transpose(2, 1, 0, 3).reshape(36, 45),
+                       rtol=0, atol=1e-12)
+
+
+def test_stokeslet_is_periodic_on_the_lattice():
+    """Shifting the target by a lattice vector leaves G unchanged (to 1e-12 of its size)."""
+    from validation.stokes_sphere_arrays import PRIMITIVE
+
+    rng = np.random.default_rng(3)
+    X, Y = rng.uniform(-0.2, 0.2, (6, 3)), rng.uniform(-0.2, 0.2, (5, 3))
+    for lattice in ("bcc", "fcc"):
+        g = PeriodicStokeslet(lattice, reach=2.0)
+        a = g.matrix(X, Y)
+        b = g.matrix(X + PRIMITIVE[lattice][0], Y)
+        assert np.abs(a - b).max() < 1e-12 * np.abs(a).max()
+
+
+def test_simple_cubic_constant_is_hasimotos():
+    """The images slow a point force's own position by ``2.837297 F / (6 pi mu L)``
+    (Hasimoto 1959), i.e. the regular part ``-8/6 * 2.837297``; his constant is given to 7
+    digits, so the bound is 2e-7 relative. Its dilute drag, 1.7601 c^(1/3), follows."""
+    C = PeriodicStokeslet("sc", reach=0.0).regular_part_at_origin()
+    assert C == pytest.approx(-8.0 * HASIMOTO_SC / 6.0, rel=2e-7)
+    assert dilute_constant("sc") == pytest.approx(1.7601, abs=5e-5)
+
+
+def test_drag_matches_zick_and_homsy_simple_cubic():
+    """Zick and Homsy's 4.292 (c = 0.125) and 15.4 (c = 0.343), to the digits they give
+    (half a unit of their last digit: 1.2e-4 and 3.2e-3 relative); 400 sources, 2 s each."""
+    for c, zh in ZICK_HOMSY_SC.items():
+        d = drag("sc", c, 400)
+        digits = 1e-3 if c == 0.125 else 0.1
+        assert abs(d.K_ZH - zh) <= 0.5 * digits, d
+        assert d.residual < 1e-3
+
+
+def test_drag_tends_to_the_dilute_limit():
+    """At c = 0.001 the first correction ``1 / (1 - alpha c^(1/3))`` is the whole answer to
+    O(c) = 1e-3 (the next term is ``+c`` in the denominator). Checked for BCC and FCC, whose
+    alpha comes from the same Green's function, to 2e-3 relative."""
+    for lattice in ("bcc", "fcc"):
+        d = drag(lattice, 0.001, 100)
+        assert d.K_ZH == pytest.approx(1.0 / (1.0 - dilute_constant(lattice) * 0.1), rel=2e-3)
+
+
+def test_drag_converges_geometrically_with_the_sources():
+    """BCC at c = 0.4: 100 -> 200 -> 400 sources must cut the change by at least 10x
+    each time (measured 1.8e-2 -> 1.4e-4 at 200 -> 400 -> 800: ~100x)."""
+    k = [drag("bcc", 0.4, n).K_ZH for n in (100, 200, 400)]
+    assert abs(k[2] - k[1]) < 0.1 * abs(k[1] - k[0])
+
+
+def test_stored_table_is_what_the_solver_gives():
+    """Every stored value short of touching (a / half-gap <= 0.85) is re-solved at 400
+    sources and must agree to 2e-4 relative (the 400 -> 800 change there is at most 1.4e-4);
+    :func:`reference_drag` returns the table's value where there is one."""
+    from validation.stokes_sphere_arrays import TOUCHING
+
+    for (lattice, c), value in REFERENCE.items():
+        assert reference_drag(lattice, c) == value
+        if (c / TOUCHING[lattice]) ** (1 / 3) <= 0.85:
+            assert drag(lattice, c, 400).K_ZH == pytest.approx(value, rel=2e-4), (lattice, c)
+    assert math.isfinite(reference_drag("bcc", 0.3, sources=200))
