@@ -189,24 +189,32 @@ class Drag:
 
 
 def drag(lattice: str, c: float, sources: int, rho: float = 0.5, xi: float | None = None,
-         oversample: int = 2) -> Drag:
+         oversample: int = 2, conventional: bool = False) -> Drag:
     """Zick and Homsy's ``K_ZH`` of a ``lattice`` array at solid fraction ``c``, by the method
     of fundamental solutions with ``sources`` point forces on the sphere of radius ``rho a``
-    and ``oversample * sources`` no-slip points on the surface (module docstring)."""
+    and ``oversample * sources`` no-slip points on the surface (module docstring).
+
+    ``conventional``: solve on the conventional cube instead (the simple-cubic Stokeslet,
+    every sphere of the cube with its own sources), a check on the primitive-cell solve."""
     t0 = time.perf_counter()
     a = radius(lattice, c)
+    centres = LATTICES[lattice] if conventional else np.zeros((1, 3))
+    green = "sc" if conventional else lattice
     n_col = oversample * sources
     nrm = sphere_points(n_col)
-    X = a * nrm
-    Y = rho * a * sphere_points(sources)
-    G = PeriodicStokeslet(lattice, reach=(1.0 + rho) * a, xi=xi).matrix(X, Y)
-    rhs = np.tile([-8.0 * math.pi, 0.0, 0.0], n_col)        # mu = 1, U = 1
+    X = np.concatenate([x0 + a * nrm for x0 in centres])
+    Y = np.concatenate([x0 + rho * a * sphere_points(sources) for x0 in centres])
+    span = float(np.linalg.norm(centres[:, None] - centres[None], axis=-1).max())
+    G = PeriodicStokeslet(green, reach=span + (1.0 + rho) * a, xi=xi).matrix(X, Y)
+    rhs = np.tile([-8.0 * math.pi, 0.0, 0.0], len(X))      # mu = 1, U = 1
     f = np.linalg.lstsq(G, rhs, rcond=None)[0]
-    u = ((G @ f - rhs) / (8.0 * math.pi)).reshape(n_col, 3)  # velocity left on the surface
-    V = abs(float(np.linalg.det(PRIMITIVE[lattice])))
-    # superficial velocity: U minus the mean of u inside the sphere, (1/V) int x (u . n) dS
-    u_in = 4.0 * math.pi * a * a * float(np.mean(X[:, 0] * np.einsum("ij,ij->i", u, nrm))) / V
-    F = -float(np.sum(f.reshape(sources, 3)[:, 0]))
+    u = ((G @ f - rhs) / (8.0 * math.pi)).reshape(-1, 3)   # velocity left on the surface
+    V = abs(float(np.linalg.det(PRIMITIVE[green])))
+    # superficial velocity: U minus the mean of u inside the spheres, (1/V) int x (u . n) dS
+    u_n = np.einsum("ij,ij->i", u, np.tile(nrm, (len(centres), 1)))
+    u_in = 4.0 * math.pi * a * a * float(np.sum(np.tile(a * nrm[:, 0], len(centres)) * u_n)) \
+        / (n_col * V)
+    F = -float(np.sum(f.reshape(-1, 3)[:, 0])) / len(centres)
     return Drag(lattice, c, sources, F / (6.0 * math.pi * a * (1.0 - u_in)),
                 float(np.abs(u).max()), u_in, time.perf_counter() - t0)
 

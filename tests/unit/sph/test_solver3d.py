@@ -99,6 +99,39 @@ def test_simple_cubic_against_zick_homsy(sc_runs):
     assert abs(errs[20]) < abs(errs[16]) < 0.06
 
 
+@pytest.mark.parametrize("lattice, coarse, fine, bound", [("bcc", 16, 20, 0.05),
+                                                          ("fcc", 20, 28, 0.05)])
+def test_body_and_face_centred_arrays_against_the_stokes_reference(lattice, coarse, fine, bound):
+    """BCC and FCC at c = 0.2 against the drag of ``validation/stokes_sphere_arrays.py``
+    (method of fundamental solutions, converged to 1e-7: BCC 7.041672, FCC 7.05318). Bound
+    5 % at the finer resolution and the error must shrink from the coarser (measured, two
+    threads: BCC -5.74 % at L/dx = 16 (a = 4.6 dx), -3.67 % at 20; FCC -5.62 % at 20
+    (a = 4.6 dx), -3.74 % at 28; docs/sph3d.md has the tables to L/dx = 40)."""
+    from validation.stokes_sphere_arrays import REFERENCE
+
+    L, c_solid = 1.0e-4, 0.2
+    reference = REFERENCE[(lattice, c_solid)]
+    per_cell = {"bcc": 2, "fcc": 4}[lattice]
+    a = (3 * c_solid / (4 * math.pi * per_cell)) ** (1 / 3) * L
+    K_ref = L ** 3 / (6 * math.pi * a * reference * per_cell)
+    t_relax = K_ref / (NU * (1 - c_solid))
+    errs = {}
+    for n in (coarse, fine):
+        cfg = Config3D(geometry=lattice, solid_fraction=c_solid, L=L, dx=L / n, g=1.0,
+                       t_end=1.0, sample_every=10, stop_when_steady=True, steady_tolerance=0.002)
+        geom = build_geometry(cfg)
+        c = matched_sound_speed(cfg, geom)
+        cfg.g = min(0.005 * c * NU / K_ref, 0.003 * c * c / L)
+        cfg.t_end = max(20 * t_relax, 30 * L / c)
+        s = Solver3D(cfg, geom)
+        r = s.run()
+        assert r.steady, f"L/dx = {n} did not level off"
+        assert r.max_density_error[-1] < 0.01 and r.bhat_fallbacks == 0
+        errs[n] = zick_homsy_drag(r.K_final, L, a) / per_cell / reference - 1.0
+    assert abs(errs[fine]) < bound, errs
+    assert abs(errs[fine]) < abs(errs[coarse]), errs
+
+
 def test_conservation_no_particle_lost(sc_runs):
     """Mass per particle is fixed, so total mass is exact; the fluid-volume constraint keeps
     sum m / rho at the fluid's lattice volume (round-off: 1e-12 relative); no particle has

@@ -53,6 +53,32 @@ def test_stokeslet_is_periodic_on_the_lattice():
         assert np.abs(a - b).max() < 1e-12 * np.abs(a).max()
 
 
+@pytest.mark.parametrize("lattice", ["bcc", "fcc"])
+def test_stokeslet_is_the_sum_over_simple_cubic_sublattices(lattice):
+    """A BCC (FCC) lattice of cube side 1 is 2 (4) simple-cubic lattices of side 1, shifted
+    by the conventional cell's sites, so its Stokeslet is the sum of theirs (the back forces
+    add to ``-F / V`` of the primitive cell). An independent check of the skewed lattices'
+    image and reciprocal sums; bound 1e-12 of the entries (measured 1e-14)."""
+    from validation.stokes_sphere_arrays import LATTICES
+
+    rng = np.random.default_rng(5)
+    X, Y = rng.uniform(-0.25, 0.25, (8, 3)), rng.uniform(-0.25, 0.25, (6, 3))
+    sites = LATTICES[lattice] - LATTICES[lattice][0]
+    sc = PeriodicStokeslet("sc", reach=2.0)
+    summed = sum(sc.matrix(X, Y + b) for b in sites)
+    direct = PeriodicStokeslet(lattice, reach=2.0).matrix(X, Y)
+    assert np.abs(summed - direct).max() < 1e-12 * np.abs(direct).max()
+
+
+def test_primitive_cell_solve_is_the_conventional_cube_solve():
+    """The drag solved with one sphere in the primitive cell equals that of every sphere of
+    the conventional cube solved together with the simple-cubic Stokeslet (BCC, c = 0.4,
+    100 sources a sphere; measured 1e-13 apart at 200 and 400)."""
+    d1 = drag("bcc", 0.4, 100)
+    d2 = drag("bcc", 0.4, 100, conventional=True)
+    assert d1.K_ZH == pytest.approx(d2.K_ZH, rel=1e-10)
+
+
 def test_simple_cubic_constant_is_hasimotos():
     """The images slow a point force's own position by ``2.837297 F / (6 pi mu L)``
     (Hasimoto 1959), i.e. the regular part ``-8/6 * 2.837297``; his constant is given to 7
