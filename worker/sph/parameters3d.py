@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from worker.sph.config import PAIR_VISCOSITIES
+from worker.sph.config import PAIR_VISCOSITIES, WALL_CONDITIONS
 from worker.sph.parameters import PARAMETERS, Parameter
 from worker.sph.solver3d import DENSITY_DIFFUSIONS_3D, DRIVES_3D, GEOMETRIES_3D, Config3D
 
@@ -46,6 +46,10 @@ OWN_3D: dict[str, Parameter] = {
     "wall_extrapolation_cap": Parameter("", "cap of the wall velocity extrapolation (unset: "
                                         "3, or 1.5 for a random pack)", gt=0, le=100),
     "sample_every": Parameter("steps", "steps between time-series samples", ge=1, le=100000),
+    "wall_condition": Parameter("", "surface: grain walls carry a second-order fit of the "
+                                "fluid's velocity and pressure in the frame of the exact "
+                                "surface (cubic arrays and the channel, without "
+                                "deposition); paper: the linear extrapolation with its cap"),
 }
 
 
@@ -63,4 +67,5 @@ CHOICES_3D: dict[str, list[str]] = {
     name: values for name, values in (
         ("geometry", list(GEOMETRIES_3D)), ("drive", list(DRIVES_3D)),
         ("density_diffusion", list(DENSITY_DIFFUSIONS_3D)),
-        ("deposit_pair_viscosity", list(PAIR_VISCOSITIES))) if name in PARAMETERS_3D}
+        ("deposit_pair_viscosity", list(PAIR_VISCOSITIES)),
+        ("wall_condition", list(WALL_CONDITIONS))) if name in PARAMETERS_3D}

@@ -55,6 +55,7 @@ import numpy as np
 
 from worker.sph.config import (
     PAIR_VISCOSITIES,
+    WALL_CONDITIONS,
     capture_relax_step_count,
     hysteresis_step_counts,
     pair_viscosity_ratio,
@@ -84,11 +85,21 @@ from worker.sph.fluid3d import (
     wall_prepare_3d,
 )
 from worker.sph.geometry3d import Geometry3D, channel_geometry, pack_geometry, signed_distance_of
-from worker.sph.kernel import KIND_DEPOSIT, KIND_FLUID
+from worker.sph.kernel import KIND_DEPOSIT, KIND_FLUID, KIND_WALL
 from worker.sph.neighbours import NeighbourList3D
 from worker.sph.sphere_packs import cubic_array, random_pack
 from worker.sph.steady import SteadyCriterion
 from worker.sph.volume_constraint import volume_correction
+from worker.sph.wall_fit3d import (
+    FIT_COLUMNS,
+    FIT_COND_MIN,
+    FIT_OWN_DEPTH,
+    surface_curvature,
+    wall_fit_apply_3d,
+    wall_fit_pressure_3d,
+    wall_fit_pressure_apply_3d,
+    wall_fit_velocity_3d,
+)
 from worker.sph.walls import wall_pressure_sweep
 
 GEOMETRIES_3D = ("sc", "bcc", "fcc", "random", "channel")
@@ -144,6 +155,7 @@ class Config3D:
     shift_A: float = 2.0               # particle shifting coefficient (0: off)
     volume_correction: bool = True
     wall_iterations: int = 3
+    wall_condition: str = "paper"      # "surface": grain walls fitted to second order
     wall_extrapolation_cap: float = 3.0
     skin_factor: float = 0.1
     t_end: float = 1.0e-2              # ceiling on the simulated time
@@ -199,6 +211,14 @@ class Config3D:
         need(self.delta >= 0, "delta", "must be >= 0")
         need(self.shift_A >= 0, "shift_A", "must be >= 0")
         need(self.wall_iterations >= 1, "wall_iterations", "must be >= 1")
+        need(self.wall_condition in WALL_CONDITIONS, "wall_condition",
+             f"must be one of {WALL_CONDITIONS}")
+        need(not (self.wall_condition == "surface" and self.deposition), "wall_condition",
+             "'surface' is not available with deposition in 3-D yet (deposits have no fit "
+             "there); use 'paper'")
+        need(not (self.wall_condition == "surface" and self.geometry == "random"),
+             "wall_condition", "'surface' is not available for random packs yet (a 4-bead "
+             "pack diverged at step 860 with it); use 'paper'")
         need(self.wall_extrapolation_cap > 0, "wall_extrapolation_cap", "must be > 0")
         need(self.skin_factor >= 0, "skin_factor", "must be >= 0")
         need(self.sample_every >= 1, "sample_every", "must be >= 1")
@@ -410,6 +430,14 @@ class Solver3D:
         self.status = np.zeros(n, np.int64)
         self.pair_w = np.zeros(0)
         self.antuono = cfg.density_diffusion == "antuono" and cfg.delta > 0.0
+        # wall_condition "surface": curvature, fits and their coverage (wall_fit3d)
+        self.fitted = cfg.wall_condition == "surface"
+        self.kappa = (surface_curvature(g.pack.centres, g.pack.radii, g.pack.L, g.x, g.y, g.z)
+                      if self.fitted and g.pack is not None else z())
+        self.fit_coef = np.zeros((n if self.fitted else 0, FIT_COLUMNS))
+        self.fit_pcoef = np.zeros((n if self.fitted else 0, 4))
+        self.fit_n = np.zeros(n if self.fitted else 0, np.int64)
+        self.wall_rows = np.flatnonzero(self.state.kind == KIND_WALL).astype(np.int64)
         # deposition: the pair viscosity, concentration rates, the rules' scratch
         self.mu_dep = cfg.deposit_pair_viscosity_ratio
         self.conc = cfg.deposition and cfg.Dc > 0.0
@@ -489,6 +517,15 @@ class Solver3D:
                         s.nsz, ptr, idx, g.Lx, g.Ly, g.Lz, g.h, g.dx, cfg.wall_extrapolation_cap,
                         cfg.rho0, self.drive.g, 0.0, 0.0, self.vwx, self.vwy, self.vwz,
                         self.base, self.den, self.pair_w)
+        if self.fitted:
+            wall_fit_velocity_3d(s.x, s.y, s.z, s.vx, s.vy, s.vz, s.P, self.vol, s.kind, s.sd,
+                                 s.nsx, s.nsy, s.nsz, self.kappa, ptr, idx, g.Lx, g.Ly, g.Lz,
+                                 g.h, cfg.mu, cfg.rho0, self.drive.g, 0.0, 0.0, FIT_COND_MIN,
+                                 self.wall_rows, self.fit_coef, self.fit_n)
+            wall_fit_apply_3d(s.x, s.y, s.z, s.kind, s.sd, s.nsx, s.nsy, s.nsz, self.kappa,
+                              ptr, idx, g.Lx, g.Ly, g.Lz, g.h, FIT_OWN_DEPTH * g.dx,
+                              self.wall_rows, self.fit_coef, self.fit_n, self.vwx, self.vwy,
+                              self.vwz)
         if self._dep_rows.size:
             deposit_prepare_3d(s.x, s.y, s.z, s.vx, s.vy, s.vz, self.vol, s.kind, s.nsx, s.nsy,
                                s.nsz, ptr, idx, g.Lx, g.Ly, g.Lz, g.h, cfg.rho0, self.drive.g,
@@ -520,6 +557,15 @@ class Solver3D:
             P, Pt = Pt, P
         if P is not s.P:
             s.P[:] = P
+        if self.fitted:
+            cfg, g = self.cfg, self.geom
+            wall_fit_pressure_3d(s.x, s.y, s.z, s.P, self.vol, s.kind, s.sd, s.nsx, s.nsy,
+                                 s.nsz, self.kappa, ptr, idx, g.Lx, g.Ly, g.Lz, g.h, cfg.mu,
+                                 cfg.rho0, self.drive.g, 0.0, 0.0, self.fit_coef, self.fit_n,
+                                 FIT_COND_MIN, self.wall_rows, self.fit_pcoef)
+            wall_fit_pressure_apply_3d(s.x, s.y, s.z, s.P, s.kind, s.sd, s.nsx, s.nsy, s.nsz,
+                                       self.kappa, ptr, idx, g.Lx, g.Ly, g.Lz, g.h, self.fit_n,
+                                       FIT_OWN_DEPTH * g.dx, self.wall_rows, self.fit_pcoef)
 
     def _pressure_pass(self) -> None:
         s, g = self.state, self.geom

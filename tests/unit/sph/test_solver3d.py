@@ -132,6 +132,72 @@ def test_body_and_face_centred_arrays_against_the_stokes_reference(lattice, coar
     assert abs(errs[fine]) < abs(errs[coarse]), errs
 
 
+def test_plane_poiseuille_with_the_fitted_wall_is_exact():
+    """With ``wall_condition = "surface"`` a plate's wall carries the fit ``alpha d + b d^2``
+    with ``b = -g / (2 nu)`` from the momentum balance, which is the parabola itself, so the
+    discrete solution is Poiseuille's up to the start-up transient left after one viscous
+    time (``exp(-pi^2) = 5e-5`` of ``u_max``). Bound 2e-4 of ``u_max`` pointwise and on the
+    flux (measured 4.9e-5 to 5.1e-5 at 10, 12 and 16 across; the paper wall: 0.4-1.6 %)."""
+    cfg = _poiseuille_config(10, wall_condition="surface")
+    s = Solver3D(cfg)
+    s.run()
+    st = s.state
+    f = st.kind == KIND_FLUID
+    W, g = cfg.channel_gap, cfg.g
+    yy = st.y[f] - s.geom.y_bottom
+    ua = g / (2 * NU) * yy * (W - yy)
+    umax = g * W ** 2 / (8 * NU)
+    assert np.abs(st.vx[f] - ua).max() / umax < 2e-4
+    vol = st.mass[f] / st.rho[f]
+    assert abs(np.sum(st.vx[f] * vol) / np.sum(ua * vol) - 1.0) < 2e-4
+
+
+@pytest.mark.parametrize("lattice, c_solid, coarse, fine, bound", [
+    ("sc", 0.125, 16, 20, 0.03), ("bcc", 0.4, 20, 24, 0.04)])
+def test_fitted_wall_beats_the_paper_wall_on_cubic_arrays(lattice, c_solid, coarse, fine,
+                                                         bound):
+    """Against the Stokes reference (validation/stokes_sphere_arrays.py), the fitted wall's
+    error must be within ``bound`` at the finer resolution, shrink from the coarser, and be
+    below the paper wall's at both. Measured (docs/sph3d.md): SC c = 0.125 +3.93 % / +2.24 %
+    at L/dx 16 / 20 (paper -4.51 / -3.10 %); BCC c = 0.4 +4.29 % / +2.79 % at 20 / 24 (paper
+    -8.14 / -4.86 %)."""
+    from validation.stokes_sphere_arrays import REFERENCE
+
+    L = 1.0e-4
+    reference = REFERENCE[(lattice, c_solid)]
+    per_cell = {"sc": 1, "bcc": 2}[lattice]
+    a = (3 * c_solid / (4 * math.pi * per_cell)) ** (1 / 3) * L
+    K_ref = L ** 3 / (6 * math.pi * a * reference * per_cell)
+    t_relax = K_ref / (NU * (1 - c_solid))
+    errs: dict[tuple[str, int], float] = {}
+    for wall in ("surface", "paper"):
+        for n in (coarse, fine):
+            cfg = Config3D(geometry=lattice, solid_fraction=c_solid, L=L, dx=L / n, g=1.0,
+                           t_end=1.0, sample_every=10, stop_when_steady=True,
+                           steady_tolerance=0.002, wall_condition=wall)
+            geom = build_geometry(cfg)
+            c = matched_sound_speed(cfg, geom)
+            cfg.g = min(0.005 * c * NU / K_ref, 0.003 * c * c / L)
+            cfg.t_end = max(20 * t_relax, 30 * L / c)
+            r = Solver3D(cfg, geom).run()
+            assert r.steady and r.max_density_error[-1] < 0.01
+            errs[wall, n] = zick_homsy_drag(r.K_final, L, a) / per_cell / reference - 1.0
+    assert abs(errs["surface", fine]) < bound, errs
+    assert abs(errs["surface", fine]) < abs(errs["surface", coarse]), errs
+    for n in (coarse, fine):
+        assert abs(errs["surface", n]) < abs(errs["paper", n]), errs
+
+
+def test_fitted_wall_is_refused_where_it_is_not_ready():
+    """Deposition and random packs keep the paper wall for now: the error names the field."""
+    with pytest.raises(ValueError, match="wall_condition.*deposition"):
+        Config3D(wall_condition="surface", deposition=True).validate()
+    with pytest.raises(ValueError, match="wall_condition.*random packs"):
+        Config3D(geometry="random", wall_condition="surface").validate()
+    with pytest.raises(ValueError, match="wall_condition must be one of"):
+        Config3D(wall_condition="fitted").validate()
+
+
 def test_conservation_no_particle_lost(sc_runs):
     """Mass per particle is fixed, so total mass is exact; the fluid-volume constraint keeps
     sum m / rho at the fluid's lattice volume (round-off: 1e-12 relative); no particle has
