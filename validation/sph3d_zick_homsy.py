@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import math
 
+from validation.stokes_sphere_arrays import reference_drag
 from worker.sph.solver3d import (
     ZICK_HOMSY_SC,
     Config3D,
@@ -35,7 +36,6 @@ from worker.sph.solver3d import (
     zick_homsy_drag,
 )
 from worker.sph.sphere_packs import LATTICES, TOUCHING
-from validation.stokes_sphere_arrays import reference_drag
 
 NU = 1.0e-6
 
