@@ -123,7 +123,9 @@ class Config3D:
     in a low-permeability pack the second bound is the binding one (a random pack driven at a
     Mach number alone went to 20-170 % density errors). ``Result3D`` reports both.
     ``spacings`` (when set) fixes ``dx`` from the cube side (a random pack's is the pack's)
-    or the channel gap. The asphaltene fields are ``SPHConfig``'s (names, meanings,
+    or the channel gap. ``wall_condition``: ``"paper"`` (the linear, capped extrapolation)
+    or ``"surface"`` (the second-order fit of :mod:`worker.sph.wall_fit3d`; cubic arrays
+    and the channel, without deposition). The asphaltene fields are ``SPHConfig``'s (names, meanings,
     defaults), but ``deposition`` is off by default.
     """
 

@@ -6,8 +6,8 @@ that is exact for a velocity linear in the distance ``d`` to the surface and mis
 ``d^2`` term, so the no-slip surface sits off the true one by a fraction of a spacing that
 does not shrink relative to the spacing: first order. Here each grain-wall particle fits
 its fluid neighbours in the frame of the exact surface (normal ``n``, tangents ``t1``,
-``t2``, ``d`` the exact distance of the neighbour to the surface, ``tau`` its tangential
-offset), after 2-D's :func:`walls.wall_fit_velocity`:
+``t2``, ``d`` the neighbour's exact distance to this wall's own sphere, ``tau`` its
+tangential offset), after 2-D's :func:`walls.wall_fit_velocity`:
 
     u_t = alpha_t (d - kappa d^2 / 2) + beta_1 tau_1 d + beta_2 tau_2 d + b d^2,
     u_n = alpha_n d + gamma_1 tau_1 d + gamma_2 tau_2 d,
@@ -30,9 +30,10 @@ instead of ``rho0 g . n`` alone. Deposits keep the paper's treatment
 random packs for now (a 4-bead pack at porosity 0.45 diverged at step 860 with it, where
 the paper wall runs steadily): it is for cubic arrays and the channel.
 
-Measured (docs/sph3d.md, "The second-order wall in 3-D"): against the Stokes reference the
-simple-cubic, BCC and FCC errors fall to about half of the paper wall's and keep falling
-under refinement where the paper wall's level off.
+Measured (docs/sph3d.md, "The second-order wall in 3-D"): plane Poiseuille exact to the
+start-up transient; against the Stokes reference the simple-cubic, BCC and FCC errors are
+1.2-2x smaller than the paper wall's and keep falling under refinement where those level
+off; a step costs 20-25 % more.
 """
 
 from __future__ import annotations
