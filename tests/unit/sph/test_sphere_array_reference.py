@@ -108,8 +108,9 @@ def test_drag_tends_to_the_dilute_limit():
 
 
 def test_drag_converges_geometrically_with_the_sources():
-    """BCC at c = 0.4: 100 -> 200 -> 400 sources must cut the change by at least 10x
-    each time (measured 1.8e-2 -> 1.4e-4 at 200 -> 400 -> 800: ~100x)."""
+    """BCC at c = 0.4: going from 200 to 400 sources must change K_ZH by at most a tenth of
+    what going from 100 to 200 did (measured at 200 -> 400 -> 800: changes of 1.4e-4, then
+    5.1e-7 relative)."""
     k = [drag("bcc", 0.4, n).K_ZH for n in (100, 200, 400)]
     assert abs(k[2] - k[1]) < 0.1 * abs(k[1] - k[0])
 
