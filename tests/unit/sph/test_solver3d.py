@@ -33,6 +33,21 @@ def _poiseuille_config(n_across: int, **kw) -> Config3D:
     return Config3D(geometry="channel", channel_gap=W, dx=dx, g=g, **args)
 
 
+def _poiseuille_errors(s: Solver3D) -> tuple[float, float, np.ndarray, np.ndarray]:
+    """After a channel run: the largest velocity error against the parabola over ``u_max``,
+    the flux error (the particles' volume-weighted velocity against the parabola at the same
+    particles, so the lattice's quadrature error cancels), the parabola and the volumes."""
+    st, cfg = s.state, s.cfg
+    f = st.kind == KIND_FLUID
+    W, g = cfg.channel_gap, cfg.g
+    yy = st.y[f] - s.geom.y_bottom
+    ua = g / (2 * NU) * yy * (W - yy)
+    umax = g * W ** 2 / (8 * NU)
+    vol = st.mass[f] / st.rho[f]
+    return (float(np.abs(st.vx[f] - ua).max() / umax),
+            float(np.sum(st.vx[f] * vol) / np.sum(ua * vol) - 1.0), ua, vol)
+
+
 def test_plane_poiseuille_profile_and_flux():
     """12 spacings across, one viscous time W^2 / nu (the slowest mode has decayed to
     e^-pi^2 = 5e-5). Bound 2 % of u_max pointwise and on the flux (spec validation 2); the
@@ -44,15 +59,11 @@ def test_plane_poiseuille_profile_and_flux():
     r = s.run()
     st = s.state
     f = st.kind == KIND_FLUID
-    W, g = cfg.channel_gap, cfg.g
-    yy = st.y[f] - s.geom.y_bottom
-    ua = g / (2 * NU) * yy * (W - yy)
-    umax = g * W ** 2 / (8 * NU)
-    assert np.abs(st.vx[f] - ua).max() / umax < 0.02
-    # flux: the particles' volume-weighted velocity against the analytic profile at the
-    # same particles (the lattice's quadrature error cancels)
-    vol = st.mass[f] / st.rho[f]
-    assert np.sum(st.vx[f] * vol) / np.sum(ua * vol) == pytest.approx(1.0, abs=0.02)
+    pointwise, flux, ua, vol = _poiseuille_errors(s)
+    assert pointwise < 0.02
+    assert abs(flux) < 0.02
+    g = cfg.g
+    umax = g * cfg.channel_gap ** 2 / (8 * NU)
     # the sampled K is the same flux over the box
     K_an = np.sum(ua * vol) / s.geom.volume * cfg.mu / (cfg.rho0 * g)
     assert r.K_final / K_an == pytest.approx(1.0, abs=0.02)
@@ -138,18 +149,11 @@ def test_plane_poiseuille_with_the_fitted_wall_is_exact():
     discrete solution is Poiseuille's up to the start-up transient left after one viscous
     time (``exp(-pi^2) = 5e-5`` of ``u_max``). Bound 2e-4 of ``u_max`` pointwise and on the
     flux (measured 4.9e-5 to 5.1e-5 at 10, 12 and 16 across; the paper wall: 0.4-1.6 %)."""
-    cfg = _poiseuille_config(10, wall_condition="surface")
-    s = Solver3D(cfg)
+    s = Solver3D(_poiseuille_config(10, wall_condition="surface"))
     s.run()
-    st = s.state
-    f = st.kind == KIND_FLUID
-    W, g = cfg.channel_gap, cfg.g
-    yy = st.y[f] - s.geom.y_bottom
-    ua = g / (2 * NU) * yy * (W - yy)
-    umax = g * W ** 2 / (8 * NU)
-    assert np.abs(st.vx[f] - ua).max() / umax < 2e-4
-    vol = st.mass[f] / st.rho[f]
-    assert abs(np.sum(st.vx[f] * vol) / np.sum(ua * vol) - 1.0) < 2e-4
+    pointwise, flux, _ua, _vol = _poiseuille_errors(s)
+    assert pointwise < 2e-4
+    assert abs(flux) < 2e-4
 
 
 @pytest.mark.parametrize("lattice, c_solid, coarse, fine, bound", [
