@@ -32,7 +32,7 @@ the paper wall runs steadily): it is for cubic arrays and the channel.
 
 Measured (docs/sph3d.md, "The second-order wall in 3-D"): plane Poiseuille exact to the
 start-up transient; against the Stokes reference the simple-cubic, BCC and FCC errors are
-1.2-2x smaller than the paper wall's and keep falling under refinement where those level
+1.1-2.4x smaller than the paper wall's and keep falling under refinement where those level
 off; a step costs 20-25 % more.
 """
 
