@@ -28,13 +28,13 @@ import math
 
 from validation.stokes_sphere_arrays import reference_drag
 from worker.sph.solver3d import (
-    ZICK_HOMSY_SC,
     Config3D,
     Solver3D,
     build_geometry,
     matched_sound_speed,
     zick_homsy_drag,
 )
+from worker.sph.sphere_array_drag import ZICK_HOMSY_SC
 from worker.sph.sphere_packs import LATTICES, TOUCHING
 
 NU = 1.0e-6

@@ -5,7 +5,8 @@
 Prints the tables of ``docs/sph3d.md`` ("A Stokes reference for BCC and FCC arrays"): the
 checks of the periodic Green's function, the convergence of the drag with the number of
 sources, and Zick and Homsy's drag coefficient ``K_ZH = F / (6 pi mu a U)`` of each lattice at
-the solid fractions asked for. Needs numpy and scipy only; nothing in ``worker/`` imports it.
+the solid fractions asked for. Needs numpy and scipy only; nothing in ``worker/`` imports it
+(it reads the worker's drag table, whose BCC and FCC entries it computed).
 
 Why. Zick and Homsy (1982) tabulate BCC and FCC drags in the same paper as the simple-cubic
 values the SPH solver is checked against, but those tables were not at hand, and no value
@@ -53,6 +54,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import erfc
 
+from worker.sph.sphere_array_drag import COMPUTED_BCC_FCC
+from worker.sph.sphere_array_drag import ZICK_HOMSY_SC as ZICK_HOMSY_SC_TABLE
 from worker.sph.sphere_packs import LATTICES, TOUCHING
 
 #: Primitive lattice vectors (rows) of the cubic lattices, conventional cube side 1.
@@ -66,14 +69,15 @@ PER_CUBE = {lattice: len(sites) for lattice, sites in LATTICES.items()}
 #: Hasimoto's (1959) constant of the simple-cubic Stokeslet: the images slow a point force's
 #: own position by ``2.837297 F / (6 pi mu L)``, so ``K_ZH = 1 / (1 - 1.7601 c^(1/3) + ...)``.
 HASIMOTO_SC = 2.837297
-#: Zick and Homsy (1982), simple cubic: the values the SPH solver is also checked against.
-ZICK_HOMSY_SC = {0.125: 4.292, 0.343: 15.4}
+#: Zick and Homsy (1982), simple cubic, short of touching: the values checked against.
+ZICK_HOMSY_SC = {c: k for c, k in ZICK_HOMSY_SC_TABLE.items() if c < TOUCHING["sc"]}
 #: ``K_ZH`` printed by :func:`main` (800 sources; 1,600 at c = 0.6): the digits shown are
-#: converged (the last doubling changed them by at most 1e-5 relative; docs/sph3d.md).
+#: converged (the last doubling changed them by at most 2e-5 relative; docs/sph3d.md). The
+#: BCC and FCC entries are the worker's table (``worker/sph/sphere_array_drag.py``), which
+#: sizes 3-D runs and reports their reference drag.
 REFERENCE = {
     ("sc", 0.125): 4.291589, ("sc", 0.343): 15.39949, ("sc", 0.45): 28.0863,
-    ("bcc", 0.2): 7.041672, ("bcc", 0.4): 23.1093, ("bcc", 0.6): 88.873,
-    ("fcc", 0.2): 7.05318, ("fcc", 0.4): 23.9150, ("fcc", 0.6): 107.654,
+    **{(lattice, c): k for lattice, table in COMPUTED_BCC_FCC.items() for c, k in table.items()},
 }
 #: Terms below this fraction of the leading one are cut from both Ewald sums.
 EWALD_CUT = 1e-14

@@ -18,8 +18,10 @@ from pydantic import BaseModel, ConfigDict, Field, create_model, field_validator
 
 from worker.sph.config import SPHConfig
 from worker.sph.parameters import CHOICES, DEFAULT_SNAPSHOTS, GROUPS, PARAMETERS
-from worker.sph.parameters3d import CHOICES_3D, PARAMETERS_3D
+from worker.sph.parameters3d import CHOICES_3D, GROUPS_3D, PARAMETERS_3D
 from worker.sph.similarity import SimilaritySpec
+from worker.sph.similarity3d import GEOMETRIES as GROUP_GEOMETRIES_3D
+from worker.sph.similarity3d import SimilaritySpec3D
 from worker.sph.simulation3d import resolve_parameters_3d
 from worker.sph.solver3d import Config3D
 
@@ -217,32 +219,37 @@ GROUP_PASS_THROUGH = {name: (kind, default, PARAMETERS[name]) for name, kind, de
     ("steady_window", float, SPHConfig().steady_window))}
 
 
-def _group_fields() -> dict[str, Any]:
-    defaults = SimilaritySpec()
-    hints = typing.get_type_hints(SimilaritySpec)
+def _group_fields(spec_class: type, table: dict[str, Any], pass_through: dict[str, Any],
+                  choices: dict[str, tuple[str, ...]] | None = None) -> dict[str, Any]:
+    """Pydantic fields of a groups request: the spec dataclass's fields (defaults from it,
+    units, ranges and descriptions from ``table``) and the run-control ``pass_through``."""
+    defaults = spec_class()
+    hints = typing.get_type_hints(spec_class)
     fields: dict[str, Any] = {}
-    for f in dataclasses.fields(SimilaritySpec):
+    for f in dataclasses.fields(spec_class):
         if f.name == "extra":
             continue
-        spec = GROUPS[f.name]
+        spec = table[f.name]
         unit = f" [{spec.unit}]" if spec.unit else ""
-        default = getattr(defaults, f.name)
         if f.name == "snapshot_times":
             fields[f.name] = (list[float], Field(default_factory=list, max_length=MAX_SNAPSHOTS,
                                                  description=spec.description + unit))
             continue
-        fields[f.name] = (hints[f.name], Field(default=default, description=spec.description + unit,
-                                               ge=spec.ge, gt=spec.gt, le=spec.le))
-    for name, (kind, default, spec) in GROUP_PASS_THROUGH.items():
+        annotation = hints[f.name]
+        if choices and f.name in choices:
+            annotation = Literal[choices[f.name]]  # type: ignore[valid-type]
+        fields[f.name] = (annotation, Field(default=getattr(defaults, f.name),
+                                            description=spec.description + unit,
+                                            ge=spec.ge, gt=spec.gt, le=spec.le))
+    for name, (kind, default, spec) in pass_through.items():
         fields[name] = (kind, Field(default=default, description=spec.description,
                                     ge=spec.ge, gt=spec.gt, le=spec.le))
     return fields
 
 
-class _GroupsBase(BaseModel):
-    """A deposition run by its dimensionless groups (:class:`worker.sph.similarity.SimilaritySpec`,
-    whose defaults these are); the service chooses the dimensional values (U from Re, c from the
-    Mach and density limits). Times are in units of S / U."""
+class _GroupsCommon(BaseModel):
+    """What a 2-D and a 3-D groups request share: no unknown keys, the CLI's run-control keys
+    dropped."""
 
     model_config = ConfigDict(extra="forbid")
 
@@ -253,6 +260,12 @@ class _GroupsBase(BaseModel):
         if isinstance(data, dict):
             return {k: v for k, v in data.items() if k not in SERVICE_FIELDS}
         return data
+
+
+class _GroupsBase(_GroupsCommon):
+    """A deposition run by its dimensionless groups (:class:`worker.sph.similarity.SimilaritySpec`,
+    whose defaults these are); the service chooses the dimensional values (U from Re, c from the
+    Mach and density limits). Times are in units of S / U."""
 
     def spec(self) -> SimilaritySpec:
         data = self.model_dump()
@@ -272,7 +285,48 @@ class _GroupsBase(BaseModel):
 
 
 SimilarityGroups = create_model(  # type: ignore[call-overload]
-    "SimilarityGroups", __base__=_GroupsBase, __doc__=_GroupsBase.__doc__, **_group_fields())
+    "SimilarityGroups", __base__=_GroupsBase, __doc__=_GroupsBase.__doc__,
+    **_group_fields(SimilaritySpec, GROUPS, GROUP_PASS_THROUGH))
+
+
+#: Config3D fields a 3-D groups request may also set (run control), with their defaults for
+#: runs by groups (the descriptions and ranges are the 3-D solver's).
+GROUP_PASS_THROUGH_3D = {name: (kind, default, PARAMETERS_3D[name]) for name, kind, default in (
+    ("reentrainment", bool, True), ("sample_every", int, 50),
+    ("deposition_every", int, Config3D().deposition_every),
+    ("stop_when_steady", bool, False),
+    ("steady_tolerance", float, Config3D().steady_tolerance),
+    ("steady_window", float, Config3D().steady_window))}
+
+
+class _Groups3DBase(_GroupsCommon):
+    """A 3-D deposition run by its dimensionless groups
+    (:class:`worker.sph.similarity3d.SimilaritySpec3D`, whose defaults these are); the service
+    chooses the dimensional values (U from Re, c from the Mach and density limits). Times are
+    in units of L / U (L the cube side)."""
+
+    @model_validator(mode="after")
+    def _consistent(self) -> _Groups3DBase:
+        self.spec().validate()      # ValueError naming the group -> 422
+        return self
+
+    def spec(self) -> SimilaritySpec3D:
+        data = self.model_dump()
+        extra = {k: data.pop(k) for k in GROUP_PASS_THROUGH_3D}
+        return SimilaritySpec3D(**data, extra=extra)
+
+    def parameters(self) -> dict[str, Any]:
+        """The 3-D solver fields these groups give."""
+        try:
+            return self.spec().parameters()
+        except (ValueError, ArithmeticError) as exc:   # extreme groups overflow or vanish
+            raise ValueError(f"groups_3d: {exc or type(exc).__name__}") from None
+
+
+SimilarityGroups3D = create_model(  # type: ignore[call-overload]
+    "SimilarityGroups3D", __base__=_Groups3DBase, __doc__=_Groups3DBase.__doc__,
+    **_group_fields(SimilaritySpec3D, GROUPS_3D, GROUP_PASS_THROUGH_3D,
+                    {"geometry": GROUP_GEOMETRIES_3D}))
 
 
 def split_service_fields(parameters: Any) -> tuple[Any, list[str]]:

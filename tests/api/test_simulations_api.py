@@ -6,6 +6,7 @@ tests/integration.
 
 from __future__ import annotations
 
+import json
 import math
 
 import pytest
@@ -399,7 +400,15 @@ def test_a_3d_estimate_counts_the_packs_particles_and_sizes_the_drive(client) ->
     ({"dimension": 3, "parameters_3d": {"D": 1e-4}}, ["body", "parameters_3d", "D"],
      "Extra inputs"),
     ({"dimension": 3, "parameters": {"D": 1e-4}}, ["body"], "parameters_3d"),
-    ({"parameters_3d": CELL_3D}, ["body"], "parameters_3d needs dimension 3"),
+    ({"parameters_3d": CELL_3D}, ["body"], "parameters_3d and groups_3d need dimension 3"),
+    ({"groups_3d": {}}, ["body"], "need dimension 3"),
+    ({"dimension": 3, "parameters_3d": CELL_3D, "groups_3d": {}}, ["body"],
+     "either parameters_3d or groups_3d"),
+    ({"dimension": 3, "groups_3d": {"Re": -1}}, ["body", "groups_3d", "Re"], "greater than 0"),
+    ({"dimension": 3, "groups_3d": {"geometry": "channel"}}, ["body", "groups_3d", "geometry"],
+     "'random'"),
+    ({"dimension": 3, "groups_3d": {"solid_fraction": 0.6}}, ["body", "groups_3d"],
+     "solid_fraction must be in (0, 0.5236)"),
     ({"dimension": 4}, ["body", "dimension"], "3"),
 ])
 def test_bad_3d_requests_are_422_naming_the_field(client, body, loc, fragment) -> None:
@@ -435,3 +444,64 @@ def test_a_3d_run_is_queued_found_again_and_its_file_round_trips(client) -> None
     child = rerun.json()["simulation"]
     assert child["dimension"] == 3 and child["parent_id"] == sim["id"]
     assert child["parameters"]["spacings"] == 12
+
+
+GROUPS_3D = {"geometry": "sc", "solid_fraction": 0.125, "spacings": 10, "Re": 0.5,
+             "V_cr_over_U": 0.6, "t_end": 0.5, "spinup": 0.05, "snapshot_times": [0.25, 0.5]}
+
+
+def test_a_3d_run_by_groups_is_the_spec_s_dimensional_run(client) -> None:
+    """Groups in, the dimensional 3-D run out: what SimilaritySpec3D chooses (U = Re nu / d
+    held by the rate drive, V_cr, Dc, times in units of L / U), stored with its groups, and
+    its steps those of the spin-up and injection at the spec's step."""
+    from worker.sph.similarity3d import SimilaritySpec3D
+
+    spec = SimilaritySpec3D(**GROUPS_3D)
+    response = client.post("/api/v1/simulations/estimate",
+                           json={"dimension": 3, "groups_3d": GROUPS_3D})
+    assert response.status_code == 200, response.text
+    body = response.json()
+    p, estimate = body["parameters"], body["estimate"]
+    U = 0.5 * 1e-6 / 1.6e-4
+    assert p["drive"] == "rate" and p["U"] == pytest.approx(U, rel=1e-12)
+    assert p["deposition"] and p["reentrainment"] and p["V_cr"] == pytest.approx(0.6 * U)
+    assert p["Dc"] == pytest.approx(U * 1.6e-4 / 200)
+    T = p["L"] / U
+    assert p["t_end"] == pytest.approx(0.5 * T) and p["spinup_time"] == pytest.approx(0.05 * T)
+    assert p["snapshot_times"] == pytest.approx([0.25 * T, 0.5 * T])
+    report = spec.report()
+    assert estimate["dt_s"] == pytest.approx(report["dt"])
+    steps = math.ceil(0.05 * T / report["dt"] - 1e-9) + math.ceil(0.5 * T / report["dt"] - 1e-9)
+    assert abs(estimate["n_steps"] - steps) <= 1
+    created = client.post("/api/v1/simulations", json={"dimension": 3, "groups_3d": GROUPS_3D})
+    assert created.status_code == 202, created.text
+    sim = created.json()["simulation"]
+    assert sim["dimension"] == 3 and sim["groups"]["Re"] == 0.5
+    assert sim["groups"]["V_cr_over_U"] == 0.6 and sim["parameters"]["U"] == pytest.approx(U)
+
+
+def test_a_similarity3d_file_is_the_same_run_as_its_groups(client) -> None:
+    """A ``[similarity3d]`` run file gives the run the same groups give over JSON (found
+    again by its parameters); a file with both tables is refused naming the file."""
+    first = client.post("/api/v1/simulations", json={"dimension": 3, "groups_3d": GROUPS_3D,
+                                                     "new_run": True})
+    assert first.status_code == 202, first.text
+    lines = ["[similarity3d]"] + [f"{k} = {json.dumps(v)}" for k, v in GROUPS_3D.items()]
+    text = "\n".join(lines) + "\n"
+    via_file = client.post("/api/v1/simulations/from-file",
+                           files={"file": ("run.toml", text.encode(), "application/toml")})
+    assert via_file.status_code == 200, via_file.text
+    assert via_file.json()["simulation"]["id"] == first.json()["simulation"]["id"]
+    both = client.post("/api/v1/simulations/from-file", files={"file": (
+        "run.toml", (text + "[sph3d]\nspacings = 10\n").encode(), "application/toml")})
+    assert both.status_code == 422 and both.json()["detail"]["field"] == "file"
+
+
+def test_a_bad_group_is_located_at_the_group(client) -> None:
+    """A group out of its range is a 422 at ``body.groups.<name>`` (2-D) or
+    ``body.groups_3d.<name>`` (3-D), not at the request."""
+    for body, loc in (({"groups": {"Re": -1}}, ["body", "groups", "Re"]),
+                      ({"dimension": 3, "groups_3d": {"Pe": 0}}, ["body", "groups_3d", "Pe"])):
+        response = client.post("/api/v1/simulations/estimate", json=body)
+        assert response.status_code == 422, response.text
+        assert [e["loc"] for e in response.json()["detail"]] == [loc]

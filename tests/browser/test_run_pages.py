@@ -562,6 +562,10 @@ def test_a_3d_run_from_the_form_to_its_slices_and_3d_view(open_page, api, live_w
     done = api("viewer").get(f"/simulations/{sim_id}").json()
     assert done["status"] == "succeeded", done["error"]
     assert "3-D simple cubic cell" in page.locator("#run-facts").inner_text()
+    summary = done["summary"]
+    error = summary["zick_homsy_drag"] / summary["drag_reference"] - 1
+    assert summary["drag_reference"] == pytest.approx(4.292)    # c = 0.125 is in the table
+    assert f"{100 * error:+.1f} %" in page.locator("#run-drag-reference").inner_text()
 
     series = api("viewer").get(f"/simulations/{sim_id}/series").json()
     (k_trace,) = bp.plot_data("k-plot")

@@ -170,7 +170,7 @@ def test_a_3d_run_through_the_api_on_the_real_worker(client, queue) -> None:
     drag coefficient, is within 12 % of their 4.292 (the resolution's error: about -6 % at
     12 spacings, -4.5 % at 16, docs/sph3d.md). The series, the 3-D snapshots (with z and
     the sphere) and the run file come back through the API."""
-    from worker.sph.solver3d import ZICK_HOMSY_SC
+    from worker.sph.sphere_array_drag import ZICK_HOMSY_SC
 
     queue["start"]("sph3d")
     response = client.post("/api/v1/simulations", json={

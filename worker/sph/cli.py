@@ -9,8 +9,9 @@
 without suffix, beside it) and draws a progress bar on stderr; ``--steady`` stops the run
 once K has levelled off (:mod:`~worker.sph.steady`, ``t_end`` the ceiling).
 ``python -m worker.sph fit OUT`` fits (15) to a run. ``python -m worker.sph run3d CONFIG
-[-o OUT]`` runs a 3-D steady permeability of a sphere pack from a ``[sph3d]`` file
-(:mod:`~worker.sph.run3d`; e.g. ``examples/sph/sc_array_3d.toml``).
+[-o OUT]`` runs a 3-D run on a sphere pack from a ``[sph3d]`` file or from a deposition
+run's groups under ``[similarity3d]`` (:mod:`~worker.sph.run3d`; e.g.
+``examples/sph/sc_array_3d.toml``, ``examples/sph/sc_deposition_3d_groups.toml``).
 """
 
 from __future__ import annotations
@@ -48,7 +49,8 @@ def main(argv: list[str] | None = None) -> int:
                        "t_end is the ceiling")
     p_fit = sub.add_parser("fit", help="fit the single-cell model (15) to a run folder")
     p_fit.add_argument("out", type=Path)
-    p_3d = sub.add_parser("run3d", help="3-D steady permeability of a sphere pack ([sph3d])")
+    p_3d = sub.add_parser("run3d", help="3-D run on a sphere pack: steady permeability or "
+                          "deposition ([sph3d] fields or [similarity3d] groups)")
     p_3d.add_argument("config", type=Path)
     p_3d.add_argument("-o", "--out", type=Path, default=None)
     p_3d.add_argument("--threads", type=int, default=None)
@@ -108,7 +110,8 @@ def _run3d(args: argparse.Namespace) -> int:
     steady = s["steady"] is not None and s["steady"]["reached"]
     print(f"{'steady' if steady else 'not levelled off by t_end'}: {s['steps']} steps, "
           f"{s['geometry']['n_particles']} particles, K_final = {s['K_final']:.5g} m2"
-          + (f", Zick-Homsy drag {s['zick_homsy_drag']:.4g}" if "zick_homsy_drag" in s else "")
+          + (f", Zick-Homsy drag {s['zick_homsy_drag']:.4g} (the Stokes reference "
+             f"{s['drag_reference']:.4g})" if "zick_homsy_drag" in s else "")
           + f", max density variation {100 * s['max_density_error']:.2f} %; outputs in {out}")
     for warning in s["warnings"]:
         print(f"warning: {warning}")

@@ -13,7 +13,7 @@ from __future__ import annotations
 import dataclasses
 
 from worker.sph.config import PAIR_VISCOSITIES, WALL_CONDITIONS
-from worker.sph.parameters import PARAMETERS, Parameter
+from worker.sph.parameters import GROUPS, PARAMETERS, Parameter
 from worker.sph.solver3d import DENSITY_DIFFUSIONS_3D, DRIVES_3D, GEOMETRIES_3D, Config3D
 
 #: Fields of the 3-D run file that the service adds to Config3D's (the run's outputs).
@@ -69,3 +69,36 @@ CHOICES_3D: dict[str, list[str]] = {
         ("density_diffusion", list(DENSITY_DIFFUSIONS_3D)),
         ("deposit_pair_viscosity", list(PAIR_VISCOSITIES)),
         ("wall_condition", list(WALL_CONDITIONS))) if name in PARAMETERS_3D}
+
+#: Unit, range and description of every group of a 3-D run by groups
+#: (:class:`~worker.sph.similarity3d.SimilaritySpec3D`); the names shared with 2-D mean the
+#: same with the bead diameter ``d`` for ``D`` and the cube side ``L`` for ``S``.
+GROUPS_3D: dict[str, Parameter] = {
+    "geometry": Parameter("", "sc, bcc, fcc: one unit cell of a cubic array of spheres; "
+                          "random: a periodic random pack of beads"),
+    "solid_fraction": OWN_3D["solid_fraction"],
+    "n_beads": OWN_3D["n_beads"],
+    "size_ratio": Parameter("", "r_min / r_max of a random pack (radii uniform in between)",
+                            gt=0, le=1),
+    "porosity": OWN_3D["porosity"],
+    "seed": OWN_3D["seed"],
+    "spacings": Parameter("", "resolution: particle spacings per cube side", ge=4, le=200),
+    "Re": Parameter("", "U d / nu (U superficial, d the bead diameter)", gt=0, le=10),
+    "Pe": Parameter("", "U d / Dc", gt=0, le=1e7),
+    "V_cr_over_U": GROUPS["V_cr_over_U"],
+    "C_cr_ratio": GROUPS["C_cr_ratio"],
+    "capture_over_h": GROUPS["capture_over_h"],
+    "deposit_viscosity_ratio": GROUPS["deposit_viscosity_ratio"],
+    "V_release_over_V_cr": GROUPS["V_release_over_V_cr"],
+    "capture_time": Parameter("L/U", "attachment time of a qualifying floc (0: at once)",
+                              ge=0, le=1e3),
+    "Ma_max": Parameter("", "Mach number at the fastest pore speed expected", gt=0, le=0.3),
+    "density_variation_max": GROUPS["density_variation_max"],
+    "K_ratio_floor": GROUPS["K_ratio_floor"],
+    "t_end": Parameter("L/U", "injection time", gt=0, le=1e4),
+    "spinup": Parameter("L/U", "flow establishment before injection", ge=0, le=1e3),
+    "snapshot_times": Parameter("L/U", "snapshot times"),
+    "d": Parameter("m", "bead diameter (sets the scale only)", gt=0, le=1e-2),
+    "mu": GROUPS["mu"],
+    "rho0": GROUPS["rho0"],
+}

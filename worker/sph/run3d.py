@@ -2,10 +2,11 @@
 :mod:`worker.sph.solver3d`, the time loop and outputs :mod:`worker.sph.simulation3d`).
 
 The file is TOML or JSON with the fields of :class:`~worker.sph.solver3d.Config3D` (and
-``snapshot_times``) under a ``[sph3d]`` table. Without ``g`` (and with the force drive) the
+``snapshot_times``) under a ``[sph3d]`` table, or a deposition run's dimensionless groups
+under ``[similarity3d]`` (:mod:`worker.sph.similarity3d`). Without ``g`` (and with the force drive) the
 body force is sized as the validation runs size it (docs/sph3d.md): a superficial velocity
-of 0.005 c with the permeability estimated beforehand (Zick and Homsy's table interpolated
-for simple-cubic arrays, Kozeny-Carman otherwise), and at most ``g L / c^2 = 0.003`` so that
+of 0.005 c with the permeability estimated beforehand (the cubic arrays' drag table
+interpolated, Kozeny-Carman for random packs), and at most ``g L / c^2 = 0.003`` so that
 the pores' pressure differences keep the density variation small. Without ``t_end`` the
 ceiling is 30 acoustic crossings of the cube.
 """
@@ -13,17 +14,15 @@ ceiling is 30 acoustic crossings of the cube.
 from __future__ import annotations
 
 import json
-import math
 import tomllib
 from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from worker.sph.config import toml_value
 from worker.sph.geometry3d import Geometry3D
-from worker.sph.solver3d import ZICK_HOMSY_SC, Config3D, matched_sound_speed
+from worker.sph.similarity3d import SimilaritySpec3D
+from worker.sph.solver3d import Config3D, matched_sound_speed
 
 #: Keys of a ``[sph3d]`` table besides Config3D's fields.
 FILE_ONLY_KEYS = ("snapshot_times",)
@@ -34,13 +33,28 @@ PRESSURE_DENSITY_BOUND = 0.003
 CEILING_CROSSINGS = 30.0
 
 
-def table_from_file(path: str | Path) -> dict[str, Any]:
-    """The ``[sph3d]`` table of a run file (unknown names are an error that lists them)."""
-    path = Path(path)
+def _read(path: Path) -> dict[str, Any]:
     text = path.read_text()
-    data = json.loads(text) if path.suffix == ".json" else tomllib.loads(text)
+    return json.loads(text) if path.suffix == ".json" else tomllib.loads(text)
+
+
+def table_from_file(path: str | Path) -> dict[str, Any]:
+    """The 3-D run a file describes, as ``[sph3d]`` fields (unknown names are an error that
+    lists them): its ``[sph3d]`` table, or the fields its ``[similarity3d]`` table of
+    dimensionless groups gives (:class:`~worker.sph.similarity3d.SimilaritySpec3D`)."""
+    path = Path(path)
+    data = _read(path)
+    if "similarity3d" in data:
+        if "sph3d" in data:
+            raise ValueError(f"{path}: give either [sph3d] fields or [similarity3d] groups, "
+                             "not both")
+        try:
+            return SimilaritySpec3D.from_dict(dict(data["similarity3d"])).parameters()
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{path}: [similarity3d]: {exc}") from None
     if "sph3d" not in data:
-        raise ValueError(f"{path}: expected a [sph3d] table with the 3-D run's fields")
+        raise ValueError(f"{path}: expected a [sph3d] table with the 3-D run's fields or a "
+                         "[similarity3d] table of its groups")
     table = dict(data["sph3d"])
     names = {f.name for f in fields(Config3D)} | set(FILE_ONLY_KEYS)
     unknown = sorted(set(table) - names)
@@ -67,21 +81,12 @@ def config_toml_3d(parameters: dict[str, Any], header: list[str] | None = None) 
 
 
 def estimated_permeability(cfg: Config3D, geom: Geometry3D) -> float:
-    """A first estimate of K (m2) to size the drive: Zick and Homsy for simple-cubic arrays
-    (log-interpolated in the solid fraction), Kozeny-Carman for the other packs, plane
-    Poiseuille for the channel."""
+    """A first estimate of K (m2) to size the drive: the pack's
+    (:meth:`~worker.sph.sphere_packs.SpherePack.estimated_permeability`: the cubic arrays'
+    drag table, Kozeny-Carman for random packs), plane Poiseuille for the channel."""
     if geom.pack is None:
         return geom.gap ** 2 / 12.0
-    pack = geom.pack
-    phi = 1.0 - pack.solid_volume_fraction()
-    if cfg.geometry == "sc":
-        cs = sorted(ZICK_HOMSY_SC)
-        c = min(max(cfg.solid_fraction, cs[0]), cs[-1])
-        kzh = float(np.exp(np.interp(math.log(c), np.log(cs),
-                                     np.log([ZICK_HOMSY_SC[v] for v in cs]))))
-        return pack.L ** 3 / (6.0 * math.pi * float(pack.radii[0]) * kzh)
-    d = float(2.0 * (pack.radii ** 3).sum() / (pack.radii ** 2).sum())
-    return d * d * phi ** 3 / (180.0 * (1.0 - phi) ** 2)
+    return geom.pack.estimated_permeability()
 
 
 def size_run(cfg: Config3D, given: set[str], geom: Geometry3D) -> None:

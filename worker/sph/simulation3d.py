@@ -42,6 +42,7 @@ from worker.sph.run3d import estimated_permeability, size_run
 from worker.sph.simulation import RunResult, RunUnstable, json_safe
 from worker.sph.snapshots import write_series, write_snapshot_3d
 from worker.sph.solver3d import Config3D, Solver3D, State3D, build_geometry, zick_homsy_drag
+from worker.sph.sphere_array_drag import SPHERES_PER_CUBE, drag_coefficient
 from worker.sph.steady import SteadyCriterion
 
 DIMENSION_KEY = "dimension"
@@ -320,11 +321,11 @@ class _Run3D:
         if geom.pack is not None:
             out["porosity"] = 1.0 - geom.pack.solid_volume_fraction()
             out["K_estimate"] = estimated_permeability(cfg, geom)
-            if cfg.geometry in ("sc", "bcc", "fcc") and has:
-                per_cell = {"sc": 1, "bcc": 2, "fcc": 4}[cfg.geometry]
+            if cfg.geometry in SPHERES_PER_CUBE and has:
                 a = float(geom.pack.radii[0])
                 out["zick_homsy_drag"] = zick_homsy_drag(float(series["K"][-1]), geom.pack.L,
-                                                         a) / per_cell
+                                                         a) / SPHERES_PER_CUBE[cfg.geometry]
+                out["drag_reference"] = drag_coefficient(cfg.geometry, cfg.solid_fraction)
         return out
 
     def result(self, status: str, wall: float, steps_done: int) -> RunResult:

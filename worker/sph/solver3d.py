@@ -107,8 +107,6 @@ DRIVES_3D = ("force", "rate")
 DENSITY_DIFFUSIONS_3D = ("antuono", "molteni")
 #: Applications of the deposition rules between sealed-pocket checks (2-D's value).
 SEAL_CHECK_EVERY = 25
-#: Zick and Homsy (1982), simple-cubic arrays: drag coefficient K at solid fractions c.
-ZICK_HOMSY_SC = {0.125: 4.292, 0.343: 15.4, 0.5236: 42.1}
 
 
 @dataclass

@@ -34,6 +34,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from worker.sph.sphere_array_drag import SPHERES_PER_CUBE, array_permeability
+
 LATTICES = {"sc": np.array([[0.5, 0.5, 0.5]]),
             "bcc": np.array([[0.25, 0.25, 0.25], [0.75, 0.75, 0.75]]),
             "fcc": np.array([[0.25, 0.25, 0.25], [0.75, 0.75, 0.25],
@@ -58,6 +60,18 @@ class SpherePack:
     def solid_volume_fraction(self) -> float:
         """The spheres' own volume over the cube's (the solid fraction if none overlap)."""
         return float((4.0 / 3.0) * math.pi * np.sum(self.radii ** 3) / self.L ** 3)
+
+    def estimated_permeability(self) -> float:
+        """A first estimate of the permeability (m2 when the pack is in m), to size a run's
+        drive: a cubic array's from the drag table (:mod:`worker.sph.sphere_array_drag`:
+        Zick and Homsy for simple cubic, the project's Stokes reference for BCC and FCC),
+        a random pack's by Kozeny-Carman with the grains' Sauter diameter."""
+        c = self.solid_volume_fraction()
+        if self.kind in SPHERES_PER_CUBE:
+            return array_permeability(self.kind, c, self.L, float(self.radii[0]))
+        phi = 1.0 - c
+        d = float(2.0 * (self.radii ** 3).sum() / (self.radii ** 2).sum())
+        return d * d * phi ** 3 / (180.0 * (1.0 - phi) ** 2)
 
     def solid_mask(self, resolution: int) -> np.ndarray:
         """Voxels (``resolution`` a side, sampled at their centres) inside any sphere."""

@@ -178,7 +178,7 @@ def create_simulation(session: SessionDep, settings: SettingsDep, user: StaffUse
     ``new_run`` is set. Poll the simulation URL for progress."""
     parameters = request.normalised()
     costed(session, settings, parameters, request.parameters_loc)
-    groups = request.groups.model_dump() if request.groups is not None else None
+    groups = request.stored_groups
     try:
         sim, existing = crud.submit(session, settings, parameters, owner_id=user.id,
                                     new_run=request.new_run, name=request.name,
@@ -189,6 +189,7 @@ def create_simulation(session: SessionDep, settings: SettingsDep, user: StaffUse
 
 
 MAX_CONFIG_FILE_BYTES = 64 * 1024
+RUN_FILE_TABLES = "[sph], [similarity], [sph3d] or [similarity3d] table"
 
 
 @router.post("/from-file", status_code=status.HTTP_202_ACCEPTED,
@@ -198,8 +199,8 @@ MAX_CONFIG_FILE_BYTES = 64 * 1024
 def create_simulation_from_file(
     session: SessionDep, settings: SettingsDep, user: StaffUser, response: Response,
     file: Annotated[UploadFile, File(description="A run file of the CLI (TOML or JSON): "
-                                     "[sph] solver fields, [similarity] groups or [sph3d] "
-                                     "3-D fields")],
+                                     "[sph] solver fields, [similarity] groups, [sph3d] "
+                                     "3-D fields or [similarity3d] 3-D groups")],
     name: Annotated[Line, Form(max_length=200)] = "",
     notes: Annotated[Text, Form(max_length=10_000)] = "",
     new_run: Annotated[bool, Form()] = False,
@@ -216,13 +217,18 @@ def create_simulation_from_file(
         data = orjson.loads(text) if is_json else tomllib.loads(text)
     except (UnicodeDecodeError, orjson.JSONDecodeError, tomllib.TOMLDecodeError) as exc:
         raise HTTPException(422, {"message": f"file: not a TOML/JSON run file: {exc}",
-                                  "field": "file", "expected": "[sph], [similarity] or [sph3d] table"}
-                            ) from None
+                                  "field": "file", "expected": RUN_FILE_TABLES}) from None
     if not isinstance(data, dict):
         raise HTTPException(422, {"message": "file: the run file must be a table",
-                                  "field": "file", "expected": "[sph], [similarity] or [sph3d] table"})
+                                  "field": "file", "expected": RUN_FILE_TABLES})
+    if "sph3d" in data and "similarity3d" in data:
+        raise HTTPException(422, {"message": "file: give either [sph3d] fields or "
+                                  "[similarity3d] groups, not both", "field": "file",
+                                  "expected": "one [sph3d] or [similarity3d] table"})
     if "sph3d" in data:
         body: dict[str, Any] = {"dimension": 3, "parameters_3d": data["sph3d"]}
+    elif "similarity3d" in data:
+        body = {"dimension": 3, "groups_3d": data["similarity3d"]}
     elif "similarity" in data:
         body = {"groups": data["similarity"]}
         if data.get("sph"):

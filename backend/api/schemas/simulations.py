@@ -22,6 +22,7 @@ from pydantic.json_schema import SkipJsonSchema
 
 from backend.specs.simulations import (
     SimilarityGroups,
+    SimilarityGroups3D,
     SPH3DParameters,
     SPHParameters,
     split_service_fields,
@@ -41,10 +42,13 @@ class SimulationRequest(BaseModel):
         default=None, description="Instead of parameters: the dimensionless groups")
     dimension: Literal[2, 3] = Field(
         default=2, description="2: the paper's 2-D model (parameters or groups); 3: a 3-D run "
-        "on a sphere pack, given by parameters_3d")
+        "on a sphere pack, given by parameters_3d or groups_3d")
     parameters_3d: SPH3DParameters | None = Field(  # type: ignore[valid-type]
         default=None, description="With dimension 3: the 3-D run's fields (defaults: a "
         "simple-cubic cell at solid fraction 0.125)")
+    groups_3d: SimilarityGroups3D | None = Field(
+        default=None, description="With dimension 3, instead of parameters_3d: a deposition "
+        "run's dimensionless groups")
     new_run: bool = Field(
         default=False, description="Start a new run even if one with identical parameters exists")
     # set by the validator below, never by the client (and not in the API document)
@@ -63,27 +67,39 @@ class SimulationRequest(BaseModel):
         data["ignored_fields"] = ignored
         if data.get("dimension", 2) == 3:
             if data.get("parameters") or data.get("groups") is not None:
-                raise ValueError("dimension 3: give the run's fields in parameters_3d, not "
-                                 "parameters or groups")
-            data.setdefault("parameters_3d", None)
-            if data["parameters_3d"] is None:
+                raise ValueError("dimension 3: give the run's fields in parameters_3d (or its "
+                                 "groups in groups_3d), not parameters or groups")
+            if data.get("groups_3d") is not None:
+                if data.get("parameters_3d") is not None:
+                    raise ValueError("give either parameters_3d or groups_3d, not both")
+                if isinstance(data["groups_3d"], dict):
+                    data["groups_3d"], ignored_groups = split_service_fields(data["groups_3d"])
+                    data["ignored_fields"] = sorted(set(ignored) | set(ignored_groups))
+                data["parameters_3d"] = None        # derived from the groups, below
+            elif data.get("parameters_3d") is None:
                 data["parameters_3d"] = {}
-        elif data.get("parameters_3d") is not None:
-            raise ValueError("parameters_3d needs dimension 3")
-        if data.get("groups") is not None:
-            if data.get("parameters"):
-                raise ValueError("give either parameters or groups, not both")
-            groups = SimilarityGroups.model_validate(data["groups"])
-            data["groups"] = groups
-            data["parameters"] = groups.parameters()
-            try:
-                SPHParameters.model_validate(data["parameters"])
-            except ValidationError as exc:
-                first = exc.errors(include_url=False)[0]
-                where = ".".join(str(p) for p in first["loc"]) or "parameters"
-                raise ValueError(f"groups: these groups give the solver {where} = "
-                                 f"{first.get('input')!r}, refused: {first['msg']}") from None
+        elif data.get("parameters_3d") is not None or data.get("groups_3d") is not None:
+            raise ValueError("parameters_3d and groups_3d need dimension 3")
+        if data.get("groups") is not None and data.get("parameters"):
+            raise ValueError("give either parameters or groups, not both")
         return data
+
+    @model_validator(mode="after")
+    def _parameters_from_groups(self) -> SimulationRequest:
+        """The solver parameters of a run given by its groups (the groups are validated as
+        fields first, so a bad group's error is located at it)."""
+        if self.groups_3d is not None:
+            self.parameters_3d = _derived(SPH3DParameters, self.groups_3d.parameters(),
+                                          "groups_3d")
+        if self.groups is not None:
+            self.parameters = _derived(SPHParameters, self.groups.parameters(), "groups")
+        return self
+
+    @property
+    def stored_groups(self) -> dict[str, Any] | None:
+        """The groups the run was given by (2-D or 3-D), as stored with it."""
+        groups = self.groups if self.groups is not None else self.groups_3d
+        return groups.model_dump() if groups is not None else None
 
     @property
     def parameters_loc(self) -> tuple[str, str]:
@@ -94,6 +110,18 @@ class SimulationRequest(BaseModel):
         if self.parameters_3d is not None:
             return self.parameters_3d.normalised()  # type: ignore[attr-defined]
         return self.parameters.normalised()  # type: ignore[attr-defined]
+
+
+def _derived(model: Any, parameters: dict[str, Any], source: str) -> Any:
+    """``parameters`` (derived from groups) validated by the solver parameters' ``model``: a
+    refusal names the groups and the solver field they gave."""
+    try:
+        return model.model_validate(parameters)
+    except ValidationError as exc:
+        first = exc.errors(include_url=False)[0]
+        where = ".".join(str(p) for p in first["loc"]) or "parameters"
+        raise ValueError(f"{source}: these groups give the solver {where} = "
+                         f"{first.get('input')!r}, refused: {first['msg']}") from None
 
 
 class RerunRequest(BaseModel):

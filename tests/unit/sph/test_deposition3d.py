@@ -17,13 +17,13 @@ from worker.sph.deposition import deposition_rule_mask_3d, nearest_solid_3d
 from worker.sph.kernel import KIND_DEPOSIT, KIND_FLUID, KIND_WALL
 from worker.sph.neighbours import NeighbourList3D
 from worker.sph.solver3d import (
-    ZICK_HOMSY_SC,
     Config3D,
     Solver3D,
     State3D,
     build_geometry,
     matched_sound_speed,
 )
+from worker.sph.sphere_array_drag import ZICK_HOMSY_SC
 
 NU = 1.0e-6
 #: K of the 12-spacing simple-cubic run of :func:`_sc_steady_config` at steps 10, 20, ...,

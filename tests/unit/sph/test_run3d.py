@@ -9,7 +9,8 @@ import pytest
 
 from worker.sph.cli import main
 from worker.sph.run3d import config3d_from_file, estimated_permeability, size_run
-from worker.sph.solver3d import ZICK_HOMSY_SC, build_geometry, matched_sound_speed
+from worker.sph.solver3d import Config3D, build_geometry, matched_sound_speed
+from worker.sph.sphere_array_drag import ZICK_HOMSY_SC
 
 EXAMPLE = Path(__file__).resolve().parents[3] / "examples" / "sph" / "sc_array_3d.toml"
 
@@ -36,14 +37,19 @@ def test_the_example_runs_from_the_command_line_to_zick_and_homsy(tmp_path, caps
 
 
 def test_estimates_and_sizing():
-    """The drive is sized from a permeability estimate: Zick and Homsy's K for simple cubic
-    (at a tabulated fraction, the table itself), Kozeny-Carman for other packs; given values
-    are kept."""
+    """The drive is sized from a permeability estimate: the cubic arrays' drag table (at a
+    tabulated fraction, the table itself: Zick and Homsy's 4.292 for simple cubic, the Stokes
+    reference's 23.1093 for BCC at c = 0.4, two spheres a cube); given values are kept."""
     cfg, given = config3d_from_file(EXAMPLE)
     geom = build_geometry(cfg)
     a = float(geom.pack.radii[0])
     assert estimated_permeability(cfg, geom) == pytest.approx(
         cfg.L ** 3 / (6 * math.pi * a * 4.292), rel=1e-9)
+    bcc = Config3D(geometry="bcc", solid_fraction=0.4, L=1e-4, spacings=8)
+    bcc_geom = build_geometry(bcc)
+    a = float(bcc_geom.pack.radii[0])
+    assert estimated_permeability(bcc, bcc_geom) == pytest.approx(
+        bcc.L ** 3 / (6 * math.pi * a * 2 * 23.1093), rel=1e-9)
     cfg.g = 0.5
     size_run(cfg, given | {"g"}, geom)
     assert cfg.g == 0.5 and cfg.t_end == pytest.approx(30 * geom.Lx / matched_sound_speed(cfg, geom))

@@ -13,13 +13,13 @@ import pytest
 
 from worker.sph.kernel import KIND_FLUID
 from worker.sph.solver3d import (
-    ZICK_HOMSY_SC,
     Config3D,
     Solver3D,
     build_geometry,
     matched_sound_speed,
     zick_homsy_drag,
 )
+from worker.sph.sphere_array_drag import ZICK_HOMSY_SC
 
 NU = 1.0e-6
 

@@ -20,6 +20,7 @@ from validation.stokes_sphere_arrays import (
     drag,
     reference_drag,
 )
+from worker.sph.sphere_array_drag import COMPUTED_BCC_FCC, DILUTE_ALPHA, drag_coefficient
 
 
 @pytest.mark.parametrize("lattice", ["sc", "bcc", "fcc"])
@@ -126,3 +127,26 @@ def test_stored_table_is_what_the_solver_gives():
         if (c / TOUCHING[lattice]) ** (1 / 3) <= 0.85:
             assert drag(lattice, c, 400).K_ZH == pytest.approx(value, rel=2e-4), (lattice, c)
     assert math.isfinite(reference_drag("bcc", 0.3, sources=200))
+
+
+def test_worker_table_is_the_reference_and_its_dilute_constants():
+    """The worker's drag table (what sizes 3-D runs and is reported beside their drag) holds
+    this module's BCC and FCC values, and its dilute constants are this Green's function's
+    (to the 6 digits stored)."""
+    for lattice, table in COMPUTED_BCC_FCC.items():
+        for c, value in table.items():
+            assert REFERENCE[(lattice, c)] == value
+    for lattice, alpha in DILUTE_ALPHA.items():
+        assert alpha == pytest.approx(dilute_constant(lattice), abs=5e-6)
+
+
+@pytest.mark.parametrize(("lattice", "c", "bound"), [
+    ("sc", 0.05, 0.025), ("sc", 0.25, 0.025),
+    ("bcc", 0.15, 0.005), ("bcc", 0.45, 0.005), ("fcc", 0.25, 0.005), ("fcc", 0.45, 0.005)])
+def test_interpolated_drag_between_the_table_points(lattice, c, bound):
+    """``drag_coefficient`` between the tables' points against a fresh solve (200 sources:
+    within 1e-3 of the converged value at these fractions). Simple cubic has three published
+    points, so 2.5 %; BCC and FCC seven points from 0.05 to 0.6, so 0.5 %. Measured: SC
+    -1.7 % and +0.5 %, BCC and FCC within 0.06 % (docs/sph3d.md)."""
+    fresh = drag(lattice, c, 200).K_ZH
+    assert drag_coefficient(lattice, c) == pytest.approx(fresh, rel=bound)

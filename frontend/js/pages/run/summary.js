@@ -6,6 +6,7 @@ const GROUP_LABELS = { U: "U (m/s)", Re: "Re", Pe: "Pe", Ma: "Ma", V_cr_over_U: 
   spacings_per_side: "spacings per side", K_estimate: "K estimated (m²)", U_estimate: "U estimated (m/s)",
   Ma_estimate: "Ma estimated", g_L_over_c2: "g L / c²", radius_over_dx: "smallest radius / dx" };
 const timestamp = (iso) => iso.slice(0, 19).replace("T", " ");
+const signedPercent = (x) => `${x >= 0 ? "+" : ""}${(100 * x).toFixed(1)} %`;
 
 /** The (empty) summary box; drawSummary fills it. */
 export function summarySection(page) {
@@ -45,6 +46,8 @@ function factsList3d(sim) {
     s.K_final ? dt("K final (m²)", h("span", { id: "run-k-final" }, fmt(s.K_final, 4))) : null,
     s.porosity ? dt("Porosity", fmt(s.porosity, 4)) : null,
     s.zick_homsy_drag ? dt("Zick-Homsy drag K", fmt(s.zick_homsy_drag, 4)) : null,
+    s.drag_reference ? dt("Stokes reference K", h("span", { id: "run-drag-reference" },
+      `${fmt(s.drag_reference, 4)} (SPH ${signedPercent(s.zick_homsy_drag / s.drag_reference - 1)})`)) : null,
     dt("Created", timestamp(sim.created_at ?? "")), sim.finished_at ? dt("Finished", timestamp(sim.finished_at)) : null);
 }
 
