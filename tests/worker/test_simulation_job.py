@@ -313,3 +313,33 @@ def test_a_3d_deposition_run_gets_its_cell_fit_and_a_slim_tube_prediction(client
     body = prediction.json()
     assert body["k_fin_over_k_init"] == pytest.approx(k_fin)
     assert len(body["predicted"]["k_over_k0"]) == 200
+
+
+def test_a_3d_run_by_groups_is_fitted_in_units_of_l_over_u(client, fast) -> None:
+    """A 3-D deposition run given by its groups (simple-cubic cell, 10 spacings, Re = 1,
+    0.4 L/U of injection after 0.1 of spin-up) as a job: it keeps its groups, the rate drive
+    holds the U that Re gives once its start-up overshoot has decayed (within 3 % after the
+    first 0.1 L/U of injection; measured 2.2 %, and 8.8 % at the peak of the overshoot in the
+    spin-up), K falls (to 0.80 of K_init) and its cell fit's time unit is the spec's L / U."""
+    from worker.sph.similarity3d import SimilaritySpec3D
+
+    groups = {"geometry": "sc", "solid_fraction": 0.125, "spacings": 10, "Re": 1.0,
+              "V_cr_over_U": 0.6, "t_end": 0.4, "spinup": 0.1}
+    spec = SimilaritySpec3D(**groups)
+    response = client.post("/api/v1/simulations", json={
+        "dimension": 3, "groups_3d": groups, "new_run": True})
+    assert response.status_code == 202, response.text
+    sim = response.json()["simulation"]
+    run_job(sim["job_id"], simulation_body, node="test@here", settings=fast)
+    done = client.get(f"/api/v1/simulations/{sim['id']}").json()
+    assert done["status"] == "succeeded", done["error"]
+    assert done["groups"]["Re"] == 1.0 and done["groups"]["spacings"] == 10
+    assert done["summary"]["time_scale_s"] == pytest.approx(spec.time_scale, rel=1e-9)
+    series = client.get(f"/api/v1/simulations/{sim['id']}/series").json()["data"]
+    settled = [u for t, u in zip(series["t"], series["U"], strict=True)
+               if t > 0.1 * spec.time_scale]
+    assert max(abs(u / spec.U - 1) for u in settled) < 0.03
+    assert done["summary"]["K_final"] < 0.9 * done["summary"]["K_init"]
+    fit = client.get(f"/api/v1/simulations/{sim['id']}/cell-fit")
+    assert fit.status_code == 200, fit.text
+    assert fit.json()["time_scale_s"] == pytest.approx(spec.time_scale, rel=1e-9)

@@ -24,6 +24,10 @@ chooses the dimensional values:
   (a pore narrowed at fixed flux: speed ~ 1 / area ~ K^(-1/2)), must stay below
   ``Ma_max c``. ``c`` is the larger of the two.
 
+The spin-up defaults to 0.25 ``L / U``: the rate drive starts from the force the estimate ``K0``
+gives, and where the coarse cell's own K is higher (7 % at 10 spacings a side on simple cubic)
+the flow overshoots ``U`` (by 8.8 % there) and settles over 0.1-0.2 ``L / U``.
+
 The acoustic step keeps the 3-D solver's Courant number (0.3: 2-D's 0.5 for runs by groups was
 chosen by A/B runs in 2-D only). :meth:`SimilaritySpec3D.report` gives the step in units of
 ``L / U`` and which limit sets it.
@@ -81,7 +85,7 @@ class SimilaritySpec3D:
     density_variation_max: float = 0.03   # max |rho / rho0 - 1| at the final force
     K_ratio_floor: float = 0.1        # the rate is held down to this K / K_init (sizes c)
     t_end: float = 4.0                # injection time, in L / U
-    spinup: float = 0.1               # flow establishment before injection, in L / U
+    spinup: float = 0.25              # flow establishment before injection, in L / U
     snapshot_times: list[float] = field(default_factory=list)   # in L / U
     d: float = 1.6e-4                 # bead diameter, m (sets the scale only)
     mu: float = 1.0e-3                # Pa s (sets the scale only)
