@@ -205,6 +205,14 @@ def groups_3d(parameters: dict[str, Any]) -> dict[str, float]:
            "Ma_estimate": U / c, "g_L_over_c2": cfg.g * geom.Lx / (c * c)}
     if geom.pack is not None:
         out["radius_over_dx"] = float(geom.pack.radii.min()) / geom.dx
+        gap = geom.pack.narrowest_gap()
+        if gap is not None:
+            out["throat_spacings"] = gap / geom.dx
+        if cfg.deposition:          # the groups of a run by groups (worker/sph/similarity3d.py)
+            d = 2.0 * float(geom.pack.radii.mean())
+            out["Re"] = U * d / cfg.nu
+            out["Pe"] = U * d / cfg.Dc if cfg.Dc > 0 else math.inf
+            out["V_cr_over_U"] = cfg.V_cr / U
     return out
 
 

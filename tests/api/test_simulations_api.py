@@ -383,6 +383,9 @@ def test_a_3d_estimate_counts_the_packs_particles_and_sizes_the_drive(client) ->
     assert estimate["n_steps"] == math.ceil(p["t_end"] / solver.dt - 1e-9)
     groups = estimate["dimensionless_groups"]
     assert groups["spacings_per_side"] == pytest.approx(10)
+    a = (3 * 0.125 / (4 * math.pi)) ** (1 / 3)          # sphere radius over L
+    assert groups["throat_spacings"] == pytest.approx(10 * (1 - 2 * a))
+    assert "Re" not in groups          # a steady run has no deposition groups
     assert groups["g_L_over_c2"] <= 0.003 * (1 + 1e-9)   # the sizing rule's bound
     # a = 0.31 L is 3.1 spacings at 10 per side: flagged as unresolved, not at 16
     assert len(estimate["warnings"]) == 1
@@ -471,6 +474,9 @@ def test_a_3d_run_by_groups_is_the_spec_s_dimensional_run(client) -> None:
     assert p["snapshot_times"] == pytest.approx([0.25 * T, 0.5 * T])
     report = spec.report()
     assert estimate["dt_s"] == pytest.approx(report["dt"])
+    shown = estimate["dimensionless_groups"]      # the groups read back from the parameters
+    assert shown["Re"] == pytest.approx(0.5) and shown["Pe"] == pytest.approx(200.0)
+    assert shown["V_cr_over_U"] == pytest.approx(0.6)
     steps = math.ceil(0.05 * T / report["dt"] - 1e-9) + math.ceil(0.5 * T / report["dt"] - 1e-9)
     assert abs(estimate["n_steps"] - steps) <= 1
     created = client.post("/api/v1/simulations", json={"dimension": 3, "groups_3d": GROUPS_3D})

@@ -97,6 +97,9 @@ GROUPS_3D: dict[str, Parameter] = {
     "K_ratio_floor": GROUPS["K_ratio_floor"],
     "t_end": Parameter("L/U", "injection time", gt=0, le=1e4),
     "spinup": Parameter("L/U", "flow establishment before injection", ge=0, le=1e3),
+    "steady_after": Parameter("L/U", "steady mode never stops before this injection time "
+                              "(deposits form in bursts as the injected fluid arrives)",
+                              ge=0, le=1e4),
     "snapshot_times": Parameter("L/U", "snapshot times"),
     "d": Parameter("m", "bead diameter (sets the scale only)", gt=0, le=1e-2),
     "mu": GROUPS["mu"],

@@ -28,6 +28,12 @@ The spin-up defaults to 0.25 ``L / U``: the rate drive starts from the force the
 gives, and where the coarse cell's own K is higher (7 % at 10 spacings a side on simple cubic)
 the flow overshoots ``U`` (by 8.8 % there) and settles over 0.1-0.2 ``L / U``.
 
+Steady mode (``stop_when_steady``) never stops before ``steady_after`` (1 ``L / U`` by default):
+deposits form in bursts as the injected fluid reaches the slow fluid by the grains, and
+between bursts K and the deposit count can be flat for a quarter of the run so far (12
+spacings a side: from 0.13 to 0.44 ``L / U``, then K fell from 0.94 to 0.47 of K_init by 2
+``L / U``). The cell is flushed once in ``phi L / U``.
+
 The acoustic step keeps the 3-D solver's Courant number (0.3: 2-D's 0.5 for runs by groups was
 chosen by A/B runs in 2-D only). :meth:`SimilaritySpec3D.report` gives the step in units of
 ``L / U`` and which limit sets it.
@@ -86,6 +92,7 @@ class SimilaritySpec3D:
     K_ratio_floor: float = 0.1        # the rate is held down to this K / K_init (sizes c)
     t_end: float = 4.0                # injection time, in L / U
     spinup: float = 0.25              # flow establishment before injection, in L / U
+    steady_after: float = 1.0         # steady mode never stops before this, in L / U
     snapshot_times: list[float] = field(default_factory=list)   # in L / U
     d: float = 1.6e-4                 # bead diameter, m (sets the scale only)
     mu: float = 1.0e-3                # Pa s (sets the scale only)
@@ -137,7 +144,7 @@ class SimilaritySpec3D:
             raise ValueError(f"Ma_max must be <= 0.3 (weak compressibility), got {self.Ma_max}")
         if not self.K_ratio_floor <= 1:
             raise ValueError(f"K_ratio_floor must be <= 1, got {self.K_ratio_floor}")
-        for name in ("t_end", "spinup", "capture_time"):
+        for name in ("t_end", "spinup", "capture_time", "steady_after"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} (in L / U) must be >= 0, got {getattr(self, name)}")
         if self.spacings < 4:
@@ -212,6 +219,7 @@ class SimilaritySpec3D:
             "capture_time": self.capture_time * ts if self.capture_time > 0 else None,
             "deposition": True, "reentrainment": True,
             "t_end": self.t_end * ts, "spinup_time": self.spinup * ts,
+            "steady_min_time": self.steady_after * ts,
             "snapshot_times": [float(t) * ts for t in self.snapshot_times],
         }
         if self.geometry in LATTICES:

@@ -42,6 +42,8 @@ LATTICES = {"sc": np.array([[0.5, 0.5, 0.5]]),
                              [0.75, 0.25, 0.75], [0.25, 0.75, 0.75]])}
 #: Largest solid fraction of each lattice: its spheres touch (pi/6, sqrt(3) pi/8, sqrt(2) pi/6).
 TOUCHING = {"sc": math.pi / 6, "bcc": math.sqrt(3) * math.pi / 8, "fcc": math.sqrt(2) * math.pi / 6}
+#: Nearest-neighbour distance of each lattice over the conventional cube side.
+NEAREST_NEIGHBOUR = {"sc": 1.0, "bcc": math.sqrt(3) / 2, "fcc": 1 / math.sqrt(2)}
 #: Solid fraction up to which rigid random beads are placed without overlap (step 2).
 C_RIGID = 0.58
 #: Largest overlap left after rearrangement, as a fraction of the smaller radius.
@@ -72,6 +74,13 @@ class SpherePack:
         phi = 1.0 - c
         d = float(2.0 * (self.radii ** 3).sum() / (self.radii ** 2).sum())
         return d * d * phi ** 3 / (180.0 * (1.0 - phi) ** 2)
+
+    def narrowest_gap(self) -> float | None:
+        """A cubic array's narrowest gap between spheres (nearest-neighbour distance less a
+        diameter); None for a random pack, which has no single throat."""
+        if self.kind not in NEAREST_NEIGHBOUR:
+            return None
+        return NEAREST_NEIGHBOUR[self.kind] * self.L - 2.0 * float(self.radii[0])
 
     def solid_mask(self, resolution: int) -> np.ndarray:
         """Voxels (``resolution`` a side, sampled at their centres) inside any sphere."""

@@ -33,6 +33,7 @@ def test_groups_give_the_documented_dimensional_values():
     assert p["capture_time"] == pytest.approx(0.2 * T) and p["t_end"] == pytest.approx(2.0 * T)
     assert p["spinup_time"] == pytest.approx(0.1 * T) and p["snapshot_times"] == [
         pytest.approx(T)]
+    assert p["steady_min_time"] == pytest.approx(1.0 * T)    # steady mode's earliest stop
     K0 = L ** 3 / (6 * math.pi * 0.5 * d * 4.292)           # Zick and Homsy at c = 0.125
     assert spec.clean_permeability == pytest.approx(K0, rel=1e-9)
     assert p["g"] == pytest.approx(nu * U / K0)
@@ -93,3 +94,15 @@ def test_bad_groups_name_the_group():
         SimilaritySpec3D(Re=0).validate()
     with pytest.raises(ValueError, match="V_release_over_V_cr"):
         SimilaritySpec3D(V_release_over_V_cr=0.5).validate()
+
+
+def test_the_shipped_example_is_the_default_groups_at_16_spacings():
+    """examples/sph/sc_deposition_3d_groups.toml is the spec's defaults (the paper's Re and
+    Pe, V_cr / U = 0.5) at 16 spacings in steady mode: what docs/sph3d.md measures."""
+    from pathlib import Path
+
+    example = (Path(__file__).resolve().parents[3] / "examples" / "sph"
+               / "sc_deposition_3d_groups.toml")
+    spec = SimilaritySpec3D(spacings=16, extra={"stop_when_steady": True,
+                                                "steady_tolerance": 0.02, "sample_every": 100})
+    assert table_from_file(example) == spec.parameters()

@@ -10,7 +10,8 @@ import { estimateParameters, readForm, request, runBody, same } from "./values.j
 const DEBOUNCE_MS = 300;
 const GROUP_LABELS = { U: "U, Darcy velocity (m/s)", Re: "Re", Pe: "Pe", Ma: "Ma", V_cr_over_U: "V_cr / U",
   cell_Reynolds: "cell Reynolds c dx / ν", spacings_per_side: "spacings per cube side", K_estimate: "K estimated (m²)",
-  U_estimate: "U estimated (m/s)", Ma_estimate: "Ma estimated", g_L_over_c2: "g L / c²", radius_over_dx: "smallest radius / dx" };
+  U_estimate: "U estimated (m/s)", Ma_estimate: "Ma estimated", g_L_over_c2: "g L / c²", radius_over_dx: "smallest radius / dx",
+  throat_spacings: "narrowest gap / dx" };
 
 export function estimateSection(page) {
   const ui = page.ui;

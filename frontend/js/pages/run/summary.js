@@ -4,7 +4,8 @@ import { groupTerms, ms, warningsBox } from "../../runs.js";
 
 const GROUP_LABELS = { U: "U (m/s)", Re: "Re", Pe: "Pe", Ma: "Ma", V_cr_over_U: "V_cr / U", cell_Reynolds: "cell Re",
   spacings_per_side: "spacings per side", K_estimate: "K estimated (m²)", U_estimate: "U estimated (m/s)",
-  Ma_estimate: "Ma estimated", g_L_over_c2: "g L / c²", radius_over_dx: "smallest radius / dx" };
+  Ma_estimate: "Ma estimated", g_L_over_c2: "g L / c²", radius_over_dx: "smallest radius / dx",
+  throat_spacings: "narrowest gap / dx" };
 const timestamp = (iso) => iso.slice(0, 19).replace("T", " ");
 const signedPercent = (x) => `${x >= 0 ? "+" : ""}${(100 * x).toFixed(1)} %`;
 
