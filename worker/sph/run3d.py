@@ -3,12 +3,12 @@
 
 The file is TOML or JSON with the fields of :class:`~worker.sph.solver3d.Config3D` (and
 ``snapshot_times``) under a ``[sph3d]`` table, or a deposition run's dimensionless groups
-under ``[similarity3d]`` (:mod:`worker.sph.similarity3d`). Without ``g`` (and with the force drive) the
-body force is sized as the validation runs size it (docs/sph3d.md): a superficial velocity
-of 0.005 c with the permeability estimated beforehand (the cubic arrays' drag table
-interpolated, Kozeny-Carman for random packs), and at most ``g L / c^2 = 0.003`` so that
-the pores' pressure differences keep the density variation small. Without ``t_end`` the
-ceiling is 30 acoustic crossings of the cube.
+under ``[similarity3d]`` (:mod:`worker.sph.similarity3d`). Without ``g`` (and with the
+force drive) the body force is sized as the validation runs size it (docs/sph3d.md): a
+superficial velocity of 0.005 c with the permeability estimated beforehand (the cubic
+arrays' drag table interpolated, Kozeny-Carman for random packs), and at most
+``g L / c^2 = 0.003`` so that the pores' pressure differences keep the density variation
+small. Without ``t_end`` the ceiling is 30 acoustic crossings of the cube.
 """
 
 from __future__ import annotations

@@ -15,8 +15,9 @@ chooses the dimensional values:
   a cubic array's cell side from ``d`` and the solid fraction, a random pack's radii
   ``d / 2`` on average with ``r_min / r_max = size_ratio`` (its cell side is the pack's);
 * ``U = Re nu / d``, held by the constant-rate drive (first guess of the force: ``nu U / K0``
-  with ``K0`` the sizing rule's estimate, :meth:`~worker.sph.sphere_packs.SpherePack.estimated_permeability`);
-  ``Dc = U d / Pe``; ``V_cr = (V_cr / U) U``; the release speed and times likewise;
+  with ``K0`` the sizing rule's estimate,
+  :meth:`~worker.sph.sphere_packs.SpherePack.estimated_permeability`); ``Dc = U d / Pe``;
+  ``V_cr = (V_cr / U) U``; the release speed and times likewise;
 * the sound speed from the state the run is sized to reach, as in 2-D: the rate is held down
   to ``K_f = K_ratio_floor K0``, where the force is ``g_f = nu U / K_f`` and its pressure drop
   over the cell, ``rho g_f L``, must vary the density by at most ``density_variation_max``;
@@ -28,11 +29,13 @@ The spin-up defaults to 0.25 ``L / U``: the rate drive starts from the force the
 gives, and where the coarse cell's own K is higher (7 % at 10 spacings a side on simple cubic)
 the flow overshoots ``U`` (by 8.8 % there) and settles over 0.1-0.2 ``L / U``.
 
-Steady mode (``stop_when_steady``) never stops before ``steady_after`` (1 ``L / U`` by default):
+Steady mode (``stop_when_steady``) never stops before ``steady_after`` (2 ``L / U`` by default):
 deposits form in bursts as the injected fluid reaches the slow fluid by the grains, and
 between bursts K and the deposit count can be flat for a quarter of the run so far (12
-spacings a side: from 0.13 to 0.44 ``L / U``, then K fell from 0.94 to 0.47 of K_init by 2
-``L / U``). The cell is flushed once in ``phi L / U``.
+spacings a side: from 0.13 to 0.44 ``L / U`` and from 0.75 to 1.06, then K fell from 0.83
+to 0.47 of K_init by 2 ``L / U``; with ``steady_after = 1`` that run stopped at 1.0 with K at
+0.80). The window is a quarter of the run so far, so from 2 ``L / U`` on it spans at least
+half an ``L / U``, longer than the lulls seen.
 
 The acoustic step keeps the 3-D solver's Courant number (0.3: 2-D's 0.5 for runs by groups was
 chosen by A/B runs in 2-D only). :meth:`SimilaritySpec3D.report` gives the step in units of
@@ -92,7 +95,7 @@ class SimilaritySpec3D:
     K_ratio_floor: float = 0.1        # the rate is held down to this K / K_init (sizes c)
     t_end: float = 4.0                # injection time, in L / U
     spinup: float = 0.25              # flow establishment before injection, in L / U
-    steady_after: float = 1.0         # steady mode never stops before this, in L / U
+    steady_after: float = 2.0         # steady mode never stops before this, in L / U
     snapshot_times: list[float] = field(default_factory=list)   # in L / U
     d: float = 1.6e-4                 # bead diameter, m (sets the scale only)
     mu: float = 1.0e-3                # Pa s (sets the scale only)
@@ -171,7 +174,8 @@ class SimilaritySpec3D:
 
     @cached_property
     def pack(self) -> SpherePack:
-        """The pack these groups describe, at the scale ``d``."""
+        """The pack these groups describe, at the scale ``d`` (built once: a spec is not
+        changed after it is made)."""
         if self.geometry in LATTICES:
             a = 0.5 * self.d
             n = len(LATTICES[self.geometry])

@@ -33,7 +33,7 @@ def test_groups_give_the_documented_dimensional_values():
     assert p["capture_time"] == pytest.approx(0.2 * T) and p["t_end"] == pytest.approx(2.0 * T)
     assert p["spinup_time"] == pytest.approx(0.1 * T) and p["snapshot_times"] == [
         pytest.approx(T)]
-    assert p["steady_min_time"] == pytest.approx(1.0 * T)    # steady mode's earliest stop
+    assert p["steady_min_time"] == pytest.approx(2.0 * T)    # steady mode's earliest stop
     K0 = L ** 3 / (6 * math.pi * 0.5 * d * 4.292)           # Zick and Homsy at c = 0.125
     assert spec.clean_permeability == pytest.approx(K0, rel=1e-9)
     assert p["g"] == pytest.approx(nu * U / K0)
