@@ -1,11 +1,12 @@
 """3-D SPH solver benchmark (issue 17 item 6): throughput, memory and the parts of a step.
 
     PYTHONPATH=. python bench/bench_sph3d.py [--n 24 37] [--threads 1 2] [--steps 60]
-        [--baseline TREE] [--repeat 2] [--parts-n 24]
+        [--baseline TREE] [--repeat 2] [--parts-n 24] [--wall-condition surface]
 
 Simple-cubic array at solid fraction c = 0.125 (``Config3D`` defaults: h = 2.5 dx, Antuono's
 delta-SPH, shifting, the volume constraint, the matched sound speed), ``L / dx = n``:
-n = 24 gives 13,344 particles, n = 37 about 49k. The body force gives a peak Mach number of
+n = 24 gives 13,344 particles, n = 37 about 49k; ``--wall-condition surface`` times the
+second-order wall instead of the paper's. The body force gives a peak Mach number of
 about 0.01 (the flow moves, so the neighbour list is checked every step and rebuilt when it
 must be). Each case runs in its own process (its own thread count, ``NUMBA_NUM_THREADS``),
 compiles on a small case first, then times ``--steps`` steps.
@@ -42,7 +43,7 @@ def make(n):
     L = 1e-4
     # g for a peak Mach ~0.01 at c = 0.125 (K_ZH 4.292): U_darcy ~ 0.003 c
     cfg = Config3D(geometry="sc", solid_fraction=0.125, L=L, spacings=n, g=1.0,
-                   t_end=1.0)
+                   t_end=1.0, wall_condition=args["wall_condition"])
     s = Solver3D(cfg)
     K = L ** 3 / (6 * np.pi * s.geom.pack.radii[0] * 4.292)
     cfg.g = 0.003 * s.c * cfg.mu / (cfg.rho0 * K)
@@ -114,6 +115,8 @@ def main() -> None:
                     help="also run the cases with the solver of this checkout")
     ap.add_argument("--parts-n", type=int, default=24,
                     help="L/dx of the case whose step is split into parts (0: none)")
+    ap.add_argument("--wall-condition", choices=["paper", "surface"], default="paper",
+                    help="the grain walls' condition (Config3D.wall_condition)")
     args = ap.parse_args()
     trees = ([(args.baseline, "baseline")] if args.baseline else []) + [(None, "this")]
     print("| solver | L/dx | particles | threads | steps | wall s | particle-steps/s | "
@@ -124,14 +127,15 @@ def main() -> None:
             for threads in args.threads:
                 for tree, label in trees:
                     r = child({"n": n, "threads": threads, "steps": args.steps,
-                               "parts": False}, tree)
+                               "parts": False, "wall_condition": args.wall_condition}, tree)
                     print(f"| {label} | {n} | {r['n']} | {threads} | {r['steps']} | "
                           f"{r['wall']:.2f} | {r['rate']:.3g} | {r['bytes']:.0f} | "
                           f"{r['builds']} | {r['K']:.6e} |", flush=True)
     if args.parts_n:
         print(f"\nParts of a step, L/dx = {args.parts_n}, one thread (ms per step)\n")
         res = [(label, child({"n": args.parts_n, "threads": 1, "steps": args.steps,
-                              "parts": True}, tree)) for tree, label in trees]
+                              "parts": True, "wall_condition": args.wall_condition}, tree))
+               for tree, label in trees]
         names = sorted({k for _, r in res for k in r["parts"]})
         print("| part | " + " | ".join(label for label, _ in res) + " |")
         print("| --- |" + " --- |" * len(res))

@@ -122,9 +122,19 @@ def wall_fit_velocity_3d(x, y, z, vx, vy, vz, P, vol, kind, sd, nsx, nsy, nsz, k
         nz_ = nsz[i]
         t1x, t1y, t1z, t2x, t2y, t2z = _tangents(nx_, ny_, nz_)
         kap = kappa[i]
-        # pressure plane P = p0 + q1 tau1 + q2 tau2 + qn d (weighted least squares)
+        # One walk over the fluid neighbours gathers both fits' moments: the pressure plane
+        # P = p0 + q1 tau1 + q2 tau2 + qn d (weighted least squares) and the velocity's, whose
+        # right-hand sides need the b = (q - rho0 g) / (2 mu) of the pressure fit: their
+        # d^2 parts are gathered apart (e1, e2, e3) and taken off once b is known.
         m00 = m01 = m02 = m03 = m11 = m12 = m13 = m22 = m23 = m33 = 0.0
         r0 = r1 = r2_ = r3 = 0.0
+        # velocity: basis (phi, tau1 d, tau2 d), phi = d - kappa d^2 / 2 (tangential) or d
+        a00 = a01 = a02 = a11 = a12 = a22 = 0.0
+        n00 = n01 = n02 = 0.0
+        f10 = f11 = f12 = f20 = f21 = f22 = 0.0
+        fn0 = fn1 = fn2 = 0.0
+        e1 = e2 = e3 = 0.0
+        nf = 0
         for k in range(ptr[i], ptr[i + 1]):
             j = entry(idx, k)
             if kind[j] != KIND_FLUID:
@@ -135,21 +145,50 @@ def wall_fit_velocity_3d(x, y, z, vx, vy, vz, P, vol, kind, sd, nsx, nsy, nsz, k
             w = wendland_w3(math.sqrt(rr), h) * vol[j]
             a1 = t1x * rx + t1y * ry + t1z * rz
             a2 = t2x * rx + t2y * ry + t2z * rz
-            a3 = _own_distance(rx, ry, rz, sd[i], nx_, ny_, nz_, kap)
+            d = _own_distance(rx, ry, rz, sd[i], nx_, ny_, nz_, kap)
             m00 += w
             m01 += w * a1
             m02 += w * a2
-            m03 += w * a3
+            m03 += w * d
             m11 += w * a1 * a1
             m12 += w * a1 * a2
-            m13 += w * a1 * a3
+            m13 += w * a1 * d
             m22 += w * a2 * a2
-            m23 += w * a2 * a3
-            m33 += w * a3 * a3
+            m23 += w * a2 * d
+            m33 += w * d * d
             r0 += w * P[j]
             r1 += w * P[j] * a1
             r2_ += w * P[j] * a2
-            r3 += w * P[j] * a3
+            r3 += w * P[j] * d
+            p0 = d - 0.5 * kap * d * d
+            p1 = a1 * d
+            p2 = a2 * d
+            u1 = t1x * vx[j] + t1y * vy[j] + t1z * vz[j]
+            u2 = t2x * vx[j] + t2y * vy[j] + t2z * vz[j]
+            un = nx_ * vx[j] + ny_ * vy[j] + nz_ * vz[j]
+            dd = w * d * d
+            a00 += w * p0 * p0
+            a01 += w * p0 * p1
+            a02 += w * p0 * p2
+            a11 += w * p1 * p1
+            a12 += w * p1 * p2
+            a22 += w * p2 * p2
+            n00 += dd
+            n01 += w * d * p1
+            n02 += w * d * p2
+            f10 += w * p0 * u1
+            f11 += w * p1 * u1
+            f12 += w * p2 * u1
+            f20 += w * p0 * u2
+            f21 += w * p1 * u2
+            f22 += w * p2 * u2
+            fn0 += w * d * un
+            fn1 += w * p1 * un
+            fn2 += w * p2 * un
+            e1 += dd * p0
+            e2 += dd * p1
+            e3 += dd * p2
+            nf += 1
         if not m00 > 0.0:
             continue
         # eliminate p0 (centred moments), solve for (q1, q2, qn); no gradient where the
@@ -169,46 +208,13 @@ def wall_fit_velocity_3d(x, y, z, vx, vy, vz, P, vol, kind, sd, nsx, nsy, nsz, k
             q2 = s2
         b1 = 0.5 * (q1 - rho0 * (gx * t1x + gy * t1y + gz * t1z)) / mu
         b2 = 0.5 * (q2 - rho0 * (gx * t2x + gy * t2y + gz * t2z)) / mu
-        # velocity: basis (phi, tau1 d, tau2 d), phi = d - kappa d^2 / 2 (tangential) or d
-        a00 = a01 = a02 = a11 = a12 = a22 = 0.0
-        n00 = n01 = n02 = 0.0
-        f10 = f11 = f12 = f20 = f21 = f22 = 0.0
-        fn0 = fn1 = fn2 = 0.0
-        nf = 0
-        for k in range(ptr[i], ptr[i + 1]):
-            j = entry(idx, k)
-            if kind[j] != KIND_FLUID:
-                continue
-            rx, ry, rz, rr = separation3(x[j], y[j], z[j], x[i], y[i], z[i], Lx, Ly, Lz)
-            if rr >= h2:
-                continue
-            w = wendland_w3(math.sqrt(rr), h) * vol[j]
-            d = _own_distance(rx, ry, rz, sd[i], nx_, ny_, nz_, kap)
-            p0 = d - 0.5 * kap * d * d
-            p1 = (t1x * rx + t1y * ry + t1z * rz) * d
-            p2 = (t2x * rx + t2y * ry + t2z * rz) * d
-            u1 = t1x * vx[j] + t1y * vy[j] + t1z * vz[j] - b1 * d * d
-            u2 = t2x * vx[j] + t2y * vy[j] + t2z * vz[j] - b2 * d * d
-            un = nx_ * vx[j] + ny_ * vy[j] + nz_ * vz[j]
-            a00 += w * p0 * p0
-            a01 += w * p0 * p1
-            a02 += w * p0 * p2
-            a11 += w * p1 * p1
-            a12 += w * p1 * p2
-            a22 += w * p2 * p2
-            n00 += w * d * d
-            n01 += w * d * p1
-            n02 += w * d * p2
-            f10 += w * p0 * u1
-            f11 += w * p1 * u1
-            f12 += w * p2 * u1
-            f20 += w * p0 * u2
-            f21 += w * p1 * u2
-            f22 += w * p2 * u2
-            fn0 += w * d * un
-            fn1 += w * p1 * un
-            fn2 += w * p2 * un
-            nf += 1
+        # the tangential data less b d^2 (the velocity fits' right-hand sides)
+        f10 -= b1 * e1
+        f11 -= b1 * e2
+        f12 -= b1 * e3
+        f20 -= b2 * e1
+        f21 -= b2 * e2
+        f22 -= b2 * e3
         if nf == 0 or not (a00 > 0.0 and n00 > 0.0):
             continue
         coef[i, 3] = b1
