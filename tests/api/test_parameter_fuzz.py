@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from backend.api.deps import _settings, get_current_user
-from backend.specs.simulations import SimilarityGroups, SPHParameters
+from backend.specs.simulations import SimilarityGroups, SimilarityGroups3D, SPHParameters
 
 FLOAT_MAX = 1e300  # unbounded ranges: any finite positive value
 
@@ -108,6 +108,19 @@ def test_parameters_never_crash_the_estimate(estimator, parameters) -> None:
 @given(groups=_request_strategy(SimilarityGroups))
 def test_groups_never_crash_the_estimate(estimator, groups) -> None:
     _check(estimator, {"groups": groups})
+
+
+@settings(max_examples=150, deadline=None, derandomize=True,
+          suppress_health_check=list(HealthCheck))
+@given(groups=_request_strategy(SimilarityGroups3D),
+       n_beads=st.one_of(st.none(), st.integers(2, 16)))
+def test_3d_groups_never_crash_the_estimate(estimator, groups, n_beads) -> None:
+    """The 3-D groups over their ranges (a random pack's bead count kept to 16: the pack is
+    built for each example, and 2,000 beads take minutes; the count is not a group)."""
+    groups.pop("n_beads", None)
+    if n_beads is not None:
+        groups["n_beads"] = n_beads
+    _check(estimator, {"dimension": 3, "groups_3d": groups})
 
 
 @pytest.mark.parametrize("parameters", [{"dx": 5e-4}, {"D": 1e-200}, {"D": 1e-200, "S": 1e-2},

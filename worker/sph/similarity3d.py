@@ -130,6 +130,9 @@ class SimilaritySpec3D:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
+        if not self.d ** 3 > 0.0:
+            raise ValueError(f"d: a bead diameter of {self.d:g} m is outside floating point "
+                             "(its cube underflows)")
         if self.geometry in LATTICES and not 0 < self.solid_fraction < TOUCHING[self.geometry]:
             raise ValueError(f"solid_fraction must be in (0, {TOUCHING[self.geometry]:.4f}) "
                              f"for {self.geometry} (its spheres touch there), got "

@@ -154,7 +154,8 @@ def _rearrange(centres: np.ndarray, radii: np.ndarray, L: float, max_sweeps: int
         push = np.where(overlap > 0.0, 0.5 * overlap * 1.0001 / np.maximum(dist, 1e-300), 0.0)
         centres += np.sum(push[:, :, None] * d, axis=1)
         np.mod(centres, L, out=centres)
-    raise RuntimeError(f"the beads did not separate in {max_sweeps} sweeps")
+    raise ValueError(f"n_beads: the beads did not separate in {max_sweeps} sweeps (fewer "
+                     "beads, or a higher porosity)")
 
 
 def random_pack(n_beads: int, r_min: float, r_max: float, porosity: float, seed: int,
@@ -170,6 +171,9 @@ def random_pack(n_beads: int, r_min: float, r_max: float, porosity: float, seed:
     radii = rng.uniform(r_min, r_max, n_beads)
     c0 = min(1.0 - porosity, C_RIGID)
     L = float(((4.0 / 3.0) * math.pi * np.sum(radii ** 3) / c0) ** (1.0 / 3.0))
+    if not (math.isfinite(L) and L > 0.0 and r_min / L > 0.0):
+        raise ValueError(f"r_min: radii of {r_min:g}-{r_max:g} give a cube side of {L:g}, "
+                         "outside floating point (the pack is scale-free: give them in m)")
     centres = rng.uniform(0.0, L, (n_beads, 3))
     _rearrange(centres, radii, L, max_sweeps)
     pack = SpherePack(L, centres, radii, "random")

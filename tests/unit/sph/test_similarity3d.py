@@ -94,6 +94,8 @@ def test_bad_groups_name_the_group():
         SimilaritySpec3D(Re=0).validate()
     with pytest.raises(ValueError, match="V_release_over_V_cr"):
         SimilaritySpec3D(V_release_over_V_cr=0.5).validate()
+    with pytest.raises(ValueError, match="d: a bead diameter of 1e-200 m"):
+        SimilaritySpec3D(d=1e-200).validate()
 
 
 def test_the_shipped_example_is_the_default_groups_at_16_spacings():

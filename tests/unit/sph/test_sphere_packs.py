@@ -88,3 +88,12 @@ def test_bad_pack_requests_name_the_argument(kwargs, fragment):
     with pytest.raises(ValueError, match=fragment):
         random_pack(**args)
     assert math.isfinite(TOUCHING["fcc"])
+
+
+def test_packs_that_cannot_be_made_are_value_errors_naming_the_field():
+    """Radii whose cube underflows, and beads that cannot be separated, are input errors
+    (the API answers them with a 422), not run-time failures."""
+    with pytest.raises(ValueError, match="r_min: radii of 1e-200"):
+        random_pack(4, 1e-200, 1e-200, 0.45, seed=1)
+    with pytest.raises(ValueError, match="n_beads: the beads did not separate in 3 sweeps"):
+        random_pack(30, 7.5e-5, 8.5e-5, 0.42, seed=1, max_sweeps=3)
