@@ -159,13 +159,17 @@ def main() -> None:
             sph, runinfo, ratio = "-", "-", "-"
             if not args.skip_sph:
                 t0 = time.perf_counter()
-                r = sph_permeability(phi, seed, args.beads, args.spacings, args.cap,
-                                     args.crevice)
-                sph = f"{r['K']:.3g}" + ("" if r["steady"] else " (not steady)")
-                runinfo = (f"{r['particles']}, {r['steps']}, {time.perf_counter() - t0:.0f} "
-                           f"(drho {100 * r['drho']:.2f} %, Ma {r['Ma']:.3f}, porosity "
-                           f"{r['porosity_sph']:.3f})")
-                ratio = f"{r['K'] / K0_TUBE:.2f}"
+                try:
+                    r = sph_permeability(phi, seed, args.beads, args.spacings, args.cap,
+                                         args.crevice)
+                except FloatingPointError as exc:      # one diverged cell: report, go on
+                    sph, runinfo = "-", f"{exc} ({time.perf_counter() - t0:.0f} s)"
+                else:
+                    sph = f"{r['K']:.3g}" + ("" if r["steady"] else " (not steady)")
+                    runinfo = (f"{r['particles']}, {r['steps']}, "
+                               f"{time.perf_counter() - t0:.0f} (drho {100 * r['drho']:.2f} %, "
+                               f"Ma {r['Ma']:.3f}, porosity {r['porosity_sph']:.3f})")
+                    ratio = f"{r['K'] / K0_TUBE:.2f}"
             print(f"| {p:.4f} | {seed} | {pack.L * 1e6:.0f} | {d * 1e6:.1f} | {kc:.3g} | "
                   f"{kc_bead:.3g} | {pnm} | {sph} | {runinfo} | {ratio} |", flush=True)
 
