@@ -115,8 +115,8 @@ def test_groups_never_crash_the_estimate(estimator, groups) -> None:
 @given(groups=_request_strategy(SimilarityGroups3D),
        n_beads=st.one_of(st.none(), st.integers(2, 16)))
 def test_3d_groups_never_crash_the_estimate(estimator, groups, n_beads) -> None:
-    """The 3-D groups over their ranges (a random pack's bead count kept to 16: the pack is
-    built for each example, and 2,000 beads take minutes; the count is not a group)."""
+    """The 3-D groups over their ranges (a random pack's bead count kept to 16 of its 200:
+    the pack is built for each example, 200 beads in about 5 s; the count is not a group)."""
     groups.pop("n_beads", None)
     if n_beads is not None:
         groups["n_beads"] = n_beads

@@ -403,6 +403,8 @@ def test_a_3d_estimate_counts_the_packs_particles_and_sizes_the_drive(client) ->
     ({"dimension": 3, "parameters_3d": {"D": 1e-4}}, ["body", "parameters_3d", "D"],
      "Extra inputs"),
     ({"dimension": 3, "parameters": {"D": 1e-4}}, ["body"], "parameters_3d"),
+    ({"dimension": 3, "parameters_3d": {"geometry": "random", "n_beads": 201}},
+     ["body", "parameters_3d", "n_beads"], "less than or equal to 200"),   # the pack's cost
     ({"parameters_3d": CELL_3D}, ["body"], "parameters_3d and groups_3d need dimension 3"),
     ({"groups_3d": {}}, ["body"], "need dimension 3"),
     ({"dimension": 3, "parameters_3d": CELL_3D, "groups_3d": {}}, ["body"],

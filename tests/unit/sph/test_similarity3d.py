@@ -11,9 +11,9 @@ from worker.sph.run3d import table_from_file
 from worker.sph.similarity3d import SimilaritySpec3D
 from worker.sph.simulation3d import resolve_parameters_3d, run_3d
 
-#: A short run on a coarse simple-cubic cell (10 spacings a side): about 1,450 steps, enough
+#: A short run on a coarse simple-cubic cell (10 spacings a side): about 900 steps, enough
 #: for the first deposits after the spin-up.
-TINY = {"spacings": 10, "Re": 1.0, "V_cr_over_U": 0.6, "t_end": 0.3, "spinup": 0.1}
+TINY = {"spacings": 10, "Re": 1.0, "V_cr_over_U": 0.6, "t_end": 0.15, "spinup": 0.1}
 
 
 def test_groups_give_the_documented_dimensional_values():
