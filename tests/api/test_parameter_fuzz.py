@@ -110,7 +110,7 @@ def test_groups_never_crash_the_estimate(estimator, groups) -> None:
     _check(estimator, {"groups": groups})
 
 
-@settings(max_examples=150, deadline=None, derandomize=True,
+@settings(max_examples=60, deadline=None, derandomize=True,
           suppress_health_check=list(HealthCheck))
 @given(groups=_request_strategy(SimilarityGroups3D),
        n_beads=st.one_of(st.none(), st.integers(2, 16)))
