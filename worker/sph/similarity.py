@@ -61,6 +61,28 @@ PASS_THROUGH = ("nx", "ny", "h_factor", "Cr", "integrator", "delta", "shift_A", 
                 "fit_deposit_surfaces")
 
 
+def spec_from_mapping(cls: Any, data: dict[str, Any], pass_through: tuple[str, ...],
+                      what: str) -> Any:
+    """A validated spec dataclass ``cls`` (its groups, and ``pass_through`` solver keys in its
+    ``extra``) from a mapping; unknown keys are an error that lists the accepted ones."""
+    names = {f.name for f in dataclasses.fields(cls)} - {"extra"}
+    unknown = sorted(set(data) - names - set(pass_through))
+    if unknown:
+        raise ValueError(f"unknown {what} keys: {unknown} (groups: {sorted(names)}, "
+                         f"also accepted: {list(pass_through)})")
+    spec = cls(**{k: v for k, v in data.items() if k in names},
+               extra={k: v for k, v in data.items() if k in pass_through})
+    spec.validate()
+    return spec
+
+
+def spec_to_mapping(spec: Any) -> dict[str, Any]:
+    """A spec's groups and its ``extra`` keys in one mapping (what ``spec_from_mapping`` reads)."""
+    data = dataclasses.asdict(spec)
+    extra = data.pop("extra")
+    return {**data, **extra}
+
+
 @dataclass
 class SimilaritySpec:
     """A deposition run by its dimensionless groups; defaults: the paper's Figure 7 case."""
@@ -88,20 +110,10 @@ class SimilaritySpec:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> SimilaritySpec:
-        names = {f.name for f in dataclasses.fields(cls)} - {"extra"}
-        extra = {k: v for k, v in data.items() if k in PASS_THROUGH}
-        unknown = sorted(set(data) - names - set(PASS_THROUGH))
-        if unknown:
-            raise ValueError(f"unknown similarity keys: {unknown} (groups: {sorted(names)}, "
-                             f"also accepted: {list(PASS_THROUGH)})")
-        spec = cls(**{k: v for k, v in data.items() if k in names}, extra=extra)
-        spec.validate()
-        return spec
+        return spec_from_mapping(cls, data, PASS_THROUGH, "similarity")
 
     def to_dict(self) -> dict[str, Any]:
-        d = dataclasses.asdict(self)
-        extra = d.pop("extra")
-        return {**d, **extra}
+        return spec_to_mapping(self)
 
     def validate(self) -> None:
         for name in ("Re", "Pe", "V_cr_over_U", "S_over_dx", "Ma_max", "S", "mu", "rho0",

@@ -44,13 +44,14 @@ chosen by A/B runs in 2-D only). :meth:`SimilaritySpec3D.report` gives the step 
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
 
+from worker.sph.similarity import spec_from_mapping, spec_to_mapping
 from worker.sph.solver3d import Config3D, build_geometry, time_step_limits
+from worker.sph.sphere_array_drag import SPHERES_PER_CUBE
 from worker.sph.sphere_packs import LATTICES, TOUCHING, SpherePack, cubic_array, random_pack
 
 #: Geometries a 3-D run by groups may have (a deposition run needs grains: no channel).
@@ -106,19 +107,11 @@ class SimilaritySpec3D:
     def from_dict(cls, data: dict[str, Any]) -> SimilaritySpec3D:
         """The spec of a mapping (a ``[similarity3d]`` table); unknown keys are an error that
         lists the accepted ones."""
-        names = {f.name for f in dataclasses.fields(cls)} - {"extra"}
-        unknown = sorted(set(data) - names - set(PASS_THROUGH_3D))
-        if unknown:
-            raise ValueError(f"unknown 3-D similarity keys: {unknown} (groups: "
-                             f"{sorted(names)}, also accepted: {list(PASS_THROUGH_3D)})")
-        spec = cls(**{k: v for k, v in data.items() if k in names},
-                   extra={k: v for k, v in data.items() if k in PASS_THROUGH_3D})
-        spec.validate()
+        spec: SimilaritySpec3D = spec_from_mapping(cls, data, PASS_THROUGH_3D, "3-D similarity")
         return spec
 
     def to_dict(self) -> dict[str, Any]:
-        data = dataclasses.asdict(self)
-        return {**data, **data.pop("extra")}
+        return spec_to_mapping(self)
 
     def validate(self) -> None:
         """Raise ``ValueError`` naming the first invalid group."""
@@ -181,7 +174,7 @@ class SimilaritySpec3D:
         changed after it is made)."""
         if self.geometry in LATTICES:
             a = 0.5 * self.d
-            n = len(LATTICES[self.geometry])
+            n = SPHERES_PER_CUBE[self.geometry]
             L = a * (4.0 * math.pi * n / (3.0 * self.solid_fraction)) ** (1.0 / 3.0)
             return cubic_array(self.geometry, self.solid_fraction, L)
         r_min, r_max = self.radii

@@ -77,6 +77,7 @@ def test_a_similarity3d_file_is_the_spec_s_run(tmp_path):
     spec = SimilaritySpec3D(geometry="bcc", solid_fraction=0.3, spacings=12, Re=0.5,
                             extra={"stop_when_steady": True})
     assert table_from_file(path) == spec.parameters()
+    assert SimilaritySpec3D.from_dict(spec.to_dict()) == spec     # the mapping round-trips
     path.write_text("[similarity3d]\nReynolds = 0.5\n")
     with pytest.raises(ValueError, match=r"\[similarity3d\]: unknown 3-D similarity keys"):
         table_from_file(path)
