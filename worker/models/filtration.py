@@ -99,10 +99,12 @@ def _march(tau_max, n_cells, n_steps, phi0, c_in, a_s, g_p, snowball, b_e, inv_p
             phi_new = phi0 - e_s[i] - e_p[i]
             if phi_new < phi_floor:
                 phi_new = phi_floor
-            k_local = (phi_new / phi0) ** n_exp
+            # 1 / K_local, the cube multiplied out (pow costs as much as the rest of a cell)
+            r = phi0 / phi_new
+            inv_k = r * r * r if n_exp == 3.0 else r ** n_exp
             if k_p != 0.0:
-                k_local *= math.exp(-k_p * e_p[i] / phi0)
-            inv_k_sum += 1.0 / k_local
+                inv_k *= math.exp(k_p * e_p[i] / phi0)
+            inv_k_sum += inv_k
         times[step] = step * dtau
         k_avg[step] = n_cells / inv_k_sum
     return times, k_avg
