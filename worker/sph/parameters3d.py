@@ -24,9 +24,9 @@ OWN_3D: dict[str, Parameter] = {
                           "random: a periodic random pack of beads; channel: plane gap"),
     "solid_fraction": Parameter("", "solid volume fraction of a cubic array", gt=0, le=0.74),
     "L": Parameter("m", "cube side of a cubic array's unit cell", gt=0, le=1e-2),
-    # The pack is built when a request is checked: 200 beads take about 5 s, 1,000 take 55 s
-    # (the generator's rearrangement is O(n^2) a sweep), so a request stops at 200; the CLI
-    # and the Python API take any number.
+    # The pack is built when a request is checked: 200 beads take about 0.5 s, 1,000 about
+    # 6 s (the generator's rearrangement is O(n^2) a sweep), so a request stops at 200; the
+    # CLI and the Python API take any number.
     "n_beads": Parameter("", "beads in a random pack", ge=2, le=200),
     "r_min": Parameter("m", "smallest bead radius (random pack)", gt=0, le=1e-2),
     "r_max": Parameter("m", "largest bead radius (random pack; uniform in between)", gt=0,

@@ -33,6 +33,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from worker.sph.sphere_array_drag import SPHERES_PER_CUBE, array_permeability
 
@@ -85,22 +86,9 @@ class SpherePack:
     def solid_mask(self, resolution: int) -> np.ndarray:
         """Voxels (``resolution`` a side, sampled at their centres) inside any sphere."""
         n = int(resolution)
-        h = self.L / n
-        axis = (np.arange(n) + 0.5) * h
-        solid = np.zeros((n, n, n), dtype=bool)
-        for c, r in zip(self.centres, self.radii, strict=True):
-            reach = int(math.ceil(r / h)) + 1
-            idx = []
-            off = []
-            for k in range(3):
-                i0 = int(math.floor(c[k] / h))
-                ii = np.arange(i0 - reach, i0 + reach + 1)
-                idx.append(np.mod(ii, n))
-                off.append(axis[np.mod(ii, n)] + np.floor_divide(ii, n) * self.L - c[k])
-            d2 = (off[0][:, None, None] ** 2 + off[1][None, :, None] ** 2
-                  + off[2][None, None, :] ** 2)
-            block = np.ix_(idx[0], idx[1], idx[2])
-            solid[block] |= d2 <= r * r
+        solid = np.zeros((n, n, n), dtype=np.bool_)
+        _paint_spheres(np.ascontiguousarray(self.centres, dtype=float),
+                       np.ascontiguousarray(self.radii, dtype=float), float(self.L), solid)
         return solid
 
     def porosity(self, resolution: int = 128) -> float:
@@ -137,22 +125,80 @@ def cubic_array(lattice: str, solid_fraction: float, L: float = 1.0) -> SpherePa
     return SpherePack(L, sites * L, np.full(len(sites), a), lattice)
 
 
+@njit(cache=True)
+def _paint_spheres(centres: np.ndarray, radii: np.ndarray, L: float,
+                   solid: np.ndarray) -> None:  # pragma: no cover - compiled
+    """Set the voxels of ``solid`` (n^3, voxel centres ``(i + 0.5) L / n``) that lie within a
+    sphere's radius of its centre, periodic images included."""
+    n = solid.shape[0]
+    h = L / n
+    off = np.empty((3, 2 * (n + 2) + 1))
+    ind = np.empty((3, 2 * (n + 2) + 1), np.int64)
+    for s in range(radii.size):
+        r = radii[s]
+        reach = int(math.ceil(r / h)) + 1
+        m = 2 * reach + 1
+        if off.shape[1] < m:
+            off = np.empty((3, m))
+            ind = np.empty((3, m), np.int64)
+        for k in range(3):
+            i0 = int(math.floor(centres[s, k] / h))
+            for a in range(m):
+                ii = i0 - reach + a
+                j = ii % n
+                ind[k, a] = j
+                off[k, a] = (j + 0.5) * h + (ii // n) * L - centres[s, k]
+        r2 = r * r
+        for a in range(m):
+            ox2 = off[0, a] ** 2
+            for b in range(m):
+                oxy = ox2 + off[1, b] ** 2
+                for c in range(m):
+                    if oxy + off[2, c] ** 2 <= r2:
+                        solid[ind[0, a], ind[1, b], ind[2, c]] = True
+
+
+@njit(cache=True)
+def _push_apart(centres: np.ndarray, radii: np.ndarray, L: float,
+                push: np.ndarray) -> float:  # pragma: no cover - compiled
+    """One sweep of the rearrangement: ``push`` gets each centre's displacement (half of
+    every overlap, along the line of centres, from the positions at the sweep's start);
+    returns the largest overlap over the smaller radius before the sweep (-1/r if none)."""
+    n = radii.size
+    worst = -np.inf
+    for i in range(n):
+        px = py = pz = 0.0
+        for j in range(n):
+            if j == i:
+                continue
+            dx = centres[i, 0] - centres[j, 0]
+            dy = centres[i, 1] - centres[j, 1]
+            dz = centres[i, 2] - centres[j, 2]
+            dx -= L * np.round(dx / L)
+            dy -= L * np.round(dy / L)
+            dz -= L * np.round(dz / L)
+            dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+            overlap = radii[i] + radii[j] - dist
+            worst = max(worst, overlap / min(radii[i], radii[j]))
+            if overlap > 0.0:
+                # 1.0001: a pair pushed exactly apart would touch again at round-off
+                f = 0.5 * overlap * 1.0001 / max(dist, 1e-300)
+                px += f * dx
+                py += f * dy
+                pz += f * dz
+        push[i, 0] = px
+        push[i, 1] = py
+        push[i, 2] = pz
+    return worst
+
+
 def _rearrange(centres: np.ndarray, radii: np.ndarray, L: float, max_sweeps: int) -> None:
     """Push overlapping pairs apart (half the overlap each) until none exceeds OVERLAP_TOL."""
-    small = np.minimum(radii[:, None], radii[None, :])
-    reach = radii[:, None] + radii[None, :]
+    push = np.empty_like(centres)
     for _ in range(max_sweeps):
-        d = centres[:, None, :] - centres[None, :, :]
-        d -= L * np.round(d / L)
-        dist = np.sqrt(np.sum(d * d, axis=2))
-        np.fill_diagonal(dist, 1.0)            # (a sphere does not push itself)
-        overlap = reach - dist
-        np.fill_diagonal(overlap, -1.0)
-        if np.max(overlap / small) <= OVERLAP_TOL:
+        if _push_apart(centres, radii, L, push) <= OVERLAP_TOL:
             return
-        # 1.0001: a pair pushed exactly apart would touch again at round-off
-        push = np.where(overlap > 0.0, 0.5 * overlap * 1.0001 / np.maximum(dist, 1e-300), 0.0)
-        centres += np.sum(push[:, :, None] * d, axis=1)
+        centres += push
         np.mod(centres, L, out=centres)
     raise ValueError(f"n_beads: the beads did not separate in {max_sweeps} sweeps (fewer "
                      "beads, or a higher porosity)")

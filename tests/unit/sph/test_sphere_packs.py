@@ -68,6 +68,20 @@ def test_packs_are_reproducible_from_their_seed():
     assert not np.allclose(a.centres, c.centres)
 
 
+def test_the_voxel_mask_is_the_sign_of_the_distance_at_each_voxel_centre():
+    """The compiled painter (each sphere's block of voxels, periodic images wrapped) against
+    the exact signed distance at every voxel centre: the same set, except where a centre lies
+    on a surface to round-off (none here), on a consolidated random pack whose beads overlap
+    and cross the cube's faces."""
+    pack = random_pack(20, R_MIN, R_MAX, 0.27, seed=4)
+    n = 40
+    axis = (np.arange(n) + 0.5) * (pack.L / n)
+    pts = np.stack(np.meshgrid(axis, axis, axis, indexing="ij"), axis=-1).reshape(-1, 3)
+    sd = pack.signed_distance(pts)
+    assert np.abs(sd).min() > 1e-12 * pack.L
+    assert np.array_equal(pack.solid_mask(n).ravel(), sd < 0.0)
+
+
 def test_signed_distance_is_the_distance_to_the_nearest_surface():
     pack = cubic_array("bcc", 0.3, L=1.0)
     a = pack.radii[0]
