@@ -215,7 +215,7 @@ def wall_fit_velocity_3d(x, y, z, vx, vy, vz, P, vol, kind, sd, nsx, nsy, nsz, k
         f20 -= b2 * e1
         f21 -= b2 * e2
         f22 -= b2 * e3
-        if nf == 0 or not (a00 > 0.0 and n00 > 0.0):
+        if not (a00 > 0.0 and n00 > 0.0):      # (m00 > 0: some fluid was seen)
             continue
         coef[i, 3] = b1
         coef[i, 7] = b2

@@ -22,8 +22,10 @@ from worker.sph.postprocess import fit_single_cell
 from worker.sph.presets import PAPER_FIGURE7
 from worker.sph.similarity import SimilaritySpec
 
+# One thread: the suite runs this beside another test process, and two threads on the one
+# free core took 153 s against 54 s for one (the results do not depend on the thread count).
 COARSE = {"S_over_dx": 30.0, "V_cr_over_U": 2.5, "nx": 2, "snapshot_times": [],
-          "series_every": 100, "threads": 2}
+          "series_every": 100, "threads": 1}
 
 
 @pytest.fixture(scope="module")
