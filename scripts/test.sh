@@ -3,9 +3,11 @@
 # and run the whole test suite.
 # Without arguments the suite runs in two phases: tests/unit (numerics, models, ingestion: no
 # database, broker, server or browser) on every core with pytest-xdist, one file per worker so
-# that a module's fixtures are computed once; then everything else in one process, as the
-# services, the live servers and the timing of the integration tests expect. Both phases run
-# and the first failing one sets the exit status. Extra options for both: PYTEST_ADDOPTS;
+# that a module's fixtures are computed once; then everything else in two processes side by
+# side, the browser tests and the rest (API, database, fuzz, integration, worker), each with
+# its own database, data directory, task queue and servers on free ports (tests/conftest.py),
+# the browser run's report printed after the other's. Both phases run and the first failing
+# one sets the exit status. Extra options for both: PYTEST_ADDOPTS;
 # TEST_WORKERS sets the first phase's processes (default: the CPU count). Arguments, if
 # given, go to a single pytest run instead.
 # CI calls this through .ci/run with DATABASE_URL and BROKER_URL pointing at PostgreSQL and
@@ -40,5 +42,12 @@ rc=0
 # one BLAS thread per worker process (tests/conftest.py does the same for numba)
 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 \
     .venv/bin/python -m pytest -n "${TEST_WORKERS:-$(nproc)}" --dist loadfile tests/unit || rc=$?
-.venv/bin/python -m pytest --ignore=tests/unit || { r=$?; [ "$rc" != 0 ] || rc=$r; }
+# (one process after the other: 750 s; side by side: 590 s, 2026-12-20)
+browser_log=$(mktemp)
+.venv/bin/python -m pytest tests/browser >"$browser_log" 2>&1 &
+browser=$!
+.venv/bin/python -m pytest --ignore=tests/unit --ignore=tests/browser || { r=$?; [ "$rc" != 0 ] || rc=$r; }
+wait "$browser" || { r=$?; [ "$rc" != 0 ] || rc=$r; }
+cat "$browser_log"
+rm -f "$browser_log"
 exit "$rc"
