@@ -6,8 +6,9 @@
 # that a module's fixtures are computed once; then everything else in two processes side by
 # side, the browser tests and the rest (API, database, fuzz, integration, worker), each with
 # its own database, data directory, task queue and servers on free ports (tests/conftest.py),
-# the browser run's report printed after the other's. Both phases run and the first failing
-# one sets the exit status. Extra options for both: PYTEST_ADDOPTS;
+# the browser run's report printed after the other's; the database-fault tests, which restart
+# the PostgreSQL server under every process, run alone after both. Both phases run and the
+# first failing one sets the exit status. Extra options for both: PYTEST_ADDOPTS;
 # TEST_WORKERS sets the first phase's processes (default: the CPU count). Arguments, if
 # given, go to a single pytest run instead.
 # CI calls this through .ci/run with DATABASE_URL and BROKER_URL pointing at PostgreSQL and
@@ -43,11 +44,14 @@ rc=0
 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 \
     .venv/bin/python -m pytest -n "${TEST_WORKERS:-$(nproc)}" --dist loadfile tests/unit || rc=$?
 # (one process after the other: 750 s; side by side: 590 s, 2026-12-20)
+FAULTS=tests/integration/test_database_faults.py
 browser_log=$(mktemp)
 .venv/bin/python -m pytest tests/browser >"$browser_log" 2>&1 &
 browser=$!
-.venv/bin/python -m pytest --ignore=tests/unit --ignore=tests/browser || { r=$?; [ "$rc" != 0 ] || rc=$r; }
+.venv/bin/python -m pytest --ignore=tests/unit --ignore=tests/browser --ignore="$FAULTS" \
+    || { r=$?; [ "$rc" != 0 ] || rc=$r; }
 wait "$browser" || { r=$?; [ "$rc" != 0 ] || rc=$r; }
 cat "$browser_log"
 rm -f "$browser_log"
+.venv/bin/python -m pytest "$FAULTS" || { r=$?; [ "$rc" != 0 ] || rc=$r; }
 exit "$rc"
