@@ -163,7 +163,8 @@ def _push_apart(centres: np.ndarray, radii: np.ndarray, L: float,
                 push: np.ndarray) -> float:  # pragma: no cover - compiled
     """One sweep of the rearrangement: ``push`` gets each centre's displacement (half of
     every overlap, along the line of centres, from the positions at the sweep's start);
-    returns the largest overlap over the smaller radius before the sweep (-1/r if none)."""
+    returns the largest overlap over the smaller radius before the sweep (negative when no
+    two beads overlap)."""
     n = radii.size
     worst = -np.inf
     for i in range(n):
