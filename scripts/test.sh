@@ -40,18 +40,20 @@ if [ $# -gt 0 ]; then
     exec .venv/bin/python -m pytest "$@"
 fi
 rc=0
+keep_first_failure() { [ "$rc" != 0 ] || rc=$1; }
 # one BLAS thread per worker process (tests/conftest.py does the same for numba)
 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 \
-    .venv/bin/python -m pytest -n "${TEST_WORKERS:-$(nproc)}" --dist loadfile tests/unit || rc=$?
+    .venv/bin/python -m pytest -n "${TEST_WORKERS:-$(nproc)}" --dist loadfile tests/unit \
+    || keep_first_failure $?
 # (one process after the other: 750 s; side by side: 590 s, 2026-12-20)
 FAULTS=tests/integration/test_database_faults.py
 browser_log=$(mktemp)
 .venv/bin/python -m pytest tests/browser >"$browser_log" 2>&1 &
 browser=$!
 .venv/bin/python -m pytest --ignore=tests/unit --ignore=tests/browser --ignore="$FAULTS" \
-    || { r=$?; [ "$rc" != 0 ] || rc=$r; }
-wait "$browser" || { r=$?; [ "$rc" != 0 ] || rc=$r; }
+    || keep_first_failure $?
+wait "$browser" || keep_first_failure $?
 cat "$browser_log"
 rm -f "$browser_log"
-.venv/bin/python -m pytest "$FAULTS" || { r=$?; [ "$rc" != 0 ] || rc=$r; }
+.venv/bin/python -m pytest "$FAULTS" || keep_first_failure $?
 exit "$rc"

@@ -132,15 +132,13 @@ def _paint_spheres(centres: np.ndarray, radii: np.ndarray, L: float,
     sphere's radius of its centre, periodic images included."""
     n = solid.shape[0]
     h = L / n
-    off = np.empty((3, 2 * (n + 2) + 1))
-    ind = np.empty((3, 2 * (n + 2) + 1), np.int64)
+    width = 2 * (int(math.ceil(radii.max() / h)) + 1) + 1     # the largest sphere's block
+    off = np.empty((3, width))
+    ind = np.empty((3, width), np.int64)
     for s in range(radii.size):
         r = radii[s]
         reach = int(math.ceil(r / h)) + 1
         m = 2 * reach + 1
-        if off.shape[1] < m:
-            off = np.empty((3, m))
-            ind = np.empty((3, m), np.int64)
         for k in range(3):
             i0 = int(math.floor(centres[s, k] / h))
             for a in range(m):
