@@ -417,9 +417,10 @@ def dimensionless_groups(cfg: SPHConfig, U: float | None = None) -> dict[str, fl
 
 
 #: Narrowest throat, in particle spacings, below which a run is warned that K is not resolved:
-#: with the fitted walls every fraction up to 0.63 is within 1.3 % at S/dx = 60 (throats of
-#: 6.3 spacings and wider), 0.64 and 0.65 (5.8 and 5.4 spacings) are 2.3 and 3.0 % off.
-THROAT_SPACINGS_MIN = 6.0
+#: with the fitted walls and the registered lattice (geometry.lattice_offset) every fraction
+#: to 0.65 is within 1.4 % at S/dx = 60 (throats of 5.4 spacings and wider); throats of
+#: 2.7-4.5 spacings (S/dx = 30-50) were measured 0.7-2.2 % off.
+THROAT_SPACINGS_MIN = 5.0
 
 
 def warnings_for(groups: dict[str, float], max_density_error: float | None = None,
@@ -440,6 +441,6 @@ def warnings_for(groups: dict[str, float], max_density_error: float | None = Non
         throat = groups["S_over_dx"] * (1.0 - groups["D_over_S"])
         if throat < THROAT_SPACINGS_MIN:
             out.append(f"the throats are {throat:.3g} spacings wide (< {THROAT_SPACINGS_MIN:g}):"
-                       " there the grain walls' K error is a few % and depends on how the "
+                       " there the grain walls' K error reaches 2 % and depends on how the "
                        "lattice falls across the throat (docs/sph-validation.md); refine dx")
     return out

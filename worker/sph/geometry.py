@@ -1,9 +1,14 @@
 """Particle geometry: the periodic square array of grains, or a plane channel (for Poiseuille).
 
-Fluid particles sit on a square lattice ``((i + 1/2) dx, (j + 1/2) dx)`` in the pore space;
+Fluid particles sit on a square lattice ``((i + o) dx, (j + o) dx)`` in the pore space;
 wall particles on the same lattice fill the solid to ``wall_depth_factor * h`` below its
 surface (deeper solid is left empty: no fluid particle can see it). ``dx`` is adjusted so
-that a cell (``S``, or the channel gap) holds a whole number of spacings.
+that a cell (``S``, or the channel gap) holds a whole number of spacings. The offset ``o`` is
+1/2 (sites at the lattice cells' centres) except in an array with the fitted walls whose
+throats are narrower than :data:`REGISTER_THROATS_BELOW` spacings, where :func:`lattice_offset`
+chooses it so that the throat's outermost fluid layer keeps out of the band of distances
+from the grain where a throat a few spacings wide loses accuracy (docs/sph-validation.md,
+"Lattice registration").
 
 Signed distance ``sd`` to the solid surface (> 0 in the pore) is analytic for both
 geometries; the solver uses it for the no-slip extrapolation into the walls.
@@ -62,6 +67,45 @@ def surface_normal(x: float, y: float, gtype: int, gp: np.ndarray) -> tuple[floa
     return (0.0, -1.0) if yy - H < Ly - yy else (0.0, 1.0)
 
 
+#: Throats (``S - D``) narrower than this many spacings get the lattice registered to them;
+#: at 10 spacings and wider the two registrations' K differ by under 0.5 % (measured at
+#: S/dx = 30-80), so the cell-centred lattice is kept there.
+REGISTER_THROATS_BELOW = 10.0
+#: Distances from the grain's surface, in spacings, where the throat's outermost fluid layer
+#: costs accuracy in a narrow throat: K of the square array is up to 3 % (S/dx = 60) or 7 %
+#: (S/dx = 40) high with the layer there, and within 1.4 % and 2.0 % with it outside
+#: (docs/sph-validation.md). The band is half a spacing wide, so exactly one of the two
+#: symmetric registrations keeps the layer out of it.
+NEAR_WALL_BAND = (0.15, 0.65)
+
+
+def outer_layer_gap(n_cell: int, radius_spacings: float, offset: float) -> float:
+    """Distance, in spacings, from a grain's surface to the nearest fluid site on the line
+    through the grain centres, for a cell of ``n_cell`` spacings, a grain of radius
+    ``radius_spacings`` and lattice sites at ``(i + offset) dx``; in ``(0, 1]``."""
+    first = (offset - 0.5 * n_cell - radius_spacings) % 1.0  # site offsets from the centre: k + a
+    return 1.0 if first == 0.0 else first
+
+
+def lattice_offset(cfg: SPHConfig) -> float:
+    """The lattice's site offset ``o`` (sites at ``(i + o) dx``): 1/2 unless the array's throats
+    are narrower than :data:`REGISTER_THROATS_BELOW` spacings and the cell-centred lattice puts
+    their outermost fluid layer inside :data:`NEAR_WALL_BAND`; then 0 (sites at the lattice
+    nodes, half a spacing over, which moves that layer by half a spacing, out of the band).
+    Only with ``wall_condition = "surface"``, the treatment the band was measured with: the
+    paper's condition puts its no-slip at the wall particles, so it gains nothing from it
+    (at S/dx = 40 the paper's geometry is 5.0 % off cell-centred and 7.6 % registered)."""
+    if cfg.geometry != "array" or cfg.wall_condition != "surface":
+        return 0.5
+    dx = cfg.dx_effective
+    n_cell = round(cfg.S / dx)
+    r = 0.5 * cfg.D / dx
+    if n_cell - 2.0 * r >= REGISTER_THROATS_BELOW:
+        return 0.5
+    low, high = NEAR_WALL_BAND
+    return 0.0 if low < outer_layer_gap(n_cell, r, 0.5) < high else 0.5
+
+
 @dataclass
 class Geometry:
     """Initial particles and the numbers that describe them."""
@@ -78,6 +122,7 @@ class Geometry:
     porosity_geometric: float
     n_fluid: int
     n_wall: int
+    lattice_offset: float = 0.5
 
     @property
     def n_total(self) -> int:
@@ -92,7 +137,7 @@ class Geometry:
             "n_fluid": self.n_fluid, "n_wall": self.n_wall, "n_total": self.n_total,
             "Lx": self.Lx, "Ly": self.Ly, "dx": self.dx, "h": self.h,
             "porosity_geometric": self.porosity_geometric,
-            "porosity_discrete": self.porosity_discrete,
+            "porosity_discrete": self.porosity_discrete, "lattice_offset": self.lattice_offset,
         }
 
 
@@ -178,14 +223,15 @@ def build_geometry(cfg: SPHConfig) -> Geometry:
     if min(Lx, Ly) < 3.0 * h * (1.0 + cfg.skin_factor):
         raise ValueError(f"domain {Lx:.3g} x {Ly:.3g} m is smaller than 3 kernel supports "
                          f"({3 * h:.3g} m): refine dx or enlarge the domain")
+    offset = lattice_offset(cfg)
     ii, jj = np.meshgrid(np.arange(Nx), np.arange(Ny), indexing="xy")
-    xs = ((ii + 0.5) * dx).ravel()
-    ys = ((jj + 0.5) * dx).ravel()
+    xs = ((ii + offset) * dx).ravel()
+    ys = ((jj + offset) * dx).ravel()
     sd = np.array([signed_distance(float(a), float(b), gtype, gp) for a, b in zip(xs, ys)])
-    fluid = sd > 0.0
+    fluid = sd > 1e-9 * dx  # a site on the surface (the registered lattice can put one there) is wall
     wall = (~fluid) & (sd > -depth)
     keep = fluid | wall
     kind = np.where(fluid, KIND_FLUID, KIND_WALL).astype(np.int8)[keep]
     return Geometry(x=xs[keep].copy(), y=ys[keep].copy(), kind=kind, Lx=Lx, Ly=Ly, dx=dx, h=h,
                     gtype=gtype, gparams=gp, porosity_geometric=d.porosity,
-                    n_fluid=int(fluid.sum()), n_wall=int(wall.sum()))
+                    n_fluid=int(fluid.sum()), n_wall=int(wall.sum()), lattice_offset=offset)

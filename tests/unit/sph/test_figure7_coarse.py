@@ -4,12 +4,13 @@ The preset ``paper_figure7`` (S/dx = 60, four cells) takes about 16 minutes on t
 its figures are in docs/sph-figure7.md from ``validation/paper_figure7.py``. Here the same
 groups run at S/dx = 30 with two cells, V_cr/U scaled for the coarser rule (the capture acts
 one spacing from a deposit, so the stall width in spacings, not in S, is what the group
-fixes), in steady mode with t_end 4 S/U as the ceiling. Measured on this configuration (2026-12-18,
-Courant 0.5, sealed pores joining the deposit, attachment time 0.1 S/U): steady at t U/S =
-2.02, K/K_init 0.260 at the end, fit K_fin/K_init 0.274 and tau 1.32 S/U, onsets 0.36 and
-0.72 S/U. With the attachment time at 0.25 S/U: steady at 2.35-3.60 over four replicates
-whose capture draws differ, K/K_init 0.246-0.294 at the end, tau 1.94-2.27 S/U: the
-bounds below are several such spreads wide.
+fixes), in steady mode with t_end 4 S/U as the ceiling. Measured on this configuration
+(2026-12-18, Courant 0.5, sealed pores joining the deposit, attachment time 0.1 S/U): steady
+at t U/S = 2.02, K/K_init 0.260 at the end, fit K_fin/K_init 0.274 and tau 1.32 S/U, onsets
+0.36 and 0.72 S/U; on the lattice registered to the throats (geometry.lattice_offset,
+2026-12-23), K/K_init 0.256 at the end. With the attachment time at 0.25 S/U: steady at
+2.35-3.60 over four replicates whose capture draws differ, K/K_init 0.246-0.294 at the end,
+tau 1.94-2.27 S/U: the bounds below are several such spreads wide.
 """
 
 from __future__ import annotations
@@ -35,12 +36,17 @@ def coarse_run():
 
 
 def test_region_one_is_flat_until_the_first_deposits(coarse_run):
+    """Before the first deposit K/K_init stays within the ripple of the rate drive: measured
+    0.979-1.005 (2026-12-23; S/dx = 30 puts this geometry's throat at 6 spacings, so the
+    lattice is registered to it), 0.990-1.010 on the cell-centred lattice. K_init is one
+    sample of that ripple, taken here near a crest. Bound 3 %: a third of the ripple above
+    the measured, and far short of region two's fall (to under half)."""
     _, res = coarse_run
     s = res.series
     t, k, dep = s["t_dimensionless"], s["K_ratio"], s["deposits"]
     before = (t >= 0) & (dep == 0)
     assert before.sum() >= 10                       # the front needs time to reach C_cr
-    assert np.nanmax(np.abs(k[before] - 1.0)) < 0.02
+    assert np.nanmax(np.abs(k[before] - 1.0)) < 0.03
 
 
 def test_region_two_falls_well_below_half_and_region_three_is_stable(coarse_run):

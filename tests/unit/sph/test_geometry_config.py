@@ -4,7 +4,12 @@ import numpy as np
 import pytest
 
 from worker.sph.config import SPHConfig, dimensionless_groups, gebart_square, warnings_for
-from worker.sph.geometry import build_geometry, signed_distance
+from worker.sph.geometry import (
+    NEAR_WALL_BAND,
+    REGISTER_THROATS_BELOW,
+    build_geometry,
+    signed_distance,
+)
 from worker.sph.kernel import KIND_FLUID, KIND_WALL
 
 
@@ -76,3 +81,30 @@ def test_table3_example_parses():
     root = Path(__file__).resolve().parents[3]
     cfg = SPHConfig.from_file(root / "examples" / "sph" / "paper_table3.toml")
     assert cfg.rho0 == 1e3 and cfg.Cr == 0.3 and cfg.c == 0.2 and cfg.nx == 4
+
+
+@pytest.mark.parametrize("n", [30, 45, 60, 80])
+def test_lattice_registration_keeps_the_throat_layer_out_of_the_band(n):
+    """The throat's outermost fluid layer, measured from the built particles (the column of
+    sites nearest the line through the grain centres), is outside ``NEAR_WALL_BAND`` in every
+    throat narrower than ``REGISTER_THROATS_BELOW`` spacings, and the wider ones (and every
+    run with the paper's wall condition) keep the cell-centred lattice. Some of the narrow
+    cases must have needed the move, so the test fails if the registration is never used."""
+    S = 2.5e-4
+    low, high = NEAR_WALL_BAND
+    moved = 0
+    for c in np.linspace(0.45, 0.65, 21):
+        cfg = SPHConfig(D=S * math.sqrt(4 * c / math.pi), S=S, nx=1, ny=1, dx=S / n,
+                        deposition=False, wall_condition="surface")
+        g = build_geometry(cfg)
+        cfg.wall_condition = "paper"                # its no-slip is at the wall particles
+        assert build_geometry(cfg).lattice_offset == 0.5
+        column = (g.kind == KIND_FLUID) & (np.abs(g.x - S / 2) <= 0.5 * g.dx + 1e-12) \
+            & (g.y > S / 2)
+        gap = float((g.y[column] - S / 2 - cfg.D / 2).min()) / g.dx
+        if S / g.dx * (1 - cfg.D / S) < REGISTER_THROATS_BELOW:
+            assert not low < gap < high, (c, gap, g.lattice_offset)
+            moved += g.lattice_offset == 0.0
+        else:
+            assert g.lattice_offset == 0.5
+    assert moved >= 1, moved

@@ -7,13 +7,14 @@ import math
 import numpy as np
 import pytest
 
-from worker.sph import SPHConfig, run
+from worker.sph import SPHConfig, geometry, run
 from worker.sph.geometry import build_geometry
 from worker.sph.integrator import Solver, State
 from worker.sph.kernel import KIND_DEPOSIT, KIND_FLUID, KIND_WALL
 
-#: K / S^2 at c = 0.6 from validation/stokes_fe.py (Taylor-Hood P2/P1, converged to ~1e-6).
-K_FE_06 = 5.670307e-04
+#: K / S^2 at c = 0.6 and 0.65 from validation/stokes_fe.py (Taylor-Hood P2/P1, converged
+#: to ~1e-6 and ~7e-6 relative).
+K_FE = {0.6: 5.670307e-04, 0.65: 2.454073e-04}
 NEW = {"wall_condition": "surface", "density_diffusion": "antuono"}
 
 
@@ -58,25 +59,41 @@ def test_plane_poiseuille_to_round_off_at_ten_across():
     assert err < 1e-4, err
 
 
-def _array_error(n: int, t_end: float = 6e-3, **options) -> float:
+def _array_error(n: int, c: float = 0.6, t_end: float = 6e-3, **options) -> float:
     S = 2.5e-4
-    D = S * math.sqrt(4 * 0.6 / math.pi)
+    D = S * math.sqrt(4 * c / math.pi)
     cfg = SPHConfig(D=D, S=S, nx=1, ny=1, dx=S / n, deposition=False, inject=False,
                     t_end=t_end, series_every=10, **options)
     K = run(cfg).series["K"]
-    return float(K[3 * len(K) // 4:].mean()) / (S * S) / K_FE_06 - 1.0
+    return float(K[3 * len(K) // 4:].mean()) / (S * S) / K_FE[c] - 1.0
 
 
 def test_narrow_throat_coarse_and_converging():
-    """c = 0.6: the throat is 0.126 S wide, 3.8 spacings at S/dx = 30, 7.6 at 60. Measured
-    (6 ms, 6 decay times of the slowest acoustic mode): +6.0 % at 30, +1.3 % at 60, where
-    the paper's treatment is +19 % at 40 and +8.5 % at 60. Bounds: 8 % at 30, 2 % (the
-    issue's target) at 60, and the error at 60 under half that at 30."""
+    """c = 0.6: the throat is 0.126 S wide, 3.8 spacings at S/dx = 30, 7.6 at 60 (both
+    registered, see below). Measured (6 ms, 6 decay times of the slowest acoustic mode):
+    +1.21 % at 30 and +0.52 % at 60, where the cell-centred lattice gives +5.8 and +1.3 % and
+    the paper's treatment is +19 % at 40 and +8.5 % at 60. Bounds: 2.5 % at 30 and 1 % at
+    60 (about twice the measured), and the error at 60 under 0.6 of that at 30."""
     e30 = _array_error(30, **NEW)
     e60 = _array_error(60, **NEW)
-    assert abs(e30) < 0.08, e30
-    assert abs(e60) < 0.02, e60
-    assert abs(e60) < 0.5 * abs(e30), (e30, e60)
+    assert abs(e30) < 0.025, e30
+    assert abs(e60) < 0.01, e60
+    assert abs(e60) < 0.6 * abs(e30), (e30, e60)
+
+
+def test_lattice_registered_to_a_narrow_throat(monkeypatch):
+    """c = 0.65 at S/dx = 60, the throat 5.4 spacings wide: the cell-centred lattice puts the
+    outermost fluid layer 0.21 dx from the grains, in the band where K reads high (+3.0 %
+    measured); registered, the layer is 0.71 dx off and K is within the issue's 2 %. Both
+    are checked, so the test fails if the registration stops mattering or stops working."""
+    g = build_geometry(SPHConfig(D=2.5e-4 * math.sqrt(4 * 0.65 / math.pi), S=2.5e-4, nx=1,
+                                 ny=1, dx=2.5e-4 / 60, **NEW))
+    assert g.lattice_offset == 0.0
+    registered = _array_error(60, c=0.65, **NEW)
+    monkeypatch.setattr(geometry, "lattice_offset", lambda cfg: 0.5)
+    cell_centred = _array_error(60, c=0.65, **NEW)
+    assert abs(registered) < 0.02, registered
+    assert cell_centred > 0.025, cell_centred
 
 
 def test_finite_element_reference_matches_sangani_acrivos():
