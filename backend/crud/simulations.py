@@ -7,6 +7,7 @@ earlier run, which is returned instead of a new one unless the caller asks for a
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import itertools
 import json
@@ -27,6 +28,7 @@ from backend.settings import Settings
 from worker.sph import geometry as geometry2d
 from worker.sph import solver3d
 from worker.sph.config import SPHConfig, dimensionless_groups, warnings_for
+from worker.sph.geometry3d import Geometry3D
 from worker.sph.run3d import estimated_permeability as estimated_permeability_3d
 from worker.sph.simulation3d import config_3d, is_3d
 
@@ -170,14 +172,14 @@ def _estimate_3d(session: Session, settings: Settings, parameters: dict[str, Any
     if (side / dx) ** 3 > 2 * settings.sph_max_particles:   # before laying out the lattice
         raise _too_many(math.ceil((side / dx) ** 3), settings, "spacings")
     try:
-        geometry = solver3d.build_geometry(cfg)
+        geometry = geometry_3d(cfg)
     except ValueError as exc:
         raise ParameterLimitError("spacings", str(exc), "a cube of at least three kernel "
                                   "supports across: more spacings (or a finer dx)") from None
     if geometry.n_total > settings.sph_max_particles:
         raise _too_many(geometry.n_total, settings, "spacings")
     c = cfg.c if cfg.c is not None else solver3d.matched_sound_speed(cfg, geometry)
-    dt = min(solver3d.time_step_limits(cfg, geometry, c).values())
+    dt = min(solver3d.time_step_limits(cfg, geometry.dx, geometry.h, c).values())
     # as Solver3D counts them: the spin-up's steps, then the injection's
     n_steps = math.ceil(cfg.spinup_time / dt - 1e-9) + math.ceil(cfg.t_end / dt - 1e-9)
     if n_steps * geometry.n_total > settings.sph_max_particle_steps:
@@ -192,12 +194,27 @@ def _estimate_3d(session: Session, settings: Settings, parameters: dict[str, Any
                 throughput_source="median of recent 3-D runs" if measured else "configured")
 
 
+def geometry_3d(cfg: solver3d.Config3D) -> Geometry3D:
+    """The particles of a 3-D configuration, read-only, built once for the few calls that
+    cost, check and store one request (:func:`_estimate_3d`, :func:`groups_3d`, each called
+    again by :func:`submit`): a random pack at the bead cap takes about half a second."""
+    return _geometry_3d(json.dumps(cfg.to_dict(), sort_keys=True))
+
+
+@functools.lru_cache(maxsize=2)  # a request's geometry; 2 bounds the memory (large arrays)
+def _geometry_3d(config_json: str) -> Geometry3D:
+    geom = solver3d.build_geometry(solver3d.Config3D(**json.loads(config_json)))
+    for array in (geom.x, geom.y, geom.z, geom.kind, geom.sd, geom.nx, geom.ny, geom.nz):
+        array.flags.writeable = False
+    return geom
+
+
 def groups_3d(parameters: dict[str, Any]) -> dict[str, float]:
     """A 3-D run's numbers that decide whether it is the Stokes flow it stands for: the
     resolution, the estimated Mach number and the density variation the pores' pressure
     differences cause (``g L / c^2``), with the permeability estimated beforehand."""
     cfg = config_3d(parameters)
-    geom = solver3d.build_geometry(cfg)
+    geom = geometry_3d(cfg)
     c = cfg.c if cfg.c is not None else solver3d.matched_sound_speed(cfg, geom)
     K = estimated_permeability_3d(cfg, geom)
     U = cfg.U if cfg.drive == "rate" and cfg.U else cfg.g * K / cfg.nu

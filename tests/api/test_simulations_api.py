@@ -451,6 +451,23 @@ def test_a_3d_run_is_queued_found_again_and_its_file_round_trips(client) -> None
     assert child["parameters"]["spacings"] == 12
 
 
+def test_a_3d_request_lays_its_lattice_once(client, monkeypatch) -> None:
+    """Costing, checking and storing a 3-D run each need its particles; the request builds
+    them once (a random pack at the 200-bead cap takes about half a second to build)."""
+    from worker.sph import solver3d
+
+    built = []
+    build = solver3d.build_geometry
+    monkeypatch.setattr(solver3d, "build_geometry", lambda cfg: built.append(1) or build(cfg))
+    body = {"dimension": 3, "parameters_3d": {"geometry": "random", "n_beads": 8,
+                                              "spacings": 12, "seed": 7}}
+    response = client.post("/api/v1/simulations", json=body)
+    assert response.status_code == 202, response.text
+    assert len(built) == 1
+    again = client.post("/api/v1/simulations", json=body)
+    assert again.status_code == 200 and len(built) == 1
+
+
 GROUPS_3D = {"geometry": "sc", "solid_fraction": 0.125, "spacings": 10, "Re": 0.5,
              "V_cr_over_U": 0.6, "t_end": 0.5, "spinup": 0.05, "snapshot_times": [0.25, 0.5]}
 

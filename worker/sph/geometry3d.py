@@ -173,6 +173,12 @@ def crevice_sites(fluid: np.ndarray, h_factor: float, share_min: float) -> np.nd
     return filled
 
 
+def cube_spacing(L: float, dx: float) -> float:
+    """The spacing a cube of side ``L`` is laid with for a requested ``dx``: ``L / round(L /
+    dx)`` (at least one spacing), so that the periodic cube holds whole spacings."""
+    return L / max(1, round(L / dx))
+
+
 def pack_geometry(pack: SpherePack, dx: float, h_factor: float = 2.5,
                   wall_depth_factor: float = 1.0,
                   crevice_share: float = CREVICE_SHARE) -> Geometry3D:
@@ -184,8 +190,8 @@ def pack_geometry(pack: SpherePack, dx: float, h_factor: float = 2.5,
     (``sd = 0``).
     """
     _check(dx, h_factor, wall_depth_factor)
-    n = max(1, round(pack.L / dx))
-    dx = pack.L / n
+    dx = cube_spacing(pack.L, dx)
+    n = round(pack.L / dx)
     h = h_factor * dx
     x, y, z = _lattice(n, n, n, dx)
     sd, nxs, nys, nzs = (np.empty(x.size) for _ in range(4))

@@ -293,18 +293,17 @@ def build_geometry(cfg: Config3D) -> Geometry3D:
     return pack_geometry(pack, dx, cfg.h_factor, cfg.wall_depth_factor, cfg.crevice_share)
 
 
-def time_step_limits(cfg: Config3D, geom: Geometry3D, c: float) -> dict[str, float]:
-    """The 2-D rule (``SPHConfig.time_step_limits``) at the geometry's spacing: with
-    deposition on, the viscous limit at the fluid-deposit pair viscosity (deposits are
-    immobile, so the deposit's own viscosity does not enter) and the diffusion limit of
-    ``Dc``."""
-    limits = {"acoustic": cfg.Cr * geom.dx / c,
-              "viscous": cfg.viscous_coefficient * geom.h ** 2
-              / (cfg.nu * cfg.viscosity_ratio_max)}
+def time_step_limits(cfg: Config3D, dx: float, h: float, c: float) -> dict[str, float]:
+    """The 2-D rule (``SPHConfig.time_step_limits``) at the geometry's spacing ``dx`` and
+    kernel radius ``h``: with deposition on, the viscous limit at the fluid-deposit pair
+    viscosity (deposits are immobile, so the deposit's own viscosity does not enter) and the
+    diffusion limit of ``Dc``."""
+    limits = {"acoustic": cfg.Cr * dx / c,
+              "viscous": cfg.viscous_coefficient * h ** 2 / (cfg.nu * cfg.viscosity_ratio_max)}
     if cfg.drive == "force":
-        limits["body_force"] = 0.25 * math.sqrt(geom.h / abs(cfg.g))
+        limits["body_force"] = 0.25 * math.sqrt(h / abs(cfg.g))
     if cfg.deposition and cfg.Dc > 0:
-        limits["diffusion"] = 0.125 * geom.h ** 2 / cfg.Dc
+        limits["diffusion"] = 0.125 * h ** 2 / cfg.Dc
     return limits
 
 
@@ -406,7 +405,7 @@ class Solver3D:
         self.state = State3D.initial(cfg, g) if state is None else state
         self.c = matched_sound_speed(cfg, g) if cfg.c is None else float(cfg.c)
         self.c2 = self.c * self.c
-        self.dt = min(time_step_limits(cfg, g, self.c).values())
+        self.dt = min(time_step_limits(cfg, g.dx, g.h, self.c).values())
         self.h = g.h
         self.drive: ConstantForce | ConstantRate
         if cfg.drive == "force":

@@ -109,3 +109,19 @@ def test_the_shipped_example_is_the_default_groups_at_16_spacings():
     spec = SimilaritySpec3D(spacings=16, extra={"stop_when_steady": True,
                                                 "steady_tolerance": 0.02, "sample_every": 100})
     assert table_from_file(example) == spec.parameters()
+
+
+@pytest.mark.parametrize("groups", [{"spacings": 13}, {"geometry": "random", "n_beads": 4,
+                                                      "porosity": 0.45, "spacings": 17}])
+def test_report_step_is_the_solver_s(groups):
+    """The report's step and its cost per time unit come from the spacing alone (no lattice
+    laid): they equal the step of the geometry the solver builds from the same groups."""
+    from worker.sph.solver3d import build_geometry, time_step_limits
+
+    spec = SimilaritySpec3D(**groups)
+    cfg = spec.config()
+    geom = build_geometry(cfg)
+    limits = time_step_limits(cfg, geom.dx, geom.h, cfg.c)
+    report = spec.report()
+    assert report["dt"] == min(limits.values())
+    assert report["limiting_step"] == min(limits, key=limits.__getitem__)
