@@ -7,7 +7,6 @@ earlier run, which is returned instead of a new one unless the caller asks for a
 
 from __future__ import annotations
 
-import functools
 import hashlib
 import itertools
 import json
@@ -24,11 +23,11 @@ from backend import queue
 from backend.crud import jobs as jobs_crud
 from backend.crud import quotas
 from backend.db.tables import Job, JobStatus, Simulation, SimulationSnapshot, Sweep
+from backend.geometry_3d import geometry_3d
 from backend.settings import Settings
 from worker.sph import geometry as geometry2d
 from worker.sph import solver3d
 from worker.sph.config import SPHConfig, dimensionless_groups, warnings_for
-from worker.sph.geometry3d import Geometry3D
 from worker.sph.run3d import estimated_permeability as estimated_permeability_3d
 from worker.sph.simulation3d import config_3d, is_3d
 
@@ -192,21 +191,6 @@ def _estimate_3d(session: Session, settings: Settings, parameters: dict[str, Any
     return Cost(n_particles=geometry.n_total, n_fluid=geometry.n_fluid, n_steps=n_steps, dt=dt,
                 throughput=measured or settings.sph3d_throughput * settings.sph_threads,
                 throughput_source="median of recent 3-D runs" if measured else "configured")
-
-
-def geometry_3d(cfg: solver3d.Config3D) -> Geometry3D:
-    """The particles of a 3-D configuration, read-only, built once for the few calls that
-    cost, check and store one request (:func:`_estimate_3d`, :func:`groups_3d`, each called
-    again by :func:`submit`): a random pack at the bead cap takes about half a second."""
-    return _geometry_3d(json.dumps(cfg.to_dict(), sort_keys=True))
-
-
-@functools.lru_cache(maxsize=2)  # a request's geometry; 2 bounds the memory (large arrays)
-def _geometry_3d(config_json: str) -> Geometry3D:
-    geom = solver3d.build_geometry(solver3d.Config3D(**json.loads(config_json)))
-    for array in (geom.x, geom.y, geom.z, geom.kind, geom.sd, geom.nx, geom.ny, geom.nz):
-        array.flags.writeable = False
-    return geom
 
 
 def groups_3d(parameters: dict[str, Any]) -> dict[str, float]:

@@ -16,6 +16,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, create_model, field_validator, model_validator
 
+from backend.geometry_3d import geometry_3d
 from worker.sph.config import SPHConfig
 from worker.sph.parameters import CHOICES, DEFAULT_SNAPSHOTS, GROUPS, PARAMETERS
 from worker.sph.parameters3d import CHOICES_3D, GROUPS_3D, PARAMETERS_3D
@@ -166,7 +167,7 @@ class _Parameters3DBase(BaseModel):
     def normalised(self) -> dict[str, Any]:
         """Canonical parameters: ``dimension = 3``, every field explicit."""
         try:
-            return resolve_parameters_3d(self.model_dump())
+            return resolve_parameters_3d(self.model_dump(), build=geometry_3d)
         except ArithmeticError as exc:
             raise ValueError(f"these 3-D parameters cannot be sized: "
                              f"{exc or type(exc).__name__}") from None

@@ -452,13 +452,16 @@ def test_a_3d_run_is_queued_found_again_and_its_file_round_trips(client) -> None
 
 
 def test_a_3d_request_lays_its_lattice_once(client, monkeypatch) -> None:
-    """Costing, checking and storing a 3-D run each need its particles; the request builds
-    them once (a random pack at the 200-bead cap takes about half a second to build)."""
-    from worker.sph import solver3d
+    """Checking (the drive is sized from the particles), costing and storing a 3-D run each
+    need its particles; the request builds them once (a random pack at the 200-bead cap
+    takes about a second to lay)."""
+    from worker.sph import simulation3d, solver3d
 
     built = []
     build = solver3d.build_geometry
-    monkeypatch.setattr(solver3d, "build_geometry", lambda cfg: built.append(1) or build(cfg))
+    counted = lambda cfg: built.append(1) or build(cfg)     # noqa: E731
+    monkeypatch.setattr(solver3d, "build_geometry", counted)
+    monkeypatch.setattr(simulation3d, "build_geometry", counted)
     body = {"dimension": 3, "parameters_3d": {"geometry": "random", "n_beads": 8,
                                               "spacings": 12, "seed": 7}}
     response = client.post("/api/v1/simulations", json=body)

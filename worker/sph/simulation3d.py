@@ -36,6 +36,7 @@ from worker.sph.checkpoint import (
     read_checkpoint,
     write_checkpoint,
 )
+from worker.sph.geometry3d import Geometry3D
 from worker.sph.kernel import KIND_DEPOSIT, KIND_FLUID
 from worker.sph.parameters import DEFAULT_SNAPSHOTS
 from worker.sph.run3d import estimated_permeability, size_run
@@ -83,12 +84,15 @@ def config_fields_3d(parameters: dict[str, Any]) -> dict[str, Any]:
 RANDOM_PACK_WALL_CAP = 1.5
 
 
-def resolve_parameters_3d(parameters: dict[str, Any]) -> dict[str, Any]:
+def resolve_parameters_3d(parameters: dict[str, Any],
+                          build: Callable[[Config3D], Geometry3D] = build_geometry
+                          ) -> dict[str, Any]:
     """Explicit parameters: ``g`` and ``t_end`` left unset (None) sized by
     :func:`worker.sph.run3d.size_run`, an unset ``wall_extrapolation_cap`` 1.5 for a random
     pack (:data:`RANDOM_PACK_WALL_CAP`) and Config3D's 3 otherwise, snapshot times spread
     over ``[0, t_end]`` when none are given, ``dimension = 3``. Raises ``ValueError`` naming
-    a field that is wrong."""
+    a field that is wrong. ``build`` lays the particles the sizing needs (a caller that
+    needs them again may pass one that keeps them)."""
     data = config_fields_3d(parameters)
     given = {k for k, v in data.items() if v is not None}
     unset = {k for k in ("g", "t_end", "wall_extrapolation_cap") if data.get(k) is None}
@@ -97,7 +101,7 @@ def resolve_parameters_3d(parameters: dict[str, Any]) -> dict[str, Any]:
         cfg.wall_extrapolation_cap = RANDOM_PACK_WALL_CAP
     cfg.validate()
     if unset & {"g", "t_end"}:
-        size_run(cfg, given, build_geometry(cfg))
+        size_run(cfg, given, build(cfg))
     out = {DIMENSION_KEY: 3, **cfg.to_dict()}
     times = parameters.get("snapshot_times")
     if not times:
