@@ -29,6 +29,9 @@ def geometry_3d(cfg: solver3d.Config3D) -> Geometry3D:
 @functools.lru_cache(maxsize=2)  # a request's geometry or two: bounds the memory it holds
 def _geometry(fields_json: str) -> Geometry3D:
     geom = solver3d.build_geometry(solver3d.Config3D(**json.loads(fields_json)))
-    for array in (geom.x, geom.y, geom.z, geom.kind, geom.sd, geom.nx, geom.ny, geom.nz):
+    arrays = [geom.x, geom.y, geom.z, geom.kind, geom.sd, geom.nx, geom.ny, geom.nz]
+    if geom.pack is not None:
+        arrays += [geom.pack.centres, geom.pack.radii]
+    for array in arrays:
         array.flags.writeable = False
     return geom
