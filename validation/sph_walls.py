@@ -1,7 +1,7 @@
 """SPH square-array permeability against the finite-element reference, by wall treatment.
 
     PYTHONPATH=. python validation/sph_walls.py [--n 60 120] [--c 0.1 0.3 ...] [--old]
-        [--force-drive] [--workers 2] [--h-factor 3]
+        [--force-drive] [--workers 2] [--h-factor 3] [--placement shipped cell nodes]
 
 For each solid fraction ``c`` and resolution ``S/dx`` prints ``K_SPH / K_FE - 1`` with the
 second-order treatment (``wall_condition = "surface"``, ``density_diffusion = "antuono"``)
@@ -19,6 +19,11 @@ discrete Stokes solution a constant force reaches, only sooner. ``--force-drive`
 constant force with the solver's default integrator and c = 0.2 m/s, run for ``10 K / (nu
 phi)`` (at least 10 ms, 6 decay times of the slowest acoustic mode, nu (2 pi / S)^2 = 632
 /s). Either way K is the mean of the last quarter of the series.
+
+``--placement``: the lattice placements to run, ``shipped`` (the solver's own choice,
+``geometry.lattice_offset``: registered to narrow throats), ``cell`` (sites at cell centres,
+``(i + 1/2) dx``) and ``nodes`` (sites at ``i dx``), for the pairs of docs/sph-validation.md's
+"Lattice registration".
 """
 
 from __future__ import annotations
@@ -29,7 +34,7 @@ import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 
-from worker.sph import SPHConfig, run
+from worker.sph import SPHConfig, geometry, run
 
 #: K / S^2 from validation/stokes_fe.py (Taylor-Hood P2/P1, n = 64, relative change < 2e-5).
 K_FE = {0.1: 4.027110e-02, 0.15: 2.754798e-02, 0.2: 1.940731e-02, 0.25: 1.377132e-02,
@@ -48,6 +53,10 @@ def k_fe(c: float) -> float:
         K_FE[c] = permeability(c, 64)["K_S2"]
     return K_FE[c]
 
+
+#: Site offsets of the placements ``--placement`` names (None: the solver's own choice).
+PLACEMENTS = {"shipped": None, "cell": 0.5, "nodes": 0.0}
+_SHIPPED_OFFSET = geometry.lattice_offset
 
 NEW = {"wall_condition": "surface", "density_diffusion": "antuono"}
 OLD = {"wall_condition": "paper", "density_diffusion": "molteni"}
@@ -73,8 +82,15 @@ def sph_permeability(c: float, n: int, S: float = 2.5e-4, force_drive: bool = Fa
             float(res.series["t"][-1]), time.perf_counter() - t0)
 
 
-def _case(args: tuple[float, int, str, dict, bool]) -> tuple[float, int, str, tuple]:
-    c, n, name, opts, force = args
+def _place(placement: str) -> None:
+    """Make the geometry lay the lattice the ``placement`` names (in this process)."""
+    offset = PLACEMENTS[placement]
+    geometry.lattice_offset = _SHIPPED_OFFSET if offset is None else (lambda cfg: offset)
+
+
+def _case(args: tuple[float, int, str, dict, bool, str]) -> tuple[float, int, str, tuple]:
+    c, n, name, opts, force, placement = args
+    _place(placement)
     result = sph_permeability(c, n, force_drive=force, **opts)
     print(f"  done: c {c}, S/dx {n}, {name}: K/K_FE - 1 = {100 * (result[0] / k_fe(c) - 1):+.2f} %"
           f" ({result[3]:.0f} s)", file=sys.stderr, flush=True)
@@ -91,19 +107,23 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=1, help="cases run side by side")
     ap.add_argument("--h-factor", type=float, default=None,
                     help="kernel radius h / dx instead of the solver's default 2.5")
+    ap.add_argument("--placement", nargs="+", choices=sorted(PLACEMENTS), default=["shipped"],
+                    help="lattice placements to run (default: the solver's own)")
     args = ap.parse_args()
     variants = [("surface+antuono", NEW)] + ([("paper+molteni", OLD)] if args.old else [])
     if args.h_factor:
         variants = [(f"{name}, h = {args.h_factor:g} dx", {**opts, "h_factor": args.h_factor})
                     for name, opts in variants]
-    cases = [(c, n, name, opts, args.force_drive) for c in args.c for name, opts in variants
-             for n in args.n]
+    variants = [(name if placement == "shipped" else f"{name}, {placement}", opts, placement)
+                for name, opts in variants for placement in args.placement]
+    cases = [(c, n, name, opts, args.force_drive, placement) for c in args.c
+             for name, opts, placement in variants for n in args.n]
     with ProcessPoolExecutor(args.workers) as pool:
         results = {(c, n, name): r for c, n, name, r in pool.map(_case, cases)}
     print("| c | treatment | S/dx | K / S^2 | K / K_FE - 1 | spread | simulated ms | wall s | order |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for c in args.c:
-        for name, _ in variants:
+        for name, _, _ in variants:
             prev = None
             for n in args.n:
                 k, sp, t, w = results[(c, n, name)]
