@@ -83,9 +83,10 @@ def test_narrow_throat_coarse_and_converging():
 
 def test_lattice_registered_to_a_narrow_throat(monkeypatch):
     """c = 0.65 at S/dx = 60, the throat 5.4 spacings wide: the cell-centred lattice puts the
-    outermost fluid layer 0.21 dx from the grains, in the band where K reads high (+3.0 %
-    measured); registered, the layer is 0.71 dx off and K is within the issue's 2 %. Both
-    are checked, so the test fails if the registration stops mattering or stops working."""
+    outermost fluid layer 0.21 dx from the grains, in the band where K reads high; registered,
+    the layer is 0.71 dx off. Measured with this 6 ms run: +2.97 % cell-centred, +1.37 %
+    registered. Bounds: the issue's 2 % registered, over 2.5 % cell-centred, so the test
+    fails if the registration stops mattering or stops working."""
     g = build_geometry(SPHConfig(D=2.5e-4 * math.sqrt(4 * 0.65 / math.pi), S=2.5e-4, nx=1,
                                  ny=1, dx=2.5e-4 / 60, **NEW))
     assert g.lattice_offset == 0.0
