@@ -167,7 +167,7 @@ def _estimate_3d(session: Session, settings: Settings, parameters: dict[str, Any
         side = (cfg.n_beads * 4 / 3 * math.pi * cfg.r_max ** 3 / (1 - cfg.porosity)) ** (1 / 3)
     else:
         side = cfg.L
-    dx = side / cfg.spacings if cfg.spacings else cfg.dx
+    dx = solver3d.requested_spacing(cfg, side)
     if (side / dx) ** 3 > 2 * settings.sph_max_particles:   # before laying out the lattice
         raise _too_many(math.ceil((side / dx) ** 3), settings, "spacings")
     try:

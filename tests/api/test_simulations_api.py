@@ -459,7 +459,11 @@ def test_a_3d_request_lays_its_lattice_once(client, monkeypatch) -> None:
 
     built = []
     build = solver3d.build_geometry
-    counted = lambda cfg: built.append(1) or build(cfg)     # noqa: E731
+
+    def counted(cfg):
+        built.append(cfg)
+        return build(cfg)
+
     monkeypatch.setattr(solver3d, "build_geometry", counted)
     monkeypatch.setattr(simulation3d, "build_geometry", counted)
     body = {"dimension": 3, "parameters_3d": {"geometry": "random", "n_beads": 8,

@@ -122,7 +122,7 @@ class Geometry:
     porosity_geometric: float
     n_fluid: int
     n_wall: int
-    lattice_offset: float = 0.5
+    lattice_offset: float
 
     @property
     def n_total(self) -> int:

@@ -51,7 +51,7 @@ from typing import Any
 
 from worker.sph.geometry3d import cube_spacing
 from worker.sph.similarity import spec_from_mapping, spec_to_mapping
-from worker.sph.solver3d import Config3D, time_step_limits
+from worker.sph.solver3d import Config3D, requested_spacing, time_step_limits
 from worker.sph.sphere_array_drag import SPHERES_PER_CUBE
 from worker.sph.sphere_packs import LATTICES, TOUCHING, SpherePack, cubic_array, random_pack
 
@@ -241,7 +241,7 @@ class SimilaritySpec3D:
         """The chosen dimensional values and the cost per unit of ``t U / L``."""
         cfg = self.config()
         assert cfg.c is not None
-        dx = cube_spacing(self.pack.L, self.pack.L / cfg.spacings if cfg.spacings else cfg.dx)
+        dx = cube_spacing(self.pack.L, requested_spacing(cfg, self.pack.L))
         limits = time_step_limits(cfg, dx, cfg.h_factor * dx, cfg.c)
         dt = min(limits.values())
         return {"U": self.U, "time_scale_s": self.time_scale, "L": self.pack.L, "c": cfg.c,

@@ -278,18 +278,25 @@ class Config3D:
         return max(self.deposit_pair_viscosity_ratio, 1.0) if self.deposition else 1.0
 
 
+def requested_spacing(cfg: Config3D, side: float) -> float:
+    """The spacing asked for along ``side`` (the cube side or the channel gap): ``side /
+    spacings`` when ``spacings`` is set, else ``dx``; the geometry then rounds it to whole
+    spacings (:func:`worker.sph.geometry3d.cube_spacing` for a cube)."""
+    return side / cfg.spacings if cfg.spacings else cfg.dx
+
+
 def build_geometry(cfg: Config3D) -> Geometry3D:
     """The particle geometry the configuration names (``spacings``, when set, fixes the
     spacing from the cube side or the gap: a random pack's cube side is the pack's)."""
     if cfg.geometry == "channel":
-        dx = cfg.channel_gap / cfg.spacings if cfg.spacings else cfg.dx
+        dx = requested_spacing(cfg, cfg.channel_gap)
         return channel_geometry(cfg.channel_gap, dx, h_factor=cfg.h_factor,
                                 wall_depth_factor=cfg.wall_depth_factor)
     if cfg.geometry == "random":
         pack = random_pack(cfg.n_beads, cfg.r_min, cfg.r_max, cfg.porosity, cfg.seed)
     else:
         pack = cubic_array(cfg.geometry, cfg.solid_fraction, cfg.L)
-    dx = pack.L / cfg.spacings if cfg.spacings else cfg.dx
+    dx = requested_spacing(cfg, pack.L)
     return pack_geometry(pack, dx, cfg.h_factor, cfg.wall_depth_factor, cfg.crevice_share)
 
 
