@@ -27,9 +27,16 @@ particle (chunks are fixed by the particle count, so results do not depend on th
 
 The solver runs the two in one walk over each fluid row (:func:`pair_fluid_pass_3d`: the
 row's separations and kernel once, the pairs inside ``h`` compacted in place into the fluid
-pass's buffers), then the delta-SPH sum and ``drho/dt`` (:func:`density_rate_3d`) once
-every particle's density gradient is known: the same sums in the same order, bit for bit
-with :func:`pair_pass_3d` and :func:`fluid_pass_3d`, which stay as the reference.
+pass's buffers), then ``drho/dt`` (:func:`density_rate_3d`) once every particle's density
+gradient is known. The delta-SPH sum is split between the two: the fused pass sums
+``s (rho_j - rho_i)`` and ``s r`` over the row it already holds, so the second walk gathers
+only the neighbours' gradients. The same sums in the same order as :func:`pair_pass_3d`
+and :func:`fluid_pass_3d`, which stay as the reference: bit for bit, but ``drho`` to a few
+ulp. Every sum in SIMD lanes runs over the compacted pairs, never over the list's entries
+beyond ``h``, so a run continued on a rebuilt list (from a checkpoint) stays bit for bit.
+
+The products ``s r_a r_b / r^2`` (:func:`_pair_products`) are formed once a row and shared
+by ``P``, ``T`` and every ``S`` sum.
 
 Walls (:func:`wall_prepare_3d`): a wall particle at depth ``-sd_w`` carries the linear
 no-slip extrapolation ``v_w = -min(-sd_w / dbar, cap) vbar`` of its fluid neighbours'
@@ -162,8 +169,7 @@ def _sums_g(bs, bx, by, bz, bu, bv, bw, m):
 
 @njit(cache=True, fastmath=FAST_SUMS)
 def _sums_3(bw, bx, by, bz, m, out):
-    """``sum w r_a r_b r_c`` (10, :mod:`operators3d`'s order) into ``out``: ``P`` with
-    ``w = s / r^2``, ``Q`` with ``w = s``."""
+    """``Q = sum s r_a r_b r_c`` (10, :mod:`operators3d`'s order) into ``out``, ``w = s``."""
     c111 = c112 = c113 = c122 = c123 = c133 = c222 = c223 = c233 = c333 = 0.0
     for k in range(m):
         w = bw[k]
@@ -197,47 +203,91 @@ def _sums_3(bw, bx, by, bz, m, out):
 
 
 @njit(cache=True, fastmath=FAST_SUMS)
-def _sums_t(bs2, bx, by, bz, m, out):
-    """``T = sum s r_a r_b r_c r_d / r^2`` (15) into ``out``, in two loops (registers)."""
-    t1111 = t1112 = t1113 = t1122 = t1123 = t1133 = t1222 = t1223 = 0.0
+def _pair_products(bs2, bx, by, bz, m, pp):
+    """``pp[ab, k] = s r_a r_b / r^2`` (``ab`` = xx, xy, xz, yy, yz, zz) of the gathered
+    pairs: the six products that ``P``, ``T`` and every ``S`` sum weights, formed once a row
+    instead of once a sum."""
     for k in range(m):
         s2 = bs2[k]
         rx = bx[k]
         ry = by[k]
         rz = bz[k]
-        xx = rx * rx
-        xy = rx * ry
-        yy = ry * ry
-        yz = ry * rz
-        a11 = s2 * xx
-        a12 = s2 * xy
-        t1111 += a11 * xx
-        t1112 += a11 * xy
+        pp[0, k] = s2 * (rx * rx)
+        pp[1, k] = s2 * (rx * ry)
+        pp[2, k] = s2 * (rx * rz)
+        pp[3, k] = s2 * (ry * ry)
+        pp[4, k] = s2 * (ry * rz)
+        pp[5, k] = s2 * (rz * rz)
+
+
+@njit(cache=True, fastmath=FAST_SUMS)
+def _sums_p(pxx, pxy, pyy, pzz, bx, by, bz, m, out):
+    """``P = sum s r_a r_b r_c / r^2`` (10, :mod:`operators3d`'s order) into ``out``, from
+    the products of :func:`_pair_products`."""
+    c111 = c112 = c113 = c122 = c123 = c133 = c222 = c223 = c233 = c333 = 0.0
+    for k in range(m):
+        rx = bx[k]
+        ry = by[k]
+        rz = bz[k]
+        a11 = pxx[k]
+        a12 = pxy[k]
+        a22 = pyy[k]
+        a33 = pzz[k]
+        c111 += a11 * rx
+        c112 += a11 * ry
+        c113 += a11 * rz
+        c122 += a22 * rx
+        c123 += a12 * rz
+        c133 += a33 * rx
+        c222 += a22 * ry
+        c223 += a22 * rz
+        c233 += a33 * ry
+        c333 += a33 * rz
+    out[0] = c111
+    out[1] = c112
+    out[2] = c113
+    out[3] = c122
+    out[4] = c123
+    out[5] = c133
+    out[6] = c222
+    out[7] = c223
+    out[8] = c233
+    out[9] = c333
+
+
+@njit(cache=True, fastmath=FAST_SUMS)
+def _sums_t(pxx, pxy, pxz, pyy, pyz, pzz, bx, by, bz, m, out):
+    """``T = sum s r_a r_b r_c r_d / r^2`` (15) into ``out`` from the products of
+    :func:`_pair_products`, in two loops (registers)."""
+    t1111 = t1112 = t1113 = t1122 = t1123 = t1133 = t1222 = t1223 = 0.0
+    for k in range(m):
+        rx = bx[k]
+        ry = by[k]
+        rz = bz[k]
+        a11 = pxx[k]
+        a12 = pxy[k]
+        t1111 += a11 * (rx * rx)
+        t1112 += a11 * (rx * ry)
         t1113 += a11 * (rx * rz)
-        t1122 += a11 * yy
-        t1123 += a11 * yz
+        t1122 += a11 * (ry * ry)
+        t1123 += a11 * (ry * rz)
         t1133 += a11 * (rz * rz)
-        t1222 += a12 * yy
-        t1223 += a12 * yz
+        t1222 += a12 * (ry * ry)
+        t1223 += a12 * (ry * rz)
     t1233 = t1333 = t2222 = t2223 = t2233 = t2333 = t3333 = 0.0
     for k in range(m):
-        s2 = bs2[k]
-        rx = bx[k]
         ry = by[k]
         rz = bz[k]
         yy = ry * ry
         zz = rz * rz
-        a12 = s2 * (rx * ry)
-        a13 = s2 * (rx * rz)
-        a22 = s2 * yy
-        a23 = s2 * (ry * rz)
-        t1233 += a12 * zz
-        t1333 += a13 * zz
+        a22 = pyy[k]
+        t1233 += pxy[k] * zz
+        t1333 += pxz[k] * zz
         t2222 += a22 * yy
         t2223 += a22 * (ry * rz)
         t2233 += a22 * zz
-        t2333 += a23 * zz
-        t3333 += (s2 * zz) * zz
+        t2333 += pyz[k] * zz
+        t3333 += pzz[k] * zz
     out[0] = t1111
     out[1] = t1112
     out[2] = t1113
@@ -256,22 +306,57 @@ def _sums_t(bs2, bx, by, bz, m, out):
 
 
 @njit(cache=True, fastmath=FAST_SUMS)
-def _sums_s(bs2, bx, by, bz, bu, m):
-    """``S = sum -2 (u_j - u_i) s r r / r^2`` of one velocity component (6)."""
+def _sums_s(pxx, pxy, pxz, pyy, pyz, pzz, bu, m):
+    """``S = sum -2 (u_j - u_i) s r r / r^2`` of one field (6), from the products of
+    :func:`_pair_products`."""
     s11 = s12 = s13 = s22 = s23 = s33 = 0.0
     for k in range(m):
-        s2 = bs2[k]
+        f = -2.0 * bu[k]
+        s11 += f * pxx[k]
+        s12 += f * pxy[k]
+        s13 += f * pxz[k]
+        s22 += f * pyy[k]
+        s23 += f * pyz[k]
+        s33 += f * pzz[k]
+    return s11, s12, s13, s22, s23, s33
+
+
+@njit(cache=True, fastmath=FAST_SUMS)
+def _sums_rho(bsf, bdr, bx, by, bz, m):
+    """The density gradient's sums over fluid neighbours (``bsf``: ``s``, 0 for solids;
+    ``bdr``: ``rho_j - rho_i``): ``M = sum s r r`` and ``sum s (rho_j - rho_i) r``."""
+    m11 = m12 = m13 = m22 = m23 = m33 = 0.0
+    g1 = g2 = g3 = 0.0
+    for k in range(m):
+        s = bsf[k]
         rx = bx[k]
         ry = by[k]
         rz = bz[k]
-        f = -2.0 * bu[k]
-        s11 += f * (s2 * (rx * rx))
-        s12 += f * (s2 * (rx * ry))
-        s13 += f * (s2 * (rx * rz))
-        s22 += f * (s2 * (ry * ry))
-        s23 += f * (s2 * (ry * rz))
-        s33 += f * (s2 * (rz * rz))
-    return s11, s12, s13, s22, s23, s33
+        m11 += s * rx * rx
+        m12 += s * rx * ry
+        m13 += s * rx * rz
+        m22 += s * ry * ry
+        m23 += s * ry * rz
+        m33 += s * rz * rz
+        sd = s * bdr[k]
+        g1 += sd * rx
+        g2 += sd * ry
+        g3 += sd * rz
+    return m11, m12, m13, m22, m23, m33, g1, g2, g3
+
+
+@njit(cache=True, fastmath=FAST_SUMS)
+def _sums_d(bsf, bdr, bx, by, bz, m):
+    """The delta-SPH sum's own-particle part over fluid neighbours (as :func:`_sums_rho`):
+    ``sum s (rho_j - rho_i)`` and ``sum s r``."""
+    d0 = sr1 = sr2 = sr3 = 0.0
+    for k in range(m):
+        s = bsf[k]
+        d0 += s * bdr[k]
+        sr1 += s * bx[k]
+        sr2 += s * by[k]
+        sr3 += s * bz[k]
+    return d0, sr1, sr2, sr3
 
 
 @njit(cache=True)
@@ -508,11 +593,11 @@ def pair_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, rho: np.ndarray,
                  gradrho: np.ndarray, pair_s: np.ndarray) -> None:
     """The pair weights ``s = w_j F(r)`` of every fluid row (``pair_s``, aligned with
     ``idx``; 0 beyond ``h``) for :func:`fluid_pass_3d` and :func:`pressure_gradient_3d`, and
-    with ``antuono`` the density gradient of :func:`operators3d.density_gradient_3d` (the same
-    sums in the same order) into ``gradrho``, else zeros. Wall rows of ``pair_s`` are left
-    as they are (:func:`wall_prepare_3d` keeps its weights there). Three loops a row: the
-    separations into chunk-owned buffers, the kernel over them (vectorised), the weights and
-    sums."""
+    with ``antuono`` the density gradient of :func:`operators3d.density_gradient_3d` (its
+    sums over the pairs inside ``h``, in SIMD lanes: :func:`_sums_rho`) into ``gradrho``,
+    else zeros. Wall rows of ``pair_s`` are left as they are (:func:`wall_prepare_3d` keeps
+    its weights there). Three loops a row: the separations into chunk-owned buffers, the
+    kernel over them (vectorised), the weights, then the sums."""
     n = x.size
     nchunks = (n + CHUNK - 1) // CHUNK
     for ch in prange(nchunks):
@@ -526,6 +611,8 @@ def pair_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, rho: np.ndarray,
         bz = np.empty(width)
         br2 = np.empty(width)
         bf = np.empty(width)
+        bsf = np.empty(width)
+        bdr = np.empty(width)
         for i in range(i0, i1):
             gradrho[i, 0] = 0.0
             gradrho[i, 1] = 0.0
@@ -546,28 +633,21 @@ def pair_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, rho: np.ndarray,
                 bz[k] = rz
                 br2[k] = r2
             _kernel_f3_row(br2, w, h, bf)
-            m11 = m12 = m13 = m22 = m23 = m33 = 0.0
-            g1 = g2 = g3 = 0.0
+            mm = 0
             for k in range(w):
                 j = idx[a + k]
                 s = vol[j] * bf[k]
                 pair_s[a + k] = s
-                if s == 0.0 or not antuono or kind[j] != KIND_FLUID:
+                if s == 0.0:
                     continue
-                rx = bx[k]
-                ry = by[k]
-                rz = bz[k]
-                m11 += s * rx * rx
-                m12 += s * rx * ry
-                m13 += s * rx * rz
-                m22 += s * ry * ry
-                m23 += s * ry * rz
-                m33 += s * rz * rz
-                sd = s * (rho[j] - rhoi)
-                g1 += sd * rx
-                g2 += sd * ry
-                g3 += sd * rz
+                bx[mm] = bx[k]          # the pairs inside h, compacted in place
+                by[mm] = by[k]
+                bz[mm] = bz[k]
+                bsf[mm] = s if kind[j] == KIND_FLUID else 0.0
+                bdr[mm] = rho[j] - rhoi
+                mm += 1
             if antuono:
+                m11, m12, m13, m22, m23, m33, g1, g2, g3 = _sums_rho(bsf, bdr, bx, by, bz, mm)
                 L11, L12, L13, L22, L23, L33, inv = renormalisation_3d(m11, m12, m13, m22, m23,
                                                                        m33)
                 if inv:
@@ -577,7 +657,7 @@ def pair_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, rho: np.ndarray,
 
 
 @njit(cache=True, fastmath=FAST_SUMS)
-def _conc_laplacian(i, C, kind, ptr, idx, pair_s, bs, bs2, bx, by, bz, bc, m, L11, L12, L13,
+def _conc_laplacian(i, C, kind, ptr, idx, pair_s, bs, pp, bx, by, bz, bc, m, L11, L12, L13,
                     L22, L23, L33, bv, pv, corr):
     """``<lap C>`` (7) of fluid particle ``i`` over the pairs :func:`fluid_pass_3d` gathered
     (the same order: the row's entries with ``s != 0``): ``C_j - C_i`` for fluid
@@ -600,7 +680,7 @@ def _conc_laplacian(i, C, kind, ptr, idx, pair_s, bs, bs2, bx, by, bz, bc, m, L1
     d1 = L11 * g1 + L12 * g2 + L13 * g3
     d2 = L12 * g1 + L22 * g2 + L23 * g3
     d3 = L13 * g1 + L23 * g2 + L33 * g3
-    s11, s12, s13, s22, s23, s33 = _sums_s(bs2, bx, by, bz, bc, m)
+    s11, s12, s13, s22, s23, s33 = _sums_s(pp[0], pp[1], pp[2], pp[3], pp[4], pp[5], bc, m)
     return _lap(bv, s11, s12, s13, s22, s23, s33, d1, d2, d3, pv, corr)
 
 
@@ -663,6 +743,8 @@ def fluid_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarray, v
         bsm = np.empty(width if mu_dep != 1.0 else 1)
         bc = np.empty(width if conc else 1)
         pvm = np.empty(10)
+        pp = np.empty((6, width))
+        ppm = np.empty((6, width if mu_dep != 1.0 else 1))
         for i in range(i0, i1):
             if conc:
                 dC[i] = 0.0
@@ -684,10 +766,7 @@ def fluid_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarray, v
             vi = vy[i]
             wi = vz[i]
             rhoi = rho[i]
-            gri0 = gradrho[i, 0]
-            gri1 = gradrho[i, 1]
-            gri2 = gradrho[i, 2]
-            dd = 0.0
+            d0 = sr1 = sr2 = sr3 = dg = 0.0
             m = 0
             ndep = 0
             for k in range(ptr[i], ptr[i + 1]):
@@ -703,9 +782,11 @@ def fluid_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarray, v
                     bu[m] = vx[j] - ui
                     bvv[m] = vy[j] - vi
                     bw[m] = vz[j] - wi
-                    dd += s * (rho[j] - rhoi + 0.5 * ((gri0 + gradrho[j, 0]) * rx
-                                                      + (gri1 + gradrho[j, 1]) * ry
-                                                      + (gri2 + gradrho[j, 2]) * rz))
+                    d0 += s * (rho[j] - rhoi)
+                    sr1 += s * rx
+                    sr2 += s * ry
+                    sr3 += s * rz
+                    dg += s * (gradrho[j, 0] * rx + gradrho[j, 1] * ry + gradrho[j, 2] * rz)
                 else:
                     bu[m] = vwx[j] - ui
                     bvv[m] = vwy[j] - vi
@@ -754,10 +835,12 @@ def fluid_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarray, v
             grads[i, 6] = dw1
             grads[i, 7] = dw2
             grads[i, 8] = dw3
-            drho[i] = -rhoi * (du1 + dv2 + dw3) - 2.0 * delta * h * c * dd
-            _sums_3(bs2, bx, by, bz, m, pv)
+            dd = d0 + 0.5 * (gradrho[i, 0] * sr1 + gradrho[i, 1] * sr2 + gradrho[i, 2] * sr3)
+            drho[i] = -rhoi * (du1 + dv2 + dw3) - 2.0 * delta * h * c * (dd + 0.5 * dg)
+            _pair_products(bs2, bx, by, bz, m, pp)
+            _sums_p(pp[0], pp[1], pp[3], pp[5], bx, by, bz, m, pv)
             _sums_3(bs, bx, by, bz, m, qv)
-            _sums_t(bs2, bx, by, bz, m, tv)
+            _sums_t(pp[0], pp[1], pp[2], pp[3], pp[4], pp[5], bx, by, bz, m, tv)
             Lv[0] = L11
             Lv[1] = L12
             Lv[2] = L13
@@ -773,10 +856,10 @@ def fluid_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarray, v
                 continue
             corr = 1.0 if st == BHAT_USED else 0.0
             if conc:
-                dC[i] = Dc * _conc_laplacian(i, C, kind, ptr, idx, pair_s, bs, bs2, bx, by,
+                dC[i] = Dc * _conc_laplacian(i, C, kind, ptr, idx, pair_s, bs, pp, bx, by,
                                              bz, bc, m, L11, L12, L13, L22, L23, L33, bv, pv,
                                              corr)
-            bsv = bs2
+            ppv = pp
             pvv = pv
             if ndep > 0 and mu_dep != 1.0:
                 # fluid-deposit pairs at the pair viscosity: the weighted s / r^2 (row order)
@@ -789,12 +872,14 @@ def fluid_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarray, v
                     else:
                         bsm[mm] = bs2[mm]
                     mm += 1
-                _sums_3(bsm, bx, by, bz, m, pvm)
-                bsv = bsm
+                _pair_products(bsm, bx, by, bz, m, ppm)
+                _sums_p(ppm[0], ppm[1], ppm[3], ppm[5], bx, by, bz, m, pvm)
+                ppv = ppm
                 pvv = pvm
-            su11, su12, su13, su22, su23, su33 = _sums_s(bsv, bx, by, bz, bu, m)
-            sv11, sv12, sv13, sv22, sv23, sv33 = _sums_s(bsv, bx, by, bz, bvv, m)
-            sw11, sw12, sw13, sw22, sw23, sw33 = _sums_s(bsv, bx, by, bz, bw, m)
+            p0, p1, p2, p3, p4, p5 = ppv[0], ppv[1], ppv[2], ppv[3], ppv[4], ppv[5]
+            su11, su12, su13, su22, su23, su33 = _sums_s(p0, p1, p2, p3, p4, p5, bu, m)
+            sv11, sv12, sv13, sv22, sv23, sv33 = _sums_s(p0, p1, p2, p3, p4, p5, bvv, m)
+            sw11, sw12, sw13, sw22, sw23, sw33 = _sums_s(p0, p1, p2, p3, p4, p5, bw, m)
             lu = _lap(bv, su11, su12, su13, su22, su23, su33, du1, du2, du3, pvv, corr)
             lv = _lap(bv, sv11, sv12, sv13, sv22, sv23, sv33, dv1, dv2, dv3, pvv, corr)
             lw = _lap(bv, sw11, sw12, sw13, sw22, sw23, sw33, dw1, dw2, dw3, pvv, corr)
@@ -804,7 +889,7 @@ def fluid_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarray, v
 
 
 @njit(cache=True, fastmath=FAST_SUMS)
-def _conc_sums(bs, bs2, bx, by, bz, bc, m, L11, L12, L13, L22, L23, L33, bv, pv, corr):
+def _conc_sums(bs, pp, bx, by, bz, bc, m, L11, L12, L13, L22, L23, L33, bv, pv, corr):
     """The sums of :func:`_conc_laplacian` over ``C_j - C_i`` already gathered into ``bc``."""
     g1 = g2 = g3 = 0.0
     for k in range(m):
@@ -815,7 +900,7 @@ def _conc_sums(bs, bs2, bx, by, bz, bc, m, L11, L12, L13, L22, L23, L33, bv, pv,
     d1 = L11 * g1 + L12 * g2 + L13 * g3
     d2 = L12 * g1 + L22 * g2 + L23 * g3
     d3 = L13 * g1 + L23 * g2 + L33 * g3
-    s11, s12, s13, s22, s23, s33 = _sums_s(bs2, bx, by, bz, bc, m)
+    s11, s12, s13, s22, s23, s33 = _sums_s(pp[0], pp[1], pp[2], pp[3], pp[4], pp[5], bc, m)
     return _lap(bv, s11, s12, s13, s22, s23, s33, d1, d2, d3, pv, corr)
 
 
@@ -826,14 +911,17 @@ def pair_fluid_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarr
                        ptr: np.ndarray, idx: np.ndarray, pair_s: np.ndarray, Lx: float,
                        Ly: float, Lz: float, h: float, mu: float, gx: float, gy: float,
                        gz: float, antuono: bool, gradrho: np.ndarray, ax: np.ndarray,
-                       ay: np.ndarray, az: np.ndarray, div: np.ndarray, grads: np.ndarray,
+                       ay: np.ndarray, az: np.ndarray, div: np.ndarray, drho: np.ndarray,
+                       grads: np.ndarray,
                        lren: np.ndarray, status: np.ndarray, mu_dep: float, C: np.ndarray,
                        Dc: float, dC: np.ndarray, conc: bool) -> None:
     """:func:`pair_pass_3d` and :func:`fluid_pass_3d` in one pass over each fluid row,
-    without the delta-SPH sum (:func:`density_rate_3d` adds it once every particle's
-    density gradient is known): the same outputs, the same sums in the same order, bit for
-    bit, except ``drho``, for which ``div`` gets the velocity divergence
-    ``du/dx + dv/dy + dw/dz`` (0 where ``M`` is singular).
+    with only the delta-SPH sum's own-particle part (:func:`density_rate_3d` completes it
+    once every particle's density gradient is known): the same outputs, the same sums in
+    the same order, bit for bit, except ``drho``, which gets that part,
+    ``sum s (rho_j - rho_i) + grad rho_i . (sum s r) / 2`` over fluid neighbours, and
+    ``div``, which gets the velocity divergence ``du/dx + dv/dy + dw/dz`` (0 where ``M`` is
+    singular).
 
     The separations and the kernel of the row are computed once (the pair pass's three
     loops) and the pairs inside ``h`` compacted in place into the fluid pass's buffers, so
@@ -871,6 +959,10 @@ def pair_fluid_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarr
         bsm = np.empty(width if mu_dep != 1.0 else 1)
         bc = np.empty(width if conc else 1)
         pvm = np.empty(10)
+        pp = np.empty((6, width))
+        ppm = np.empty((6, width if mu_dep != 1.0 else 1))
+        bsf = np.empty(width)
+        bdr = np.empty(width)
         for i in range(i0, i1):
             if conc:
                 dC[i] = 0.0
@@ -885,6 +977,7 @@ def pair_fluid_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarr
             ay[i] = 0.0
             az[i] = 0.0
             div[i] = 0.0
+            drho[i] = 0.0
             status[i] = BHAT_SINGULAR
             if kind[i] != KIND_FLUID:
                 continue
@@ -908,42 +1001,19 @@ def pair_fluid_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarr
                 bz[k] = rz
                 br2[k] = rx * rx + ry * ry + rz * rz
             _kernel_f3_row(br2, w, h, bf)
-            # the weights (stored), the neighbours and, with antuono, the density-gradient
-            # sums over fluid neighbours in row order (solids and pairs beyond h add exact
+            # the weights (stored), the neighbours, and the fluid neighbours' weights and
+            # density differences for the density sums (solids and pairs beyond h add exact
             # zeros: no branch)
             nz = 0
-            m11 = m12 = m13 = m22 = m23 = m33 = 0.0
-            g1 = g2 = g3 = 0.0
-            if not antuono:
-                for k in range(w):
-                    j = entry(idx, a + k)
-                    s = vol[j] * bf[k]
-                    pair_s[a + k] = s
-                    bs[k] = s
-                    bj[k] = j
-                    nz += 1 if s != 0.0 else 0
-            else:
-                for k in range(w):
-                    j = entry(idx, a + k)
-                    sa = vol[j] * bf[k]
-                    pair_s[a + k] = sa
-                    bs[k] = sa
-                    bj[k] = j
-                    nz += 1 if sa != 0.0 else 0
-                    s = sa if kind[j] == KIND_FLUID else 0.0
-                    rx = bx[k]
-                    ry = by[k]
-                    rz = bz[k]
-                    m11 += s * rx * rx
-                    m12 += s * rx * ry
-                    m13 += s * rx * rz
-                    m22 += s * ry * ry
-                    m23 += s * ry * rz
-                    m33 += s * rz * rz
-                    sd = s * (rho[j] - rhoi)
-                    g1 += sd * rx
-                    g2 += sd * ry
-                    g3 += sd * rz
+            for k in range(w):
+                j = entry(idx, a + k)
+                sa = vol[j] * bf[k]
+                pair_s[a + k] = sa
+                bs[k] = sa
+                bj[k] = j
+                nz += 1 if sa != 0.0 else 0
+                bsf[k] = sa if kind[j] == KIND_FLUID else 0.0
+                bdr[k] = rho[j] - rhoi
             # the pairs inside h, compacted in place (m <= k; none to drop on a lattice)
             m = w
             if nz != w:
@@ -956,7 +1026,24 @@ def pair_fluid_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarr
                     br2[m] = br2[k]
                     bs[m] = s
                     bj[m] = bj[k]
+                    bsf[m] = bsf[k]
+                    bdr[m] = bdr[k]
                     m += 1 if s != 0.0 else 0
+            # the density sums over them (in SIMD lanes: over the compacted pairs, so that
+            # the lanes do not depend on the list's entries beyond h, which a rebuilt list
+            # need not share)
+            d0, sr1, sr2, sr3 = _sums_d(bsf, bdr, bx, by, bz, m)
+            if antuono:
+                m11, m12, m13, m22, m23, m33, g1, g2, g3 = _sums_rho(bsf, bdr, bx, by, bz, m)
+                L11, L12, L13, L22, L23, L33, inv = renormalisation_3d(m11, m12, m13, m22, m23,
+                                                                       m33)
+                if inv:
+                    gradrho[i, 0] = L11 * g1 + L12 * g2 + L13 * g3
+                    gradrho[i, 1] = L12 * g1 + L22 * g2 + L23 * g3
+                    gradrho[i, 2] = L13 * g1 + L23 * g2 + L33 * g3
+            # the delta-SPH sum's own part (density_rate_3d adds the neighbours' gradients)
+            drho[i] = d0 + 0.5 * (gradrho[i, 0] * sr1 + gradrho[i, 1] * sr2
+                                  + gradrho[i, 2] * sr3)
             for k in range(m):
                 bs2[k] = bs[k] / br2[k]
             for k in range(m):
@@ -974,13 +1061,6 @@ def pair_fluid_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarr
                 for k in range(m):
                     j = bj[k]
                     bc[k] = C[j] - Ci if kind[j] == KIND_FLUID else 0.0
-            if antuono:
-                L11, L12, L13, L22, L23, L33, inv = renormalisation_3d(m11, m12, m13, m22, m23,
-                                                                       m33)
-                if inv:
-                    gradrho[i, 0] = L11 * g1 + L12 * g2 + L13 * g3
-                    gradrho[i, 1] = L12 * g1 + L22 * g2 + L23 * g3
-                    gradrho[i, 2] = L13 * g1 + L23 * g2 + L33 * g3
             gs1, gs2, gs3, m11, m12, m13, m22, m23, m33 = _sums_m(bs, bx, by, bz, m)
             grads[i, 9] = gs1
             grads[i, 10] = gs2
@@ -1018,9 +1098,10 @@ def pair_fluid_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarr
             grads[i, 7] = dw2
             grads[i, 8] = dw3
             div[i] = du1 + dv2 + dw3
-            _sums_3(bs2, bx, by, bz, m, pv)
+            _pair_products(bs2, bx, by, bz, m, pp)
+            _sums_p(pp[0], pp[1], pp[3], pp[5], bx, by, bz, m, pv)
             _sums_3(bs, bx, by, bz, m, qv)
-            _sums_t(bs2, bx, by, bz, m, tv)
+            _sums_t(pp[0], pp[1], pp[2], pp[3], pp[4], pp[5], bx, by, bz, m, tv)
             st = _bhat_fast(L11, L12, L13, L22, L23, L33, pv, qv, tv, a6, rhs, bv)
             status[i] = st
             if st == BHAT_SINGULAR:
@@ -1030,17 +1111,19 @@ def pair_fluid_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarr
                 continue
             corr = 1.0 if st == BHAT_USED else 0.0
             if conc:
-                dC[i] = Dc * _conc_sums(bs, bs2, bx, by, bz, bc, m, L11, L12, L13, L22, L23,
+                dC[i] = Dc * _conc_sums(bs, pp, bx, by, bz, bc, m, L11, L12, L13, L22, L23,
                                         L33, bv, pv, corr)
-            bsv = bs2
+            ppv = pp
             pvv = pv
             if ndep > 0 and mu_dep != 1.0:
-                _sums_3(bsm, bx, by, bz, m, pvm)
-                bsv = bsm
+                _pair_products(bsm, bx, by, bz, m, ppm)
+                _sums_p(ppm[0], ppm[1], ppm[3], ppm[5], bx, by, bz, m, pvm)
+                ppv = ppm
                 pvv = pvm
-            su11, su12, su13, su22, su23, su33 = _sums_s(bsv, bx, by, bz, bu, m)
-            sv11, sv12, sv13, sv22, sv23, sv33 = _sums_s(bsv, bx, by, bz, bvv, m)
-            sw11, sw12, sw13, sw22, sw23, sw33 = _sums_s(bsv, bx, by, bz, bw, m)
+            p0, p1, p2, p3, p4, p5 = ppv[0], ppv[1], ppv[2], ppv[3], ppv[4], ppv[5]
+            su11, su12, su13, su22, su23, su33 = _sums_s(p0, p1, p2, p3, p4, p5, bu, m)
+            sv11, sv12, sv13, sv22, sv23, sv33 = _sums_s(p0, p1, p2, p3, p4, p5, bvv, m)
+            sw11, sw12, sw13, sw22, sw23, sw33 = _sums_s(p0, p1, p2, p3, p4, p5, bw, m)
             lu = _lap(bv, su11, su12, su13, su22, su23, su33, du1, du2, du3, pvv, corr)
             lv = _lap(bv, sv11, sv12, sv13, sv22, sv23, sv33, dv1, dv2, dv3, pvv, corr)
             lw = _lap(bv, sw11, sw12, sw13, sw22, sw23, sw33, dw1, dw2, dw3, pvv, corr)
@@ -1053,48 +1136,50 @@ def pair_fluid_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarr
 def density_rate_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, rho: np.ndarray,
                     kind: np.ndarray, ptr: np.ndarray, idx: np.ndarray, pair_s: np.ndarray,
                     Lx: float, Ly: float, Lz: float, h: float, c: float, delta: float,
-                    gradrho: np.ndarray, lren: np.ndarray, div: np.ndarray,
+                    antuono: bool, gradrho: np.ndarray, lren: np.ndarray, div: np.ndarray,
                     drho: np.ndarray) -> None:
-    """``drho/dt = -rho div v - 2 delta h c sum`` of :func:`fluid_pass_3d` from the
-    divergence ``div`` and the pair weights of :func:`pair_fluid_pass_3d`: the delta-SPH sum
-    over fluid neighbours inside ``h``, in row order (0 where ``M`` is singular, as
-    :func:`fluid_pass_3d`). Without branches: solids and pairs beyond ``h`` add exact
-    zeros."""
+    """``drho/dt = -rho div v - 2 delta h c sum`` of :func:`fluid_pass_3d`, completing what
+    :func:`pair_fluid_pass_3d` left in ``drho``: the delta-SPH sum over fluid neighbours
+    inside ``h``, split (the same terms) as
+
+        sum s (rho_j - rho_i) + (grad rho_i) . (sum s r) / 2   [the fused pass, in drho]
+        + sum s (grad rho_j . r) / 2                             [this pass, with antuono]
+
+    so that this walk needs only the neighbours' density gradients (0 where ``M`` is
+    singular, as :func:`fluid_pass_3d`). In row order, without branches: pairs beyond ``h``
+    and solids (whose rows of ``gradrho`` the fused pass zeroes) add exact zeros. Without
+    ``antuono`` the gradients are zero and there is no walk."""
     n = x.size
     iLx = 1.0 / Lx
     iLy = 1.0 / Ly
     iLz = 1.0 / Lz
     for i in prange(n):
-        drho[i] = 0.0
         if kind[i] != KIND_FLUID or (lren[i, 0] == 0.0 and lren[i, 3] == 0.0
                                      and lren[i, 5] == 0.0):
+            drho[i] = 0.0
             continue
-        xi = x[i]
-        yi = y[i]
-        zi = z[i]
-        rhoi = rho[i]
-        gri0 = gradrho[i, 0]
-        gri1 = gradrho[i, 1]
-        gri2 = gradrho[i, 2]
-        dd = 0.0
-        for k in range(ptr[i], ptr[i + 1]):
-            j = entry(idx, k)
-            s = pair_s[k] if kind[j] == KIND_FLUID else 0.0
-            rx = _mi(xi - x[j], Lx, iLx)
-            ry = _mi(yi - y[j], Ly, iLy)
-            rz = _mi(zi - z[j], Lz, iLz)
-            dd += s * (rho[j] - rhoi + 0.5 * ((gri0 + gradrho[j, 0]) * rx
-                                              + (gri1 + gradrho[j, 1]) * ry
-                                              + (gri2 + gradrho[j, 2]) * rz))
-        drho[i] = -rhoi * div[i] - 2.0 * delta * h * c * dd
+        dg = 0.0
+        if antuono:
+            xi = x[i]
+            yi = y[i]
+            zi = z[i]
+            for k in range(ptr[i], ptr[i + 1]):
+                j = entry(idx, k)
+                rx = _mi(xi - x[j], Lx, iLx)
+                ry = _mi(yi - y[j], Ly, iLy)
+                rz = _mi(zi - z[j], Lz, iLz)
+                dg += pair_s[k] * (gradrho[j, 0] * rx + gradrho[j, 1] * ry
+                                   + gradrho[j, 2] * rz)
+        drho[i] = -rho[i] * div[i] - 2.0 * delta * h * c * (drho[i] + 0.5 * dg)
 
 
 @njit(cache=True, fastmath=FAST)
 def _pressure_row(a, b, xi, yi, zi, Pi, x, y, z, P, idx, pair_s, Lx, Ly, Lz):
     """``sum s (P_j - P_i) r`` over one row, without branches (entries beyond ``h`` have
-    ``s = 0`` and add zeros). In order, not in SIMD lanes: the sum is a small residual of
-    large terms, and reassociating it moved the states of a 200-step run by ~1e-12 relative
-    (the in-order sum: ~4e-16) for ~1 ms a step at 13k particles."""
+    ``s = 0`` and add zeros), in order: in SIMD lanes (0.4 ms a step less at 13k
+    particles) the lanes would shift with the list's entries beyond ``h``, which a rebuilt
+    list (a run continued from a checkpoint) need not share, and the run would no longer
+    continue bit for bit."""
     iLx = 1.0 / Lx
     iLy = 1.0 / Ly
     iLz = 1.0 / Lz

@@ -549,10 +549,11 @@ class Solver3D:
         pair_fluid_pass_3d(s.x, s.y, s.z, s.vx, s.vy, s.vz, s.rho, self.vol, s.kind, self.vwx,
                            self.vwy, self.vwz, ptr, idx, self.pair_w, g.Lx, g.Ly, g.Lz, g.h,
                            cfg.mu, self.drive.g, 0.0, 0.0, self.antuono, self.gradrho, s.ax,
-                           s.ay, s.az, self.div, self.grads, self.lren, self.status,
+                           s.ay, s.az, self.div, self.drho, self.grads, self.lren, self.status,
                            self.mu_dep, s.C, cfg.Dc, self.dC, self.conc)
         density_rate_3d(s.x, s.y, s.z, s.rho, s.kind, ptr, idx, self.pair_w, g.Lx, g.Ly, g.Lz,
-                        g.h, self.c, cfg.delta, self.gradrho, self.lren, self.div, self.drho)
+                        g.h, self.c, cfg.delta, self.antuono, self.gradrho, self.lren, self.div,
+                        self.drho)
 
     def _wall_pressure(self) -> None:
         s = self.state

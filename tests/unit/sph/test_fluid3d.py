@@ -227,7 +227,7 @@ def test_fused_pass_is_the_two_passes_bit_for_bit(lattice, antuono, mu_dep, conc
     """The solver's :func:`pair_fluid_pass_3d` + :func:`density_rate_3d` give exactly what
     :func:`pair_pass_3d` + :func:`fluid_pass_3d` give (the same sums in the same order), with
     walls, deposits, pairs beyond h (the jitter), density gradients, the pair viscosity and
-    the concentration: every output equal to the last bit."""
+    the concentration: every output equal to the last bit but ``drho``, equal to a few ulp."""
     x, y, z, L, nl, vol, _ = lattice
     n = x.size
     rng = np.random.default_rng(11)
@@ -254,9 +254,9 @@ def test_fused_pass_is_the_two_passes_bit_for_bit(lattice, antuono, mu_dep, conc
                   a["grads"], a["lren"], a["status"], mu_dep, C, 0.5, a["dC"], conc)
     pair_fluid_pass_3d(x, y, z, *v, rho, vol, kind, *vw, nl.ptr, nl.idx, b["pair_s"], *args,
                        0.7, 0.1, 0.2, 0.3, antuono, b["gradrho"], b["ax"], b["ay"], b["az"],
-                       b["div"], b["grads"], b["lren"], b["status"], mu_dep, C, 0.5, b["dC"],
-                       conc)
-    density_rate_3d(x, y, z, rho, kind, nl.ptr, nl.idx, b["pair_s"], *args, 2.0, 0.1,
+                       b["div"], b["drho"], b["grads"], b["lren"], b["status"], mu_dep, C, 0.5,
+                       b["dC"], conc)
+    density_rate_3d(x, y, z, rho, kind, nl.ptr, nl.idx, b["pair_s"], *args, 2.0, 0.1, antuono,
                     b["gradrho"], b["lren"], b["div"], b["drho"])
     fluid = kind == KIND_FLUID
     row_fluid = fluid[np.repeat(np.arange(n), np.diff(nl.ptr))]
@@ -264,5 +264,11 @@ def test_fused_pass_is_the_two_passes_bit_for_bit(lattice, antuono, mu_dep, conc
     assert (kind[nl.idx[row_fluid]] == KIND_DEPOSIT).any()
     assert np.abs(a["drho"][fluid]).min() > 0.0 and (not conc or np.abs(a["dC"]).max() > 0)
     for k in a:
-        if k != "div":
+        if k not in ("div", "drho"):
             np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+    # drho: the same terms in the same order, but the fused pass keeps sum s (rho_j - rho_i)
+    # in a loop that also sums the density gradient, where LLVM may not fuse its multiply
+    # and add as it does in the reference's loop: the two agree to a few ulp (1e-16 of
+    # values ~0.1-1 seen), far below any physical scale, and a wrong term would be O(1).
+    np.testing.assert_allclose(b["drho"], a["drho"], rtol=0,
+                               atol=1e-14 * np.abs(a["drho"]).max())
