@@ -19,14 +19,17 @@ compiles on a small case first, then times ``--steps`` steps.
 
 ``--baseline TREE`` runs the same cases with the solver of another checkout (a ``git
 worktree add`` of an earlier commit), alternating baseline and this checkout ``--repeat``
-times, so that both see the same machine load.
+times, so that both see the same machine load. With ``--repeat`` above 1 a last table gives
+each case's best and median, and the ratios of the bests.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
+import statistics
 import subprocess
 import sys
 
@@ -105,6 +108,26 @@ def child(args: dict, tree: str | None) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+def print_best(rates: dict[tuple[str, int, int], list[float]], trees: list, ns: list[int],
+               threads_list: list[int]) -> None:
+    """The best and the median of each case's repeats. On a shared machine a run is only
+    ever slowed by its neighbours, so the best is the closest to the code's own speed; the
+    ratios (two threads to one, this checkout to the baseline) are of the bests."""
+    print("\nBest and median of the repeats (particle-steps/s)\n")
+    print("| solver | L/dx | threads | best | median | best / best of 1 thread | "
+          "best / baseline's best |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    for n in ns:
+        for threads in threads_list:
+            for _, label in trees:
+                v = rates[(label, n, threads)]
+                one = max(rates.get((label, n, 1), [math.nan]))
+                base = max(rates.get(("baseline", n, threads), [math.nan]))
+                print(f"| {label} | {n} | {threads} | {max(v):.3g} | "
+                      f"{statistics.median(v):.3g} | {max(v) / one:.2f} | "
+                      f"{max(v) / base:.2f} |")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, nargs="*", default=[24, 37], help="L/dx of the cases")
@@ -122,15 +145,19 @@ def main() -> None:
     print("| solver | L/dx | particles | threads | steps | wall s | particle-steps/s | "
           "bytes/particle | list builds | K |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    rates: dict[tuple[str, int, int], list[float]] = {}
     for _ in range(args.repeat):
         for n in args.n:
             for threads in args.threads:
                 for tree, label in trees:
                     r = child({"n": n, "threads": threads, "steps": args.steps,
                                "parts": False, "wall_condition": args.wall_condition}, tree)
+                    rates.setdefault((label, n, threads), []).append(r["rate"])
                     print(f"| {label} | {n} | {r['n']} | {threads} | {r['steps']} | "
                           f"{r['wall']:.2f} | {r['rate']:.3g} | {r['bytes']:.0f} | "
                           f"{r['builds']} | {r['K']:.6e} |", flush=True)
+    if args.repeat > 1:
+        print_best(rates, trees, args.n, args.threads)
     if args.parts_n:
         print(f"\nParts of a step, L/dx = {args.parts_n}, one thread (ms per step)\n")
         res = [(label, child({"n": args.parts_n, "threads": 1, "steps": args.steps,
