@@ -671,17 +671,7 @@ def _conc_laplacian(i, C, kind, ptr, idx, pair_s, bs, pp, bx, by, bz, bc, m, L11
         j = idx[k]
         bc[mm] = C[j] - Ci if kind[j] == KIND_FLUID else 0.0
         mm += 1
-    g1 = g2 = g3 = 0.0
-    for k in range(m):
-        sdc = bs[k] * bc[k]
-        g1 += sdc * bx[k]
-        g2 += sdc * by[k]
-        g3 += sdc * bz[k]
-    d1 = L11 * g1 + L12 * g2 + L13 * g3
-    d2 = L12 * g1 + L22 * g2 + L23 * g3
-    d3 = L13 * g1 + L23 * g2 + L33 * g3
-    s11, s12, s13, s22, s23, s33 = _sums_s(pp[0], pp[1], pp[2], pp[3], pp[4], pp[5], bc, m)
-    return _lap(bv, s11, s12, s13, s22, s23, s33, d1, d2, d3, pv, corr)
+    return _conc_sums(bs, pp, bx, by, bz, bc, m, L11, L12, L13, L22, L23, L33, bv, pv, corr)
 
 
 @njit(cache=True, parallel=True, fastmath=FAST)
@@ -890,7 +880,8 @@ def fluid_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarray, v
 
 @njit(cache=True, fastmath=FAST_SUMS)
 def _conc_sums(bs, pp, bx, by, bz, bc, m, L11, L12, L13, L22, L23, L33, bv, pv, corr):
-    """The sums of :func:`_conc_laplacian` over ``C_j - C_i`` already gathered into ``bc``."""
+    """``<lap C>`` of :func:`_conc_laplacian` over ``C_j - C_i`` already gathered into
+    ``bc``: both passes call it, so that their ``dC`` is the same to the last bit."""
     g1 = g2 = g3 = 0.0
     for k in range(m):
         sdc = bs[k] * bc[k]
