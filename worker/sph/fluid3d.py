@@ -903,9 +903,8 @@ def pair_fluid_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarr
                        Ly: float, Lz: float, h: float, mu: float, gx: float, gy: float,
                        gz: float, antuono: bool, gradrho: np.ndarray, ax: np.ndarray,
                        ay: np.ndarray, az: np.ndarray, div: np.ndarray, drho: np.ndarray,
-                       grads: np.ndarray,
-                       lren: np.ndarray, status: np.ndarray, mu_dep: float, C: np.ndarray,
-                       Dc: float, dC: np.ndarray, conc: bool) -> None:
+                       grads: np.ndarray, lren: np.ndarray, status: np.ndarray, mu_dep: float,
+                       C: np.ndarray, Dc: float, dC: np.ndarray, conc: bool) -> None:
     """:func:`pair_pass_3d` and :func:`fluid_pass_3d` in one pass over each fluid row,
     with only the delta-SPH sum's own-particle part (:func:`density_rate_3d` completes it
     once every particle's density gradient is known): the same outputs, the same sums in
