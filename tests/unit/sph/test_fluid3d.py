@@ -227,7 +227,8 @@ def test_fused_pass_is_the_two_passes_bit_for_bit(lattice, antuono, mu_dep, conc
     """The solver's :func:`pair_fluid_pass_3d` + :func:`density_rate_3d` give exactly what
     :func:`pair_pass_3d` + :func:`fluid_pass_3d` give (the same sums in the same order), with
     walls, deposits, pairs beyond h (the jitter), density gradients, the pair viscosity and
-    the concentration: every output equal to the last bit but ``drho``, equal to a few ulp."""
+    the concentration: every output equal to the last bit but ``drho`` and ``dC``, equal to a
+    few ulp."""
     x, y, z, L, nl, vol, _ = lattice
     n = x.size
     rng = np.random.default_rng(11)
@@ -264,11 +265,15 @@ def test_fused_pass_is_the_two_passes_bit_for_bit(lattice, antuono, mu_dep, conc
     assert (kind[nl.idx[row_fluid]] == KIND_DEPOSIT).any()
     assert np.abs(a["drho"][fluid]).min() > 0.0 and (not conc or np.abs(a["dC"]).max() > 0)
     for k in a:
-        if k not in ("div", "drho"):
+        if k not in ("div", "drho", "dC"):
             np.testing.assert_array_equal(a[k], b[k], err_msg=k)
-    # drho: the same terms in the same order, but the fused pass keeps sum s (rho_j - rho_i)
-    # in a loop that also sums the density gradient, where LLVM may not fuse its multiply
-    # and add as it does in the reference's loop: the two agree to a few ulp (1e-16 of
-    # values ~0.1-1 seen), far below any physical scale, and a wrong term would be O(1).
-    np.testing.assert_allclose(b["drho"], a["drho"], rtol=0,
-                               atol=1e-14 * np.abs(a["drho"]).max())
+    # drho and dC: the same terms in the same order, to a few ulp (1e-16 of values ~0.1-1
+    # seen), far below any physical scale, where a wrong term would be O(1). drho: the
+    # fused pass sums s (rho_j - rho_i) over buffers, the reference in its gather loop, and
+    # LLVM fuses a multiply and an add in one and not the other. dC: one helper
+    # (_conc_sums) from two callers, equal when this file runs alone but an ulp apart in
+    # CI's worker, which compiled other files' kernels first (where LLVM inlines and fuses
+    # a cached helper depends on that).
+    for k in ("drho", "dC"):
+        np.testing.assert_allclose(b[k], a[k], rtol=0, atol=1e-14 * np.abs(a[k]).max(),
+                                   err_msg=k)
