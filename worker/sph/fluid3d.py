@@ -31,9 +31,10 @@ pass's buffers), then ``drho/dt`` (:func:`density_rate_3d`) once every particle'
 gradient is known. The delta-SPH sum is split between the two: the fused pass sums
 ``s (rho_j - rho_i)`` and ``s r`` over the row it already holds, so the second walk gathers
 only the neighbours' gradients. The same sums in the same order as :func:`pair_pass_3d`
-and :func:`fluid_pass_3d`, which stay as the reference: bit for bit, but ``drho`` to a few
-ulp. Every sum in SIMD lanes runs over the compacted pairs, never over the list's entries
-beyond ``h``, so a run continued on a rebuilt list (from a checkpoint) stays bit for bit.
+and :func:`fluid_pass_3d`, which stay as the reference: bit for bit, but ``drho`` and
+``dC`` to a few ulp (where LLVM fuses a multiply and an add differs between their loops).
+Every sum in SIMD lanes runs over the compacted pairs, never over the list's entries beyond
+``h``, so a run continued on a rebuilt list (from a checkpoint) stays bit for bit.
 
 The products ``s r_a r_b / r^2`` (:func:`_pair_products`) are formed once a row and shared
 by ``P``, ``T`` and every ``S`` sum.
@@ -881,7 +882,7 @@ def fluid_pass_3d(x: np.ndarray, y: np.ndarray, z: np.ndarray, vx: np.ndarray, v
 @njit(cache=True, fastmath=FAST_SUMS)
 def _conc_sums(bs, pp, bx, by, bz, bc, m, L11, L12, L13, L22, L23, L33, bv, pv, corr):
     """``<lap C>`` of :func:`_conc_laplacian` over ``C_j - C_i`` already gathered into
-    ``bc``: both passes call it, so that their ``dC`` is the same to the last bit."""
+    ``bc`` (both passes call it: one copy of these sums)."""
     g1 = g2 = g3 = 0.0
     for k in range(m):
         sdc = bs[k] * bc[k]
