@@ -66,17 +66,17 @@ from worker.sph.kernel import KIND_DEPOSIT, KIND_FLUID
 from worker.sph.neighbours import NeighbourList, entry, separation, wrap
 from worker.sph.operators import add_pressure_gradient, density_gradient, fluid_rates
 from worker.sph.volume_constraint import volume_correction
-from worker.sph.walls import (
-    fluid_normals,
+from worker.sph.wall_fit import (
+    FIT_COLUMNS,
+    PFIT_COLUMNS,
     wall_fit_apply,
     wall_fit_pressure,
     wall_fit_pressure_apply,
     wall_fit_velocity,
-    wall_prepare,
-    wall_pressure_sweep,
 )
+from worker.sph.walls import fluid_normals, wall_prepare, wall_pressure_sweep
 
-#: Relative determinant below which the surface fit drops a term (walls.wall_fit_velocity).
+#: Relative determinant below which the surface fit drops a term (wall_fit.solve_normal).
 FIT_COND_MIN = 0.2
 #: Wall particles shallower than this many dx use their own fit, deeper ones their neighbours'.
 FIT_OWN_DEPTH = 1.0
@@ -327,10 +327,11 @@ class Solver:
         self.flag = np.zeros(n, np.bool_)
         self.pocket = np.zeros(n, np.bool_)
         self.grads = np.zeros((n, 8))
-        self.fit_coef = np.zeros((n, 5))      # wall_condition "surface": the local fits
+        self.fit_coef = np.zeros((n, FIT_COLUMNS))   # wall_condition "surface": the local fits
         self.fit_n = np.zeros(n, np.int64)
         self.dsurf = np.zeros(n)              # each deposit's depth below its fitted surface
-        self.fit_pcoef = np.zeros((n, 3))
+        self.fit_pcoef = np.zeros((n, PFIT_COLUMNS))
+        self.no_pfit = np.zeros((n, PFIT_COLUMNS))   # the velocity fit's first pass: none yet
         self.gradrho = np.zeros((n, 2))       # delta-SPH correction (zeros: Molteni's term)
         self.lren = np.zeros((n, 3))          # the fluid pass's renormalisation, per particle
         self.antuono = cfg.density_diffusion == "antuono" and cfg.delta > 0.0
@@ -399,19 +400,38 @@ class Solver:
                      den=self.den, fluid_share=self.fluid_share, vbx=self.vbx, vby=self.vby,
                      pair_w=self._pair_weights(idx.size))
         if cfg.wall_condition == "surface":
-            kappa = 2.0 / cfg.D if cfg.geometry == "array" else 0.0
-            fit_deposits = cfg.fit_deposit_surfaces
-            wall_fit_velocity(x=x, y=y, vx=vx, vy=vy, P=s.P, vol=self.vol, kind=s.kind,
-                              sd=self.sd, nsx=s.nsx, nsy=s.nsy, ptr=ptr, idx=idx, Lx=self.Lx,
-                              Ly=self.Ly, h=self.h, dx=g.dx, kappa=kappa, mu=cfg.mu,
-                              rho0=cfg.rho0, gx=self.drive.g, gy=0.0, cond_min=FIT_COND_MIN,
-                              fit_deposits=fit_deposits, coef=self.fit_coef, nfit_out=self.fit_n,
-                              dsurf=self.dsurf)
+            # velocity fit, the pressure fit it makes consistent, the velocity fit again with
+            # that pressure's gradient along the wall (wall_fit.py; a lagged or iterated
+            # coupling of the two fits diverged in trials)
+            kappa = self._kappa()
+            for pfit in (self.no_pfit, self.fit_pcoef):
+                if pfit is self.fit_pcoef:
+                    self._fit_pressure(x, y)
+                wall_fit_velocity(x=x, y=y, vx=vx, vy=vy, P=s.P, vol=self.vol, kind=s.kind,
+                                  sd=self.sd, nsx=s.nsx, nsy=s.nsy, ptr=ptr, idx=idx,
+                                  Lx=self.Lx, Ly=self.Ly, h=self.h, dx=g.dx, kappa=kappa,
+                                  mu=cfg.mu, rho0=cfg.rho0, gx=self.drive.g, gy=0.0,
+                                  cond_min=FIT_COND_MIN, fit_deposits=cfg.fit_deposit_surfaces,
+                                  coef=self.fit_coef, nfit_out=self.fit_n, dsurf=self.dsurf,
+                                  pcoef=pfit)
             wall_fit_apply(x=x, y=y, vx=vx, vy=vy, kind=s.kind, sd=self.sd, nsx=s.nsx,
                            nsy=s.nsy, ptr=ptr, idx=idx, Lx=self.Lx, Ly=self.Ly, h=self.h,
                            kappa=kappa, coef=self.fit_coef, nfit=self.fit_n,
-                           d_own=FIT_OWN_DEPTH * g.dx, fit_deposits=fit_deposits,
+                           d_own=FIT_OWN_DEPTH * g.dx, fit_deposits=cfg.fit_deposit_surfaces,
                            dsurf=self.dsurf, vwx=self.vwx, vwy=self.vwy)
+
+    def _kappa(self) -> float:
+        """The grains' surface curvature (0 for the channel's plates)."""
+        return 2.0 / self.cfg.D if self.cfg.geometry == "array" else 0.0
+
+    def _fit_pressure(self, x, y) -> None:
+        """Each grain wall's pressure fit (wall_fit.py) from the fluid's pressures now."""
+        cfg, s = self.cfg, self.state
+        wall_fit_pressure(x=x, y=y, P=s.P, vol=self.vol, kind=s.kind, sd=self.sd, nsx=s.nsx,
+                          nsy=s.nsy, ptr=self.nlist.ptr, idx=self.nlist.idx, Lx=self.Lx,
+                          Ly=self.Ly, h=self.h, mu=cfg.mu, rho0=cfg.rho0, gx=self.drive.g,
+                          gy=0.0, kappa=self._kappa(), coef=self.fit_coef, nfit=self.fit_n,
+                          cond_min=FIT_COND_MIN, pcoef=self.fit_pcoef)
 
     def _wall_pressure(self, x, y) -> None:
         cfg, s = self.cfg, self.state
@@ -424,15 +444,12 @@ class Solver:
         if P is not s.P:
             s.P[:] = P
         if cfg.wall_condition == "surface" and WALL_FIT_PRESSURE:
-            wall_fit_pressure(x=x, y=y, P=s.P, vol=self.vol, kind=s.kind, sd=self.sd, nsx=s.nsx,
-                              nsy=s.nsy, ptr=ptr, idx=idx, Lx=self.Lx, Ly=self.Ly, h=self.h,
-                              mu=cfg.mu, rho0=cfg.rho0, gx=self.drive.g, gy=0.0,
-                              coef=self.fit_coef, nfit=self.fit_n, cond_min=FIT_COND_MIN,
-                              pcoef=self.fit_pcoef)
+            self._fit_pressure(x, y)
             wall_fit_pressure_apply(x=x, y=y, P=s.P, kind=s.kind, sd=self.sd, nsx=s.nsx,
-                                    nsy=s.nsy, ptr=ptr, idx=idx, Lx=self.Lx, Ly=self.Ly, h=self.h,
-                                    nfit=self.fit_n, d_own=FIT_OWN_DEPTH * self.geom.dx,
-                                    pcoef=self.fit_pcoef)
+                                    nsy=s.nsy, ptr=ptr, idx=idx, Lx=self.Lx, Ly=self.Ly,
+                                    h=self.h, mu=cfg.mu, rho0=cfg.rho0, gx=self.drive.g, gy=0.0,
+                                    kappa=self._kappa(), coef=self.fit_coef, nfit=self.fit_n,
+                                    d_own=FIT_OWN_DEPTH * self.geom.dx, pcoef=self.fit_pcoef)
 
     def _fluid_pass(self, x, y, vx, vy, rho, C, drho, with_pressure: bool = True) -> None:
         cfg, s = self.cfg, self.state

@@ -118,7 +118,7 @@ PARAMETERS: dict[str, Parameter] = {
                                 f"{DEFAULT_SNAPSHOTS} evenly over [0, t_end])"),
     "skin_factor": Parameter("h", "neighbour-list skin / h", ge=0, le=1),
     "wall_condition": Parameter("", "surface: no-slip and pressure condition on the grain "
-                                "surface to second order (local fits); paper: the "
+                                "surface to third order (local fits); paper: the "
                                 "paper's kernel-averaged extrapolation (11)"),
     "density_diffusion": Parameter("", "antuono: delta-SPH with the density-gradient "
                                    "correction (no spurious mass source at walls); "
