@@ -74,8 +74,9 @@ REGISTER_THROATS_BELOW = 10.0
 #: Distances from the grain's surface, in spacings, where the throat's outermost fluid layer
 #: costs accuracy in a narrow throat: K of the square array is up to 3 % (S/dx = 60) or 7 %
 #: (S/dx = 40) high with the layer there, and within 1.4 % and 2.0 % with it outside
-#: (docs/sph-validation.md). The band is half a spacing wide, so exactly one of the two
-#: symmetric registrations keeps the layer out of it.
+#: (docs/sph-validation.md; measured with the second-order wall fit; with the third-order
+#: one the band still costs 0.1-0.5 % at S/dx = 60). The band is half a spacing wide, so
+#: exactly one of the two symmetric registrations keeps the layer out of it.
 NEAR_WALL_BAND = (0.15, 0.65)
 
 

@@ -29,12 +29,16 @@ Through second order it is the expansion the project fitted before 2026-12-23 (t
 ``tau d``, ``d^2``); the third-order terms matter where a throat is a few kernel radii wide
 (docs/sph-validation.md, "Third-order wall fit").
 
-Fitted: ``alpha, beta, gamma`` to the neighbours' tangential velocities, with ``b, q`` known;
+Fitted: ``alpha, beta, gamma`` to the neighbours' tangential velocities, with ``b`` known;
 ``p0, p1, p2`` to their pressures, with the velocity's part known; and a correction ``a_n d +
 b_n tau d`` of the normal component, fitted to what the expansion leaves of it. The two fits
 need each other's data, so :class:`worker.sph.integrator.Solver` fits the velocity with
-``p1, p2`` from a plain quadratic fit of the pressures, then the pressure, then the velocity
-again with the pressure's own ``p1, p2``. Deposits have no analytic surface: each fits a plane
+``p1`` from a plain quadratic fit of the pressures (which, lacking the expansion's ``d tau``
+term, is off by ``O(h)``), then the pressure, then the velocity again with the pressure's own
+``p1``. The velocity's ``q`` term is left out (``q = 0``), though the expansion has it: fed
+the fitted ``p2``, K at S/dx = 60 read 0.15-0.4 % higher at c = 0.6-0.65, and a wide lattice
+at S/dx = 100 overshot by 140 % in its start-up before settling (docs/sph-validation.md,
+"Third-order wall fit"). Deposits have no analytic surface: each fits a plane
 (``k = 0``) half a spacing before its nearest fluid neighbour, with the second-order terms only.
 A fit drops its highest terms where the fluid seen does not determine them (scaled
 determinant under ``cond_min``).
@@ -250,17 +254,14 @@ def wall_fit_velocity(x, y, vx, vy, P, vol, kind, sd, nsx, nsy, ptr, idx, Lx, Ly
         if nf == 0:
             continue
         p1 = 0.0
-        p2 = 0.0
         if third and solve_normal(A, r, 4, cond_min, sol):
             p1 = sol[1]
-            p2 = sol[3]
         elif solve_normal(A, r, 3, cond_min, sol):
             p1 = sol[1]
         if third and pcoef[i, 3] >= 2.0:   # the second pass: the pressure's own fit
             p1 = pcoef[i, 1]
-            p2 = pcoef[i, 2]
         b = 0.5 * (p1 - ft) / mu
-        q = p2 / mu
+        q = 0.0   # the pressure's curvature along the wall is left out: see the module's text
         fnm = fn / mu if third else 0.0
         # tangential velocity: alpha, beta (, gamma)
         A[:, :] = 0.0

@@ -71,33 +71,34 @@ def _array_error(n: int, c: float = 0.6, t_end: float = 6e-3, **options) -> floa
 def test_narrow_throat_coarse_and_converging():
     """c = 0.6: the throat is 0.126 S wide, 5.0 spacings at S/dx = 40, 7.6 at 60 (both
     registered, see below). Measured (6 ms, 6 decay times of the slowest acoustic mode):
-    +1.29 % at 40 and +0.34 % at 60 (observed order 3.3); the second-order fit of before
-    2026-12-23 gave +1.21 % at 30 and +0.52 % at 60 here (its error followed where the lattice
-    fell more than the spacing), the paper's treatment +19 % at 40 and +8.5 % at 60. Bounds: 2.5 % at
-    40 and 0.7 % at 60 (about twice the measured), and the error at 60 under 0.45 of that at
-    40 (an observed order of at least 2)."""
+    +0.52 % at 40 and +0.15 % at 60 (observed order 3.0); the second-order fit of before
+    2026-12-23 gave +1.21 % at 30 and +0.52 % at 60 here (its error followed where the
+    lattice fell more than the spacing), the paper's treatment +19 % at 40 and +8.5 % at 60.
+    Bounds: 1.2 % at 40 and 0.4 % at 60 (about twice the measured, and under the second-order
+    fit's 0.52 % at 60), and the error at 60 under 0.45 of that at 40 (an observed order of
+    at least 2)."""
     e40 = _array_error(40, **NEW)
     e60 = _array_error(60, **NEW)
-    assert abs(e40) < 0.025, e40
-    assert abs(e60) < 0.007, e60
+    assert abs(e40) < 0.012, e40
+    assert abs(e60) < 0.004, e60
     assert abs(e60) < 0.45 * abs(e40), (e40, e60)
 
 
 def test_lattice_registered_to_a_narrow_throat(monkeypatch):
     """c = 0.65 at S/dx = 60, the throat 5.4 spacings wide: the cell-centred lattice puts the
     outermost fluid layer 0.21 dx from the grains, in the band where K reads high; registered,
-    the layer is 0.71 dx off. Measured with this 6 ms run: +1.39 % cell-centred, +0.75 %
-    registered (+2.97 and +1.37 % with the second-order fit). Bounds: 1.2 % registered, and
-    cell-centred at least 0.3 % above it, so the test fails if the registration stops mattering
-    or stops working."""
+    the layer is 0.71 dx off. Measured with this 6 ms run: +0.82 % cell-centred, +0.34 %
+    registered (+2.97 and +1.37 % with the second-order fit). Bounds: 0.8 % registered, and
+    cell-centred at least 0.25 % above it, so the test fails if the registration stops
+    mattering or stops working."""
     g = build_geometry(SPHConfig(D=2.5e-4 * math.sqrt(4 * 0.65 / math.pi), S=2.5e-4, nx=1,
                                  ny=1, dx=2.5e-4 / 60, **NEW))
     assert g.lattice_offset == 0.0
     registered = _array_error(60, c=0.65, **NEW)
     monkeypatch.setattr(geometry, "lattice_offset", lambda cfg: 0.5)
     cell_centred = _array_error(60, c=0.65, **NEW)
-    assert abs(registered) < 0.012, registered
-    assert cell_centred > registered + 0.003, (cell_centred, registered)
+    assert abs(registered) < 0.008, registered
+    assert cell_centred > registered + 0.0025, (cell_centred, registered)
 
 
 def test_finite_element_reference_matches_sangani_acrivos():
