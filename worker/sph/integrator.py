@@ -403,22 +403,25 @@ class Solver:
             # velocity fit, the pressure fit it makes consistent, the velocity fit again with
             # that pressure's gradient along the wall (wall_fit.py; a lagged or iterated
             # coupling of the two fits diverged in trials)
-            kappa = self._kappa()
-            for pfit in (self.no_pfit, self.fit_pcoef):
-                if pfit is self.fit_pcoef:
-                    self._fit_pressure(x, y)
-                wall_fit_velocity(x=x, y=y, vx=vx, vy=vy, P=s.P, vol=self.vol, kind=s.kind,
-                                  sd=self.sd, nsx=s.nsx, nsy=s.nsy, ptr=ptr, idx=idx,
-                                  Lx=self.Lx, Ly=self.Ly, h=self.h, dx=g.dx, kappa=kappa,
-                                  mu=cfg.mu, rho0=cfg.rho0, gx=self.drive.g, gy=0.0,
-                                  cond_min=FIT_COND_MIN, fit_deposits=cfg.fit_deposit_surfaces,
-                                  coef=self.fit_coef, nfit_out=self.fit_n, dsurf=self.dsurf,
-                                  pcoef=pfit)
+            self._fit_velocity(x, y, vx, vy, self.no_pfit)
+            self._fit_pressure(x, y)
+            self._fit_velocity(x, y, vx, vy, self.fit_pcoef)
             wall_fit_apply(x=x, y=y, vx=vx, vy=vy, kind=s.kind, sd=self.sd, nsx=s.nsx,
                            nsy=s.nsy, ptr=ptr, idx=idx, Lx=self.Lx, Ly=self.Ly, h=self.h,
-                           kappa=kappa, coef=self.fit_coef, nfit=self.fit_n,
+                           kappa=self._kappa(), coef=self.fit_coef, nfit=self.fit_n,
                            d_own=FIT_OWN_DEPTH * g.dx, fit_deposits=cfg.fit_deposit_surfaces,
                            dsurf=self.dsurf, vwx=self.vwx, vwy=self.vwy)
+
+    def _fit_velocity(self, x, y, vx, vy, pfit: np.ndarray) -> None:
+        """Each grain wall's (and deposit's) velocity fit (wall_fit.py); ``pfit``: the
+        pressure fits to take the wall's pressure gradient from (rows without one: none)."""
+        cfg, s = self.cfg, self.state
+        wall_fit_velocity(x=x, y=y, vx=vx, vy=vy, P=s.P, vol=self.vol, kind=s.kind, sd=self.sd,
+                          nsx=s.nsx, nsy=s.nsy, ptr=self.nlist.ptr, idx=self.nlist.idx,
+                          Lx=self.Lx, Ly=self.Ly, h=self.h, dx=self.geom.dx,
+                          kappa=self._kappa(), mu=cfg.mu, rho0=cfg.rho0, gx=self.drive.g,
+                          gy=0.0, cond_min=FIT_COND_MIN, fit_deposits=cfg.fit_deposit_surfaces,
+                          coef=self.fit_coef, nfit_out=self.fit_n, dsurf=self.dsurf, pcoef=pfit)
 
     def _kappa(self) -> float:
         """The grains' surface curvature (0 for the channel's plates)."""
