@@ -196,10 +196,9 @@ def solve_normal(A, rhs, m, cond_min, out):
 
 
 @njit(cache=True, parallel=True, fastmath=FAST)
-def wall_fit_velocity(x, y, vx, vy, P, vol, kind, sd, nsx, nsy, ptr, idx, Lx, Ly, h, dx,
-                            kappa, mu, rho0, gx, gy, cond_min, fit_deposits, coef, nfit_out,
-                            dsurf, pcoef):
-    """Pass 1: each grain wall's (and deposit's) velocity fit, ``coef[i]`` (:data:`FIT_COLUMNS`).
+def wall_fit_velocity(x, y, vx, vy, P, vol, kind, sd, nsx, nsy, ptr, idx, Lx, Ly, h, dx, kappa, mu,
+                      rho0, gx, gy, cond_min, fit_deposits, coef, nfit_out, dsurf, pcoef):
+    """Each grain wall's (and deposit's) velocity fit, ``coef[i]`` (:data:`FIT_COLUMNS`).
 
     ``b`` and ``q`` come from ``pcoef[i]`` where that row holds a pressure fit with ``p1``
     (:func:`wall_fit_pressure`, the solver's second pass), else from a quadratic fit
@@ -319,9 +318,9 @@ def wall_fit_velocity(x, y, vx, vy, P, vol, kind, sd, nsx, nsy, ptr, idx, Lx, Ly
 
 
 @njit(cache=True, parallel=True, fastmath=FAST)
-def wall_fit_apply(x, y, vx, vy, kind, sd, nsx, nsy, ptr, idx, Lx, Ly, h, kappa, coef,
-                         nfit, d_own, fit_deposits, dsurf, vwx, vwy):
-    """Pass 2: each grain wall's (and deposit's) velocity from the fits.
+def wall_fit_apply(x, y, vx, vy, kind, sd, nsx, nsy, ptr, idx, Lx, Ly, h, kappa, coef, nfit, d_own,
+                   fit_deposits, dsurf, vwx, vwy):
+    """Each grain wall's (and deposit's) velocity from the fits.
 
     A particle with the full fit evaluates its own at ``tau = 0``; one deeper in the solid,
     whose fluid is too thin a sliver to fit the tangential terms, takes the kernel-weighted
@@ -378,8 +377,8 @@ def wall_fit_apply(x, y, vx, vy, kind, sd, nsx, nsy, ptr, idx, Lx, Ly, h, kappa,
 
 
 @njit(cache=True, parallel=True, fastmath=FAST)
-def wall_fit_pressure(x, y, P, vol, kind, sd, nsx, nsy, ptr, idx, Lx, Ly, h, mu, rho0,
-                            gx, gy, kappa, coef, nfit, cond_min, pcoef):
+def wall_fit_pressure(x, y, P, vol, kind, sd, nsx, nsy, ptr, idx, Lx, Ly, h, mu, rho0, gx, gy,
+                      kappa, coef, nfit, cond_min, pcoef):
     """The pressure fit: ``p0, p1, p2`` of each grain wall fitted to its fluid neighbours'
     pressures, the expansion's part set by the wall shear (``coef``) and the body force known;
     ``pcoef[i] = (p0, p1, p2, terms fitted)`` (fewer where the fluid seen does not determine
@@ -430,8 +429,8 @@ def _model_p(pcoef, coef, j, d, tau, k, mu, rho0, gx, gy, nx_, ny_):
 
 
 @njit(cache=True, parallel=True, fastmath=FAST)
-def wall_fit_pressure_apply(x, y, P, kind, sd, nsx, nsy, ptr, idx, Lx, Ly, h, mu, rho0,
-                                  gx, gy, kappa, coef, nfit, d_own, pcoef):
+def wall_fit_pressure_apply(x, y, P, kind, sd, nsx, nsy, ptr, idx, Lx, Ly, h, mu, rho0, gx, gy,
+                            kappa, coef, nfit, d_own, pcoef):
     """Grain-wall pressures from the fits (deep walls: their neighbours' fits, as
     :func:`wall_fit_apply`); other particles untouched."""
     n = x.size
