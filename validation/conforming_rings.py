@@ -15,7 +15,9 @@ inscribed circle, keep the cell-centred lattice. Every particle's volume is its 
 its annulus (rings) or of the corners' area (lattice), and its mass ``rho0`` times that. The
 solver itself runs unchanged: its operators are consistent on any particle set, and the fitted
 walls use the exact distance to the surface. Each case runs the steady recipe of
-``validation/sph_walls.py`` and prints K / K_FE - 1.
+``validation/sph_walls.py`` and prints K / K_FE - 1. (The table in docs/sph-validation.md,
+"Third-order wall fit", was measured with the second-order wall fit of that day; the script
+runs the solver as it is.)
 
 ``--channel``: the same gap in plane Poiseuille (rows at ``(k + gap) dr`` from each plate,
 the spacing across chosen so the channel holds them): the largest velocity error against the
