@@ -7,7 +7,8 @@ that is exact for a velocity linear in the distance ``d`` to the surface and mis
 does not shrink relative to the spacing: first order. Here each grain-wall particle fits
 its fluid neighbours in the frame of the exact surface (normal ``n``, tangents ``t1``,
 ``t2``, ``d`` the neighbour's exact distance to this wall's own sphere, ``tau`` its
-tangential offset), after 2-D's :func:`walls.wall_fit_velocity`:
+tangential offset), after 2-D's second-order fit (2-D's :mod:`wall_fit` has gone to third
+order since, 2026-12-23):
 
     u_t = alpha_t (d - kappa d^2 / 2) + beta_1 tau_1 d + beta_2 tau_2 d + b d^2,
     u_n = alpha_n d + gamma_1 tau_1 d + gamma_2 tau_2 d,
@@ -260,7 +261,7 @@ def wall_fit_apply_3d(x, y, z, kind, sd, nsx, nsy, nsz, kappa, ptr, idx, Lx, Ly,
     ``d_own`` of the surface takes its own at ``tau = 0``; a deeper one (whose fluid is a
     thin sliver at the edge of its kernel) the kernel-weighted mean of its shallow
     neighbours' full fits, each evaluated at its position in that neighbour's frame (as
-    2-D's :func:`walls.wall_fit_apply`); failing both, its own one-term fit; walls without
+    2-D's :func:`wall_fit.wall_fit_apply`); failing both, its own one-term fit; walls without
     fluid or fits keep the velocity they had. ``rows``: the grain walls."""
     h2 = h * h
     for r in prange(rows.size):
@@ -320,8 +321,9 @@ def surface_curvature(centres: np.ndarray, radii: np.ndarray, L: float, x: np.nd
 def wall_fit_pressure_3d(x, y, z, P, vol, kind, sd, nsx, nsy, nsz, kappa, ptr, idx, Lx, Ly,
                          Lz, h, mu, rho0, gx, gy, gz, coef, nfit, cond_min, rows, pcoef):
     """The pressure condition consistent with the fitted wall, pass 1 (2-D's
-    :func:`walls.wall_fit_pressure`): the wall-normal momentum balance on a no-slip surface
-    gives ``dp/dn = rho0 g . n + mu (lap u) . n = rho0 g . n - mu (beta_11 + beta_22)`` (the
+    :func:`wall_fit.wall_fit_pressure` before it went to third order): the wall-normal
+    momentum balance on a no-slip surface gives
+    ``dp/dn = rho0 g . n + mu (lap u) . n = rho0 g . n - mu (beta_11 + beta_22)`` (the
     normal velocity grows as ``-(beta_11 + beta_22) d^2 / 2`` by continuity), and each
     fitted wall fits ``P = a + c_1 tau_1 + c_2 tau_2 + (dp/dn) d`` to its fluid
     neighbours' pressures: ``pcoef[i] = (a, c_1, c_2, dp/dn)`` for the walls in ``rows``."""
