@@ -331,7 +331,6 @@ class Solver:
         self.fit_n = np.zeros(n, np.int64)
         self.dsurf = np.zeros(n)              # each deposit's depth below its fitted surface
         self.fit_pcoef = np.zeros((n, PFIT_COLUMNS))
-        self.no_pfit = np.zeros((n, PFIT_COLUMNS))   # the velocity fit's first pass: none yet
         self.gradrho = np.zeros((n, 2))       # delta-SPH correction (zeros: Molteni's term)
         self.lren = np.zeros((n, 3))          # the fluid pass's renormalisation, per particle
         self.antuono = cfg.density_diffusion == "antuono" and cfg.delta > 0.0
@@ -403,25 +402,26 @@ class Solver:
             # velocity fit, the pressure fit it makes consistent, the velocity fit again with
             # that pressure's gradient along the wall (wall_fit.py; a lagged or iterated
             # coupling of the two fits diverged in trials)
-            self._fit_velocity(x, y, vx, vy, self.no_pfit)
+            self._fit_velocity(x, y, vx, vy, with_pfit=False)
             self._fit_pressure(x, y)
-            self._fit_velocity(x, y, vx, vy, self.fit_pcoef)
+            self._fit_velocity(x, y, vx, vy, with_pfit=True)
             wall_fit_apply(x=x, y=y, vx=vx, vy=vy, kind=s.kind, sd=self.sd, nsx=s.nsx,
                            nsy=s.nsy, ptr=ptr, idx=idx, Lx=self.Lx, Ly=self.Ly, h=self.h,
                            kappa=self._kappa(), coef=self.fit_coef, nfit=self.fit_n,
                            d_own=FIT_OWN_DEPTH * g.dx, fit_deposits=cfg.fit_deposit_surfaces,
                            dsurf=self.dsurf, vwx=self.vwx, vwy=self.vwy)
 
-    def _fit_velocity(self, x, y, vx, vy, pfit: np.ndarray) -> None:
-        """Each grain wall's (and deposit's) velocity fit (wall_fit.py); ``pfit``: the
-        pressure fits to take the wall's pressure gradient from (rows without one: none)."""
+    def _fit_velocity(self, x, y, vx, vy, with_pfit: bool) -> None:
+        """Each grain wall's (and deposit's) velocity fit (wall_fit.py); ``with_pfit``: take
+        the wall's pressure gradient from the pressure fits in ``fit_pcoef``."""
         cfg, s = self.cfg, self.state
         wall_fit_velocity(x=x, y=y, vx=vx, vy=vy, P=s.P, vol=self.vol, kind=s.kind, sd=self.sd,
                           nsx=s.nsx, nsy=s.nsy, ptr=self.nlist.ptr, idx=self.nlist.idx,
                           Lx=self.Lx, Ly=self.Ly, h=self.h, dx=self.geom.dx,
                           kappa=self._kappa(), mu=cfg.mu, rho0=cfg.rho0, gx=self.drive.g,
                           gy=0.0, cond_min=FIT_COND_MIN, fit_deposits=cfg.fit_deposit_surfaces,
-                          coef=self.fit_coef, nfit_out=self.fit_n, dsurf=self.dsurf, pcoef=pfit)
+                          coef=self.fit_coef, nfit_out=self.fit_n, dsurf=self.dsurf,
+                          pcoef=self.fit_pcoef, with_pfit=with_pfit)
 
     def _kappa(self) -> float:
         """The grains' surface curvature (0 for the channel's plates)."""

@@ -197,12 +197,15 @@ def solve_normal(A, rhs, m, cond_min, out):
 
 @njit(cache=True, parallel=True, fastmath=FAST)
 def wall_fit_velocity(x, y, vx, vy, P, vol, kind, sd, nsx, nsy, ptr, idx, Lx, Ly, h, dx, kappa, mu,
-                      rho0, gx, gy, cond_min, fit_deposits, coef, nfit_out, dsurf, pcoef):
+                      rho0, gx, gy, cond_min, fit_deposits, coef, nfit_out, dsurf, pcoef,
+                      with_pfit):
     """Each grain wall's (and deposit's) velocity fit, ``coef[i]`` (:data:`FIT_COLUMNS`).
 
-    ``b`` and ``q`` come from ``pcoef[i]`` where that row holds a pressure fit with ``p1``
-    (:func:`wall_fit_pressure`, the solver's second pass), else from a quadratic fit
-    ``p0 + p1 tau + p_n d + p2 (tau^2 - d^2)`` of the fluid neighbours' pressures.
+    ``b`` takes the pressure gradient along the wall, ``p1``, from ``pcoef[i]`` where
+    ``with_pfit`` and that row holds a pressure fit with ``p1`` (:func:`wall_fit_pressure`,
+    the solver's second pass), else from a quadratic fit ``p0 + p1 tau + p_n d + p2 (tau^2 -
+    d^2)`` of the fluid neighbours' pressures (its ``p2`` is there only to keep ``p1`` clear of
+    the curvature; ``q`` is 0, see the module's text).
     ``nfit_out[i]``: 2 where at least ``alpha`` and ``beta`` were fitted, 1 where only
     ``alpha``, 0 without fluid. A deposit's depth below its plane goes to ``dsurf[i]``.
     """
@@ -235,30 +238,29 @@ def wall_fit_velocity(x, y, vx, vy, P, vol, kind, sd, nsx, nsy, ptr, idx, Lx, Ly
             dsurf[i] = s_i
         fn = rho0 * (gx * nx_ + gy * ny_)
         ft = rho0 * (gx * tx_ + gy * ty_)
-        # pressure: P = p0 + p1 tau + pn d (+ p2 (tau^2 - d^2)) for the tangential gradient and
-        # its derivative along the wall
         A = np.zeros((4, 4))
         r = np.zeros(4)
         sol = np.zeros(4)
-        mp = 4 if third else 3
-        nf = 0
-        for kk in range(ptr[i], ptr[i + 1]):
-            ok, j, w, d, tau = fit_point(x, y, vol, kind, sd, idx, kk, i, nx_, ny_, s_i, dep,
-                                         k, Lx, Ly, h)
-            if not ok:
-                continue
-            phi = (1.0, tau, d, tau * tau - d * d)
-            add_to_normal(A, r, phi, mp, w, P[j])
-            nf += 1
-        if nf == 0:
-            continue
         p1 = 0.0
-        if third and solve_normal(A, r, 4, cond_min, sol):
-            p1 = sol[1]
-        elif solve_normal(A, r, 3, cond_min, sol):
-            p1 = sol[1]
-        if third and pcoef[i, 3] >= 2.0:   # the second pass: the pressure's own fit
+        if third and with_pfit and pcoef[i, 3] >= 2.0:   # the second pass: the pressure's own fit
             p1 = pcoef[i, 1]
+        else:
+            mp = 4 if third else 3
+            nf = 0
+            for kk in range(ptr[i], ptr[i + 1]):
+                ok, j, w, d, tau = fit_point(x, y, vol, kind, sd, idx, kk, i, nx_, ny_, s_i, dep,
+                                             k, Lx, Ly, h)
+                if not ok:
+                    continue
+                phi = (1.0, tau, d, tau * tau - d * d)
+                add_to_normal(A, r, phi, mp, w, P[j])
+                nf += 1
+            if nf == 0:
+                continue
+            if third and solve_normal(A, r, 4, cond_min, sol):
+                p1 = sol[1]
+            elif solve_normal(A, r, 3, cond_min, sol):
+                p1 = sol[1]
         b = 0.5 * (p1 - ft) / mu
         q = 0.0   # the pressure's curvature along the wall is left out: see the module's text
         fnm = fn / mu if third else 0.0
