@@ -2,6 +2,7 @@
 
     PYTHONPATH=. python validation/sph_walls.py [--n 60 120] [--c 0.1 0.3 ...] [--old]
         [--force-drive] [--workers 2] [--h-factor 3] [--placement shipped cell nodes]
+        [--tolerance 1e-5] [--scatter 4]
 
 For each solid fraction ``c`` and resolution ``S/dx`` prints ``K_SPH / K_FE - 1`` with the
 second-order treatment (``wall_condition = "surface"``, ``density_diffusion = "antuono"``)
@@ -12,7 +13,9 @@ table is in docs/sph-validation.md).
 How a run reaches its steady K: by default the steady-permeability recipe of
 ``examples/sph/steady_permeability.toml`` (velocity Verlet, a constant-rate drive at the
 Darcy velocity the body force g = 1e-2 gives with the FE K, the sound speed at which the
-acoustic step equals the viscous one, steady mode at 0.1 % over the last quarter with a
+acoustic step equals the viscous one, steady mode at ``--tolerance`` over the last quarter
+(default 1e-5; the tables measured before 2026-12-24 used 1e-3, where the point at which a
+run stops moves K by up to 0.05 %, as much as the S/dx = 120 errors being measured) with a
 ceiling of ``10 K / (nu phi)``, at least 10 ms: in the narrow cells the acoustic crossing,
 not the viscous relaxation, sets the controller's pace); the steady state is the same
 discrete Stokes solution a constant force reaches, only sooner. ``--force-drive``: the
@@ -24,6 +27,12 @@ phi)`` (at least 10 ms, 6 decay times of the slowest acoustic mode, nu (2 pi / S
 ``geometry.lattice_offset``: registered to narrow throats), ``cell`` (sites at cell centres,
 ``(i + 1/2) dx``) and ``nodes`` (sites at ``i dx``), for the pairs of docs/sph-validation.md's
 "Lattice registration".
+
+``--scatter k``: besides each ``S/dx = n``, the spacing counts ``n - k ... n + k`` with both
+symmetric lattices (sites at cell centres and at nodes), so the error's spread over the
+lattice's placements against the grain is seen beside its size; prints, per fraction and
+window, the mean, standard deviation and range of ``K / K_FE - 1`` and the observed order of
+the mean between windows (docs/sph-validation.md, "Placement scatter").
 """
 
 from __future__ import annotations
@@ -63,13 +72,14 @@ OLD = {"wall_condition": "paper", "density_diffusion": "molteni"}
 
 
 def sph_permeability(c: float, n: int, S: float = 2.5e-4, force_drive: bool = False,
-                     **options) -> tuple[float, float, float, float]:
-    """``(K / S^2, last-quarter spread, simulated s, wall s)`` of one run at fraction ``c``."""
+                     tolerance: float = 1e-3, **options) -> tuple[float, float, float, float]:
+    """``(K / S^2, last-quarter spread, simulated s, wall s)`` of one run at fraction ``c``
+    (``tolerance``: steady mode's; 1e-3 is what the scripts importing this were measured with)."""
     D = S * math.sqrt(4.0 * c / math.pi)
     t_relax = k_fe(c) * S * S / 1e-6 / (1.0 - c)
     recipe = {} if force_drive else {
         "integrator": "verlet", "drive": "rate", "U": k_fe(c) * S * S * 1e-2 / 1e-6,
-        "stop_when_steady": True, "steady_tolerance": 0.001}
+        "stop_when_steady": True, "steady_tolerance": tolerance}
     cfg = SPHConfig(D=D, S=S, nx=1, ny=1, dx=S / n, deposition=False, inject=False,
                     t_end=max(1e-2, 10.0 * t_relax), series_every=10, **recipe, **options)
     if not force_drive:
@@ -88,13 +98,37 @@ def _place(placement: str) -> None:
     geometry.lattice_offset = _SHIPPED_OFFSET if offset is None else (lambda cfg: offset)
 
 
-def _case(args: tuple[float, int, str, dict, bool, str]) -> tuple[float, int, str, tuple]:
-    c, n, name, opts, force, placement = args
+def _case(args: tuple[float, int, str, dict, bool, str, float]
+          ) -> tuple[float, int, str, tuple]:
+    c, n, name, opts, force, placement, tolerance = args
     _place(placement)
-    result = sph_permeability(c, n, force_drive=force, **opts)
-    print(f"  done: c {c}, S/dx {n}, {name}: K/K_FE - 1 = {100 * (result[0] / k_fe(c) - 1):+.2f} %"
+    result = sph_permeability(c, n, force_drive=force, tolerance=tolerance, **opts)
+    print(f"  done: c {c}, S/dx {n}, {name}: K/K_FE - 1 = {100 * (result[0] / k_fe(c) - 1):+.3f} %"
           f" ({result[3]:.0f} s)", file=sys.stderr, flush=True)
-    return c, n, name, result
+    return c, n, f"{name}|{placement}", result
+
+
+def scatter_table(cs: list[float], ns: list[int], k: int, name: str, opts: dict,
+                  force: bool, tolerance: float, workers: int) -> None:
+    """The error's mean, spread and range over ``n - k ... n + k`` and both symmetric lattices."""
+    cases = [(c, m, name, opts, force, p, tolerance) for c in cs for n in ns
+             for m in range(n - k, n + k + 1) for p in ("cell", "nodes")]
+    with ProcessPoolExecutor(workers) as pool:
+        errors = {(c, m, key.split("|")[1]): r[0] / k_fe(c) - 1.0
+                  for c, m, key, r in pool.map(_case, cases)}
+    print("| c | S/dx window | runs | mean | std | min | max | order of the mean |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    for c in cs:
+        prev = None
+        for n in ns:
+            e = [v for (cc, m, _), v in errors.items() if cc == c and n - k <= m <= n + k]
+            mean = sum(e) / len(e)
+            std = math.sqrt(sum((v - mean) ** 2 for v in e) / len(e))
+            order = f"{math.log(abs(prev[1] / mean)) / math.log(n / prev[0]):.2f}" \
+                if prev is not None and mean != 0.0 else ""
+            print(f"| {c} | {n - k}-{n + k} | {len(e)} | {100 * mean:+.3f} % | {100 * std:.3f} % "
+                  f"| {100 * min(e):+.3f} % | {100 * max(e):+.3f} % | {order} |", flush=True)
+            prev = (n, mean)
 
 
 def main() -> None:
@@ -109,17 +143,25 @@ def main() -> None:
                     help="kernel radius h / dx instead of the solver's default 2.5")
     ap.add_argument("--placement", nargs="+", choices=sorted(PLACEMENTS), default=["shipped"],
                     help="lattice placements to run (default: the solver's own)")
+    ap.add_argument("--tolerance", type=float, default=1e-5,
+                    help="steady mode's tolerance (the recipe's; default 1e-5)")
+    ap.add_argument("--scatter", type=int, default=0, metavar="K",
+                    help="also S/dx = n - K ... n + K on both symmetric lattices (mean, spread)")
     args = ap.parse_args()
+    if args.scatter:
+        scatter_table(args.c, args.n, args.scatter, "surface+antuono", NEW, args.force_drive,
+                      args.tolerance, args.workers)
+        return
     variants = [("surface+antuono", NEW)] + ([("paper+molteni", OLD)] if args.old else [])
     if args.h_factor:
         variants = [(f"{name}, h = {args.h_factor:g} dx", {**opts, "h_factor": args.h_factor})
                     for name, opts in variants]
     variants = [(name if placement == "shipped" else f"{name}, {placement}", opts, placement)
                 for name, opts in variants for placement in args.placement]
-    cases = [(c, n, name, opts, args.force_drive, placement) for c in args.c
+    cases = [(c, n, name, opts, args.force_drive, placement, args.tolerance) for c in args.c
              for name, opts, placement in variants for n in args.n]
     with ProcessPoolExecutor(args.workers) as pool:
-        results = {(c, n, name): r for c, n, name, r in pool.map(_case, cases)}
+        results = {(c, n, key.split("|")[0]): r for c, n, key, r in pool.map(_case, cases)}
     print("| c | treatment | S/dx | K / S^2 | K / K_FE - 1 | spread | simulated ms | wall s | order |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for c in args.c:
@@ -131,7 +173,7 @@ def main() -> None:
                 order = ""
                 if prev is not None and e != 0.0:
                     order = f"{math.log(abs(prev[1]) / abs(e)) / math.log(n / prev[0]):.2f}"
-                print(f"| {c} | {name} | {n} | {k:.5e} | {100 * e:+.2f} % | {100 * sp:.2f} % | "
+                print(f"| {c} | {name} | {n} | {k:.5e} | {100 * e:+.3f} % | {100 * sp:.3f} % | "
                       f"{1e3 * t:.2f} | {w:.1f} | {order} |", flush=True)
                 prev = (n, e)
 
