@@ -15,7 +15,7 @@ How a run reaches its steady K: by default the steady-permeability recipe of
 Darcy velocity the body force g = 1e-2 gives with the FE K, the sound speed at which the
 acoustic step equals the viscous one, steady mode at ``--tolerance`` over the last quarter
 (default 1e-5; the tables measured before 2026-12-24 used 1e-3, where the point at which a
-run stops moves K by up to 0.05 %, as much as the S/dx = 120 errors being measured) with a
+run stops moves K by up to 0.07 %, as much as the S/dx = 120 errors being measured) with a
 ceiling of ``10 K / (nu phi)``, at least 10 ms: in the narrow cells the acoustic crossing,
 not the viscous relaxation, sets the controller's pace); the steady state is the same
 discrete Stokes solution a constant force reaches, only sooner. ``--force-drive``: the
