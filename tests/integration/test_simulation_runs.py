@@ -23,7 +23,8 @@ from worker.sph.simulation import run
 
 pytestmark = pytest.mark.integration
 
-# About 450 particles; 1 s of wall time is ~0.15e-1 s of simulated time here.
+# About 450 particles; 1 s of wall time is ~0.05 s of simulated time on an idle machine
+# (2026-12-24: a 6e-2 s run took 1.1 s, inside one checkpoint interval).
 SMALL = {"geometry": "array", "nx": 1, "ny": 1, "dx": 1e-5, "spinup_time": 2e-4}
 FINAL = ("succeeded", "failed", "cancelled")
 
@@ -119,7 +120,9 @@ def test_a_run_whose_worker_is_killed_resumes_from_its_checkpoint(client, queue,
     """SIGKILL the worker (and its pool process) mid-run; another worker detects the silent
     job, resumes it from the last checkpoint and finishes with the uninterrupted series."""
     first = queue["start"]("doomed")
-    sim = submit(client, t_end=6e-2)
+    # several seconds even on a fast, idle machine: the kill must land between the first
+    # checkpoint (1 s of wall time in) and the end
+    sim = submit(client, t_end=0.3)
     mid = wait_for(client, sim["id"], lambda s: (s["checkpoint_step"] or 0) > 0
                    and s["progress"] > 0.2, timeout_s=120)
     first.kill()
