@@ -99,13 +99,13 @@ def _place(placement: str) -> None:
 
 
 def _case(args: tuple[float, int, str, dict, bool, str, float]
-          ) -> tuple[float, int, str, tuple]:
+          ) -> tuple[float, int, str, str, tuple]:
     c, n, name, opts, force, placement, tolerance = args
     _place(placement)
     result = sph_permeability(c, n, force_drive=force, tolerance=tolerance, **opts)
     print(f"  done: c {c}, S/dx {n}, {name}: K/K_FE - 1 = {100 * (result[0] / k_fe(c) - 1):+.3f} %"
           f" ({result[3]:.0f} s)", file=sys.stderr, flush=True)
-    return c, n, f"{name}|{placement}", result
+    return c, n, name, placement, result
 
 
 def scatter_table(cs: list[float], ns: list[int], k: int, name: str, opts: dict,
@@ -114,8 +114,8 @@ def scatter_table(cs: list[float], ns: list[int], k: int, name: str, opts: dict,
     cases = [(c, m, name, opts, force, p, tolerance) for c in cs for n in ns
              for m in range(n - k, n + k + 1) for p in ("cell", "nodes")]
     with ProcessPoolExecutor(workers) as pool:
-        errors = {(c, m, key.split("|")[1]): r[0] / k_fe(c) - 1.0
-                  for c, m, key, r in pool.map(_case, cases)}
+        errors = {(c, m, placement): r[0] / k_fe(c) - 1.0
+                  for c, m, _, placement, r in pool.map(_case, cases)}
     print("| c | S/dx window | runs | mean | std | min | max | order of the mean |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- |")
     for c in cs:
@@ -161,7 +161,7 @@ def main() -> None:
     cases = [(c, n, name, opts, args.force_drive, placement, args.tolerance) for c in args.c
              for name, opts, placement in variants for n in args.n]
     with ProcessPoolExecutor(args.workers) as pool:
-        results = {(c, n, key.split("|")[0]): r for c, n, key, r in pool.map(_case, cases)}
+        results = {(c, n, name): r for c, n, name, _, r in pool.map(_case, cases)}
     print("| c | treatment | S/dx | K / S^2 | K / K_FE - 1 | spread | simulated ms | wall s | order |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for c in args.c:

@@ -290,7 +290,6 @@ def wall_fit_velocity(x, y, vx, vy, P, vol, kind, sd, nsx, nsy, ptr, idx, Lx, Ly
         else:
             continue
         if nfit_out[i] == 1:
-            q = 0.0
             fnm = 0.0
         # normal velocity: the expansion's part, plus a_n d + b_n tau d fitted to the rest
         A[:, :] = 0.0
