@@ -87,7 +87,8 @@ def main(argv: list[str] | None = None) -> int:
         st = s["steady"]
         print(f"steady at t = {st['t_stop']:.4g} s (K spread {st['K_spread']:.3g} over the last "
               f"{st['window']:g} of the run)" if st["reached"] else
-              f"not levelled off by t_end (K spread {st['K_spread']:.3g} > {st['tolerance']:g})")
+              f"not levelled off by t_end (K spread {st['K_spread']:.3g}, drift "
+              f"{st['K_drift']:.3g}; tolerance {st['tolerance']:g})")
     for w in s["warnings"]:
         print("warning:", w)
     if args.fit:

@@ -26,6 +26,15 @@ tells the measured superficial velocity ``u`` after each step.
   the configuration's smaller ``g_max`` (runs made from groups bound it by the density
   variation the sound speed allows); the integral does not wind up while ``g`` is clipped.
 
+Each drive also knows the slowest time constant with which the driven flow settles,
+``settling_time``, which steady mode's drift test extrapolates the window's trend with
+(:mod:`worker.sph.steady`). Under the force it is the flow's viscous relaxation time
+``K / (nu phi)``. Under the rate drive it is the slower pole of the loop linearised about its
+set point on the plant ``t_p du/dt = g K / nu - u``: the roots of ``t_p s^2 + (1 + k_p) s +
+1 / t_c = 0``. The slower one is near ``(1 + k_p) t_c`` (about 15 ms in the wide cells of
+docs/sph-validation.md, "The rate drive's tail"): the proportional part leaves an error of
+``1 / (1 + k_p)`` of the integral's, which the integral then removes at ``1 / t_c``.
+
 The permeability is ``K = u mu / (rho0 g)`` with the force actually applied during the step
 (spec (13)); the series carries ``g`` and the tracking error ``u / U - 1``. The drive's state
 (``g_I``, the last applied ``g``) is part of the checkpoint, so restarts are bit for bit.
@@ -43,9 +52,10 @@ class ConstantForce:
 
     kind = "force"
 
-    def __init__(self, g: float) -> None:
+    def __init__(self, g: float, relaxation_time: float = 0.0) -> None:
         self.g = float(g)
         self.target: float | None = None
+        self.settling_time = float(relaxation_time)
 
     def update(self, u: float, dt: float) -> None:
         """Nothing to adjust."""
@@ -66,7 +76,8 @@ class ConstantRate:
     kind = "rate"
 
     def __init__(self, target: float, g_start: float, response_time: float,
-                 g_max: float, kp: float = 4.0, g_min_factor: float = 1e-3) -> None:
+                 g_max: float, kp: float = 4.0, g_min_factor: float = 1e-3,
+                 plant_time: float = 0.0) -> None:
         if not target > 0:
             raise ValueError("the target superficial velocity must be > 0")
         self.target = float(target)
@@ -76,6 +87,7 @@ class ConstantRate:
         self.g_min = min(g_start, g_max) * g_min_factor
         self.g_int = min(max(float(g_start), self.g_min), self.g_max)
         self.g = self.g_int
+        self.settling_time = closed_loop_slow_time(plant_time, self.t_c, self.kp)
 
     def update(self, u: float, dt: float) -> None:
         """Advance the integral by one step with the measured superficial velocity ``u``."""
@@ -95,3 +107,16 @@ class ConstantRate:
 
     def load(self, arr: np.ndarray) -> None:
         self.g_int, self.g = float(arr[0]), float(arr[1])
+
+
+def closed_loop_slow_time(plant_time: float, response_time: float, kp: float) -> float:
+    """The slower time constant of the log-PI loop about its set point (module text), for a
+    first-order plant of time constant ``plant_time`` (0: a plant that follows ``g`` at once,
+    ``(1 + kp) response_time``); ``2 plant_time / (1 + kp)`` where the poles are complex."""
+    a = 1.0 + kp
+    if plant_time <= 0.0:
+        return a * response_time
+    disc = a * a - 4.0 * plant_time / response_time
+    if disc <= 0.0:
+        return 2.0 * plant_time / a
+    return 2.0 * plant_time / (a - math.sqrt(disc))

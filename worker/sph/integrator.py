@@ -285,20 +285,19 @@ def _max_fluid_speed(vx, vy, kind):
 
 def make_drive(cfg: SPHConfig, geom: Geometry, dt: float) -> ConstantForce | ConstantRate:
     """The drive of :mod:`drive` for this configuration and time step."""
+    K_est = estimated_permeability(cfg)
+    t_relax = K_est / (cfg.nu * geom.porosity_discrete)
     if cfg.drive == "force":
-        return ConstantForce(cfg.g)
+        return ConstantForce(cfg.g, relaxation_time=t_relax)
     U = cfg.target_velocity
     assert U is not None  # drive "rate" (validate() admits only "force" and "rate")
-    K_est = estimated_permeability(cfg)
-    phi = geom.porosity_discrete
-    t_relax = K_est / (cfg.nu * phi)
     t_c = cfg.drive_response_time
     if t_c is None:
         t_c = max(2.0 * t_relax, 2.0 * max(geom.Lx, geom.Ly) / cfg.c, 50.0 * dt)
     g_max = geom.h * (0.25 / dt) ** 2
     if cfg.g_max is not None:
         g_max = min(g_max, cfg.g_max)
-    return ConstantRate(U, cfg.nu * U / K_est, t_c, g_max)
+    return ConstantRate(U, cfg.nu * U / K_est, t_c, g_max, plant_time=t_relax)
 
 
 class Solver:

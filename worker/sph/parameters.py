@@ -107,7 +107,9 @@ PARAMETERS: dict[str, Parameter] = {
                                   "window (at least 8 samples); t_end is the ceiling; "
                                   "summary.json's steady says when (steady.py)"),
     "steady_tolerance": Parameter("", "levelled: spread (max - min) / mean over the window "
-                                  "at most this", gt=0, le=0.5),
+                                  "at most this, and the window's trend times the drive's "
+                                  "settling time (the change still to come on an exponential "
+                                  "tail) at most this too", gt=0, le=0.5),
     "steady_window": Parameter("", "the trailing window, as a fraction of the run time so "
                                "far", gt=0, le=0.5),
     "steady_min_time": Parameter("s", "never stop before this injection time", ge=0),

@@ -16,7 +16,7 @@ import json
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -185,6 +185,7 @@ class _Run:
     def start(self) -> None:
         """A fresh run: the initial state, its sample and the snapshots due at t = 0."""
         self.solver = Solver(self.cfg, self.geom, State.initial(self.cfg, self.geom))
+        self.arm_steady()
         self.sample()
         self.take_snapshots()
 
@@ -202,6 +203,7 @@ class _Run:
                            None if math.isnan(u_init) else u_init)
         self.next_snap = int(extra["next_snapshot"])
         solver = self.solver = Solver(self.cfg, self.geom, state)
+        self.arm_steady()
         (solver.deposits_made, solver.deposits_released, solver.deposits_enclosed,
          solver.deposits_sealed) = (*(int(v) for v in extra["counters"]), 0, 0, 0)[:4]
         if extra.get("drive") is not None:
@@ -255,6 +257,11 @@ class _Run:
         u = solver.superficial_velocity()
         self.recorder.sample(solver.injection_time, solver.state, solver.drive.g,
                              solver.drive.tracking_error(u))
+
+    def arm_steady(self) -> None:
+        """Give steady mode the drive's settling time for its drift test (steady.py)."""
+        if self.steady is not None:
+            self.steady = replace(self.steady, relaxation_time=self.solver.drive.settling_time)
 
     def levelled(self) -> bool:
         """Steady mode's verdict on the series so far (always False outside steady mode)."""
@@ -313,6 +320,8 @@ class _Run:
                 "window": cfg.steady_window,
                 "t_stop": solver.injection_time if stopped_steady else None,
                 "K_spread": verdict.K_spread if verdict else None,
+                "K_drift": verdict.K_drift if verdict else None,
+                "relaxation_time": self.steady.relaxation_time,
                 "deposit_spread": verdict.deposit_spread if verdict else None,
                 "window_samples": verdict.samples if verdict else 0},
             "wall_time_s": wall,

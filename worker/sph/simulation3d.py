@@ -194,7 +194,8 @@ class _Run3D:
         self.snapshots: list[Path] = []
         cfg = self.cfg
         self.steady = SteadyCriterion(cfg.steady_tolerance, cfg.steady_window,
-                                      cfg.steady_min_time, with_deposits=cfg.deposition) \
+                                      cfg.steady_min_time, with_deposits=cfg.deposition,
+                                      relaxation_time=self.solver.drive.settling_time) \
             if cfg.stop_when_steady else None
         self.steady_reached = False
         self.n_steps = self.solver.spinup_steps + math.ceil(cfg.t_end / self.solver.dt - 1e-9)

@@ -703,7 +703,8 @@ class Solver3D:
         if max_steps is not None:
             n_steps = min(n_steps, max_steps)
         crit = SteadyCriterion(tolerance=cfg.steady_tolerance, window=cfg.steady_window,
-                               min_time=cfg.steady_min_time, with_deposits=cfg.deposition)
+                               min_time=cfg.steady_min_time, with_deposits=cfg.deposition,
+                               relaxation_time=self.drive.settling_time)
         ts: list[float] = []
         Ks: list[float] = []
         vmax: list[float] = []

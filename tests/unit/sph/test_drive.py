@@ -10,7 +10,7 @@ import pytest
 
 from worker.sph import SPHConfig, run
 from worker.sph.config import config_toml, dimensionless_groups
-from worker.sph.drive import ConstantRate
+from worker.sph.drive import ConstantRate, closed_loop_slow_time
 from worker.sph.similarity import SimilaritySpec, config_from_mapping
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -48,6 +48,31 @@ def test_controller_reaches_the_force_of_the_target_on_a_model_plant():
             drive.update(u, dt)
         assert u == pytest.approx(U, rel=1e-4)
         assert drive.g == pytest.approx(nu * U / K, rel=1e-3)
+
+
+def test_settling_time_is_the_slow_decay_of_the_loop_on_a_model_plant():
+    """The drive's ``settling_time`` (steady mode's drift test extrapolates with it) is the
+    rate at which the tracking error finally decays on the plant du/dt = (g K / nu - u) / t_p,
+    started 2 % off: measured between 80 and 120 ms, where the fast pole (1.2 ms) is gone;
+    2 % allows the log law's departure from the linearised loop at a 2 % error."""
+    nu, U, K, t_p, t_c, dt = 1e-6, 1e-3, 1e-10, 1e-3, 5e-3, 1e-5
+    drive = ConstantRate(U, g_start=1.02 * nu * U / K, response_time=t_c, g_max=1e9,
+                         plant_time=t_p)
+    T = drive.settling_time
+    assert T == pytest.approx(closed_loop_slow_time(t_p, t_c, 4.0))
+    assert 4.0 * t_c < T < 5.0 * t_c          # near (1 + k_p) t_c, as the module says
+    u = U
+    err = {}
+    for k in range(1, 12_001):
+        u += dt * (drive.g * K / nu - u) / t_p
+        drive.update(u, dt)
+        if k in (8_000, 12_000):
+            err[k] = u / U - 1.0
+    rate = math.log(err[8_000] / err[12_000]) / 0.04
+    assert rate == pytest.approx(1.0 / T, rel=0.02)
+    # without the plant's lag the pole is (1 + k_p) t_c; complex poles decay at 2 t_p / (1 + k_p)
+    assert closed_loop_slow_time(0.0, t_c, 4.0) == pytest.approx(5.0 * t_c)
+    assert closed_loop_slow_time(t_p, 1e-5, 4.0) == pytest.approx(2.0 * t_p / 5.0)
 
 
 def test_controller_never_exceeds_its_bound():

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from worker.sph import SPHConfig, run
-from worker.sph.steady import SteadyCriterion, spread
+from worker.sph.steady import SteadyCriterion, drift, spread
 
 T = np.linspace(0.0, 10.0, 401)
 
@@ -63,6 +63,33 @@ def test_deposition_runs_need_deposits_and_a_levelled_count():
     plateau = np.full(T.size, 500.0)
     verdict = crit.judge(T, flat_K, plateau)
     assert verdict.levelled and verdict.deposit_spread == 0.0
+
+
+def test_the_drift_test_sees_a_slow_tail_the_spread_does_not():
+    """K on a tail 0.3 % exp(-t / 15) (t in ms, the rate drive's slow pole in a wide cell),
+    judged at 10 ms: the last quarter changes by 0.04 %, inside a 0.1 % tolerance, while
+    0.15 % is still to come. The spread passes it; with the time constant the drift test
+    reads the change to come (slope x T = 0.3 % exp(-t/15) at the window's middle) and
+    holds it back, and it passes the same series once the tail is within the tolerance."""
+    t = np.linspace(0.0, 10.0, 401)
+    K = 1.0 - 0.003 * np.exp(-t / 15.0)
+    assert SteadyCriterion(tolerance=1e-3).judge(t, K, np.zeros(t.size)).levelled
+    verdict = SteadyCriterion(tolerance=1e-3, relaxation_time=15.0).judge(t, K, np.zeros(t.size))
+    assert not verdict.levelled
+    assert verdict.K_spread < 1e-3
+    assert verdict.K_drift == pytest.approx(0.003 * np.exp(-8.75 / 15.0), rel=0.01)
+    late = np.linspace(0.0, 40.0, 1601)
+    K_late = 1.0 - 0.003 * np.exp(-late / 15.0)          # 0.02 % to come at 40
+    assert SteadyCriterion(tolerance=1e-3, relaxation_time=15.0).judge(
+        late, K_late, np.zeros(late.size)).levelled
+
+
+def test_drift_is_zero_on_a_flat_series_and_without_a_time_constant():
+    t = np.linspace(0.0, 1.0, 50)
+    ripple = 1.0 + 1e-4 * np.sin(2 * np.pi * 12.0 * t)
+    assert drift(t, np.ones(t.size), 5.0) == 0.0
+    assert drift(t, 1.0 + 0.1 * t, 0.0) == 0.0
+    assert drift(t, ripple, 1.0) < 1e-4               # a ripple has no trend to speak of
 
 
 def test_min_time_and_min_samples_hold_it_back():
@@ -134,11 +161,13 @@ def test_the_rate_drive_levels_a_wide_pore_off_sooner_than_a_constant_force():
     """The steady-permeability recipe (examples/sph/steady_permeability.toml) on the Morris
     lattice at S/dx = 60 (3,324 particles): under a constant force K approaches its limit
     with the flow's slowest mode (about 3 ms here, 1.4 K / (nu phi)); the rate drive holds the
-    mean flow, which takes that mode out. Measured: steady mode at 0.5 % stops the rate-driven
-    run at 7.9 ms with K 0.30 % below the FE value (the constant force's K after 30 ms, i.e.
-    converged, is +0.07 %), while the force-driven run at 7.9 ms is still 8.5 % low. Bounds:
-    stop before 10 ms, K within 1 % (the tolerance plus the converged wall error, with
-    room), the force-driven K more than 5 % low."""
+    mean flow, which takes that mode out, and leaves the loop's own slow pole (31 ms here),
+    which the drift test extrapolates with. Measured: steady mode at 0.5 % stops the
+    rate-driven run at 10.5 ms with K 0.28 % below the FE value (without the drift test it
+    stopped at 7.9 ms, -0.35 %; the constant force's K after 30 ms, i.e. converged, is
+    +0.07 %), while the force-driven run at that time is still 3.8 % low (8.5 % at 7.9 ms).
+    Bounds: stop before 15 ms, K within 1 % (the tolerance plus the converged wall error,
+    with room), the force-driven K more than 2 % low."""
     S = 2.5e-4
     K_ref = K_FE_MORRIS * S * S
     rate = run(_morris(60, drive="rate", U=K_ref * 1e-2 / 1e-6, t_end=20e-3,
@@ -146,7 +175,7 @@ def test_the_rate_drive_levels_a_wide_pore_off_sooner_than_a_constant_force():
     steady = rate.summary["steady"]
     assert steady["reached"], steady
     t_stop = steady["t_stop"]
-    assert t_stop < 10e-3
+    assert t_stop < 15e-3
     assert abs(rate.summary["K_final"] / K_ref - 1.0) < 0.01
     force = run(_morris(60, drive="force", g=1e-2, t_end=t_stop))
-    assert force.summary["K_final"] / K_ref - 1.0 < -0.05
+    assert force.summary["K_final"] / K_ref - 1.0 < -0.02

@@ -96,5 +96,6 @@ function steadyNote(page, ts) {
   if (st.reached) {
     return ` Steady mode: levelled off at ${onAxis(page, st.t_stop, ts)} (K spread ${fmt(100 * st.K_spread, 2)} % over the last ${fmt(100 * st.window, 2)} % of the run), before t_end.`;
   }
-  return ` Steady mode: not levelled off by t_end (K spread ${fmt(100 * st.K_spread, 2)} % > ${fmt(100 * st.tolerance, 2)} %).`;
+  const drift = st.K_drift == null ? "" : `, drift ${fmt(100 * st.K_drift, 2)} %`;
+  return ` Steady mode: not levelled off by t_end (K spread ${fmt(100 * st.K_spread, 2)} %${drift}; tolerance ${fmt(100 * st.tolerance, 2)} %).`;
 }
