@@ -29,10 +29,11 @@ tells the measured superficial velocity ``u`` after each step.
 Each drive also knows the slowest time constant with which the driven flow settles,
 ``settling_time``, which steady mode's drift test extrapolates the window's trend with
 (:mod:`worker.sph.steady`). Under the force it is the flow's viscous relaxation time
-``K / (nu phi)``. Under the rate drive it is the slower pole of the loop linearised about its
-set point on the plant ``t_p du/dt = g K / nu - u``: the roots of ``t_p s^2 + (1 + k_p) s +
-1 / t_c = 0``. The slower one is near ``(1 + k_p) t_c`` (about 15 ms in the wide cells of
-docs/sph-validation.md, "The rate drive's tail"): the proportional part leaves an error of
+``K / (nu phi)`` with the a-priori K. Under the rate drive it is the slower pole of the loop
+linearised about its set point on the plant ``t_p du/dt = g K / nu - u`` (``t_p`` that
+relaxation time): the roots of ``t_p s^2 + (1 + k_p) s + 1 / t_c = 0``. The slower one is
+near ``(1 + k_p) t_c`` (19 ms in the c = 0.2 cell of docs/sph-validation.md, "The rate
+drive's tail", 31 ms on the Morris lattice at S/dx = 60): the proportional part leaves an error of
 ``1 / (1 + k_p)`` of the integral's, which the integral then removes at ``1 / t_c``.
 
 The permeability is ``K = u mu / (rho0 g)`` with the force actually applied during the step
