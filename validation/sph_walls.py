@@ -108,6 +108,13 @@ def _case(args: tuple[float, int, str, dict, bool, str, float]
     return c, n, name, placement, result
 
 
+def observed_order(prev: tuple[int, float] | None, n: int, e: float) -> str:
+    """The observed order from ``prev = (n0, e0)`` to ``(n, e)``, formatted ("" without)."""
+    if prev is None or e == 0.0:
+        return ""
+    return f"{math.log(abs(prev[1] / e)) / math.log(n / prev[0]):.2f}"
+
+
 def scatter_table(cs: list[float], ns: list[int], k: int, name: str, opts: dict,
                   force: bool, tolerance: float, workers: int) -> None:
     """The error's mean, spread and range over ``n - k ... n + k`` and both symmetric lattices."""
@@ -124,10 +131,9 @@ def scatter_table(cs: list[float], ns: list[int], k: int, name: str, opts: dict,
             e = [v for (cc, m, _), v in errors.items() if cc == c and n - k <= m <= n + k]
             mean = sum(e) / len(e)
             std = math.sqrt(sum((v - mean) ** 2 for v in e) / len(e))
-            order = f"{math.log(abs(prev[1] / mean)) / math.log(n / prev[0]):.2f}" \
-                if prev is not None and mean != 0.0 else ""
             print(f"| {c} | {n - k}-{n + k} | {len(e)} | {100 * mean:+.3f} % | {100 * std:.3f} % "
-                  f"| {100 * min(e):+.3f} % | {100 * max(e):+.3f} % | {order} |", flush=True)
+                  f"| {100 * min(e):+.3f} % | {100 * max(e):+.3f} % "
+                  f"| {observed_order(prev, n, mean)} |", flush=True)
             prev = (n, mean)
 
 
@@ -170,11 +176,8 @@ def main() -> None:
             for n in args.n:
                 k, sp, t, w = results[(c, n, name)]
                 e = k / k_fe(c) - 1.0
-                order = ""
-                if prev is not None and e != 0.0:
-                    order = f"{math.log(abs(prev[1]) / abs(e)) / math.log(n / prev[0]):.2f}"
                 print(f"| {c} | {name} | {n} | {k:.5e} | {100 * e:+.3f} % | {100 * sp:.3f} % | "
-                      f"{1e3 * t:.2f} | {w:.1f} | {order} |", flush=True)
+                      f"{1e3 * t:.2f} | {w:.1f} | {observed_order(prev, n, e)} |", flush=True)
                 prev = (n, e)
 
 if __name__ == "__main__":

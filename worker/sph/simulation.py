@@ -16,7 +16,7 @@ import json
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -176,9 +176,7 @@ class _Run:
         self.next_snap = 0
         self.checkpoints: list[Path] = []
         self.snapshots: list[Path] = []
-        self.steady = SteadyCriterion(cfg.steady_tolerance, cfg.steady_window,
-                                      cfg.steady_min_time, with_deposits=cfg.deposition) \
-            if cfg.stop_when_steady else None
+        self.steady: SteadyCriterion | None = None     # set with the solver (arm_steady)
         self.verdict: SteadyVerdict | None = None
         self.solver: Solver
 
@@ -259,9 +257,13 @@ class _Run:
                              solver.drive.tracking_error(u))
 
     def arm_steady(self) -> None:
-        """Give steady mode the drive's settling time for its drift test (steady.py)."""
-        if self.steady is not None:
-            self.steady = replace(self.steady, relaxation_time=self.solver.drive.settling_time)
+        """Steady mode's criterion, with the drive's settling time for its drift test
+        (steady.py); None outside steady mode."""
+        cfg = self.cfg
+        self.steady = SteadyCriterion(cfg.steady_tolerance, cfg.steady_window,
+                                      cfg.steady_min_time, with_deposits=cfg.deposition,
+                                      relaxation_time=self.solver.drive.settling_time) \
+            if cfg.stop_when_steady else None
 
     def levelled(self) -> bool:
         """Steady mode's verdict on the series so far (always False outside steady mode)."""
