@@ -160,6 +160,8 @@ def main() -> None:
     ap.add_argument("--c", type=float, nargs="+", default=[0.6, 0.64, 0.65])
     ap.add_argument("--n", type=int, nargs="+", default=[60, 120])
     ap.add_argument("--channel", action="store_true", help="plane Poiseuille at each gap instead")
+    ap.add_argument("--tolerance", type=float, default=1e-5,
+                    help="steady mode's tolerance (as validation/sph_walls.py's; default 1e-5)")
     args = ap.parse_args()
     for gap in args.gap:
         for n in args.n:
@@ -170,7 +172,7 @@ def main() -> None:
             for c in args.c:
                 t0 = time.perf_counter()
                 _lay_out(lambda cfg, gap=gap: ring_geometry(cfg, gap))
-                K = sph_permeability(c, n, **NEW)[0]
+                K = sph_permeability(c, n, tolerance=args.tolerance, **NEW)[0]
                 _lay_out(None)
                 print(f"rings, gap {gap:g} dr, c {c:g}, S/dx {n}: K/K_FE - 1 = "
                       f"{100 * (K / k_fe(c) - 1):+.2f} % ({time.perf_counter() - t0:.0f} s)",

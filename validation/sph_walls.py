@@ -1,11 +1,11 @@
 """SPH square-array permeability against the finite-element reference, by wall treatment.
 
     PYTHONPATH=. python validation/sph_walls.py [--n 60 120] [--c 0.1 0.3 ...] [--old]
-        [--force-drive] [--workers 2] [--h-factor 3] [--placement shipped cell nodes]
+        [--force-drive | --rate-drive] [--workers 2] [--h-factor 3] [--placement shipped cell nodes]
         [--tolerance 1e-5] [--scatter 4]
 
 For each solid fraction ``c`` and resolution ``S/dx`` prints ``K_SPH / K_FE - 1`` with the
-second-order treatment (``wall_condition = "surface"``, ``density_diffusion = "antuono"``)
+fitted treatment (``wall_condition = "surface"``, ``density_diffusion = "antuono"``)
 and, with ``--old``, the paper's (``"paper"``, ``"molteni"``, the defaults), and the observed order between
 consecutive resolutions. References: ``validation/stokes_fe.py`` (converged to ~1e-6; the
 table is in docs/sph-validation.md).
@@ -19,20 +19,26 @@ run stops moves K by up to 0.07 %, as much as the S/dx = 120 errors being measur
 ceiling of ``10 K / (nu phi)``, at least 10 ms: in the narrow cells the acoustic crossing,
 not the viscous relaxation, sets the controller's pace); the steady state is the same
 discrete Stokes solution a constant force reaches, only sooner. ``--force-drive``: the
-constant force with the solver's default integrator and c = 0.2 m/s, run for ``10 K / (nu
-phi)`` (at least 10 ms, 6 decay times of the slowest acoustic mode, nu (2 pi / S)^2 = 632
-/s). Either way K is the mean of the last quarter of the series.
+constant force with the solver's default integrator and c = 0.2 m/s, run for ``25 K / (nu
+phi)``, at least 20 ms (before 2026-12-24: 10 and 10 ms, which left c = 0.3 at S/dx = 60
+0.2 % short of its steady K; it is within 1e-5 of it by 18 ms, 21 K / (nu phi)). Either way
+K is the mean of the last quarter of the series. By default fractions below
+:data:`FORCE_BELOW` run under the force drive and the others under the recipe: in the wide
+cells the recipe's rate drive has a slow closed-loop tail (docs/sph-validation.md,
+"Placement scatter", point 5) and its runs end at the ceiling a few 0.01 % short, the size
+of the errors there. ``--rate-drive``: the recipe at every fraction.
 
 ``--placement``: the lattice placements to run, ``shipped`` (the solver's own choice,
-``geometry.lattice_offset``: registered to narrow throats), ``cell`` (sites at cell centres,
-``(i + 1/2) dx``) and ``nodes`` (sites at ``i dx``), for the pairs of docs/sph-validation.md's
-"Lattice registration".
+``geometry.lattice_offset``: staggered, sites at ``(i + 1/4) dx``, with the fitted walls),
+``cell`` (sites at cell centres, ``(i + 1/2) dx``) and ``nodes`` (sites at ``i dx``), the two
+symmetric lattices (docs/sph-validation.md, "The staggered lattice").
 
-``--scatter k``: besides each ``S/dx = n``, the spacing counts ``n - k ... n + k`` with both
-symmetric lattices (sites at cell centres and at nodes), so the error's spread over the
-lattice's placements against the grain is seen beside its size; prints, per fraction and
-window, the mean, standard deviation and range of ``K / K_FE - 1`` and the observed order of
-the mean between windows (docs/sph-validation.md, "Placement scatter").
+``--scatter k``: instead of each ``S/dx = n`` alone, the spacing counts ``n - k ... n + k``
+on each of the ``--placement`` lattices, so the error's spread over where the lattice falls
+against the grain is seen beside its size; prints, per fraction and window, the mean,
+standard deviation and range of ``K / K_FE - 1`` and the observed order of the mean between
+windows (docs/sph-validation.md, "Placement scatter"; its tables ran ``--placement cell
+nodes``, the two symmetric lattices).
 """
 
 from __future__ import annotations
@@ -41,6 +47,7 @@ import argparse
 import math
 import sys
 import time
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 
 from worker.sph import SPHConfig, geometry, run
@@ -67,6 +74,9 @@ def k_fe(c: float) -> float:
 PLACEMENTS = {"shipped": None, "cell": 0.5, "nodes": 0.0}
 _SHIPPED_OFFSET = geometry.lattice_offset
 
+#: Fractions below this run under the constant force unless ``--rate-drive`` (see above).
+FORCE_BELOW = 0.5
+
 NEW = {"wall_condition": "surface", "density_diffusion": "antuono"}
 OLD = {"wall_condition": "paper", "density_diffusion": "molteni"}
 
@@ -81,7 +91,8 @@ def sph_permeability(c: float, n: int, S: float = 2.5e-4, force_drive: bool = Fa
         "integrator": "verlet", "drive": "rate", "U": k_fe(c) * S * S * 1e-2 / 1e-6,
         "stop_when_steady": True, "steady_tolerance": tolerance}
     cfg = SPHConfig(D=D, S=S, nx=1, ny=1, dx=S / n, deposition=False, inject=False,
-                    t_end=max(1e-2, 10.0 * t_relax), series_every=10, **recipe, **options)
+                    t_end=max(1e-2, 10.0 * t_relax) if recipe else max(2e-2, 25.0 * t_relax),
+                    series_every=10, **recipe, **options)
     if not force_drive:
         cfg.c = 0.99 * cfg.matched_sound_speed()
     t0 = time.perf_counter()
@@ -116,10 +127,11 @@ def observed_order(prev: tuple[int, float] | None, n: int, e: float) -> str:
 
 
 def scatter_table(cs: list[float], ns: list[int], k: int, name: str, opts: dict,
-                  force: bool, tolerance: float, workers: int) -> None:
-    """The error's mean, spread and range over ``n - k ... n + k`` and both symmetric lattices."""
-    cases = [(c, m, name, opts, force, p, tolerance) for c in cs for n in ns
-             for m in range(n - k, n + k + 1) for p in ("cell", "nodes")]
+                  force: Callable[[float], bool], tolerance: float, workers: int,
+                  placements: list[str]) -> None:
+    """The error's mean, spread and range over ``n - k ... n + k`` and the ``placements``."""
+    cases = [(c, m, name, opts, force(c), p, tolerance) for c in cs for n in ns
+             for m in range(n - k, n + k + 1) for p in placements]
     with ProcessPoolExecutor(workers) as pool:
         errors = {(c, m, placement): r[0] / k_fe(c) - 1.0
                   for c, m, _, placement, r in pool.map(_case, cases)}
@@ -142,8 +154,11 @@ def main() -> None:
     ap.add_argument("--n", type=int, nargs="*", default=[60, 120])
     ap.add_argument("--c", type=float, nargs="*", default=[0.1, 0.3, 0.50265, 0.6, 0.65])
     ap.add_argument("--old", action="store_true", help="also the paper's wall treatment")
+    ap.add_argument("--rate-drive", action="store_true",
+                    help="the steady recipe (rate drive) at every fraction, wide cells too")
     ap.add_argument("--force-drive", action="store_true",
-                    help="constant force for 10 K/(nu phi) instead of the steady recipe")
+                    help="constant force for 25 K/(nu phi), at least 20 ms, at every fraction "
+                         "(default: below FORCE_BELOW)")
     ap.add_argument("--workers", type=int, default=1, help="cases run side by side")
     ap.add_argument("--h-factor", type=float, default=None,
                     help="kernel radius h / dx instead of the solver's default 2.5")
@@ -152,11 +167,15 @@ def main() -> None:
     ap.add_argument("--tolerance", type=float, default=1e-5,
                     help="steady mode's tolerance (the recipe's; default 1e-5)")
     ap.add_argument("--scatter", type=int, default=0, metavar="K",
-                    help="also S/dx = n - K ... n + K on both symmetric lattices (mean, spread)")
+                    help="S/dx = n - K ... n + K on the --placement lattices (mean, spread)")
     args = ap.parse_args()
+
+    def force(c: float) -> bool:
+        return args.force_drive or (not args.rate_drive and c < FORCE_BELOW)
+
     if args.scatter:
-        scatter_table(args.c, args.n, args.scatter, "surface+antuono", NEW, args.force_drive,
-                      args.tolerance, args.workers)
+        scatter_table(args.c, args.n, args.scatter, "surface+antuono", NEW, force,
+                      args.tolerance, args.workers, args.placement)
         return
     variants = [("surface+antuono", NEW)] + ([("paper+molteni", OLD)] if args.old else [])
     if args.h_factor:
@@ -164,19 +183,21 @@ def main() -> None:
                     for name, opts in variants]
     variants = [(name if placement == "shipped" else f"{name}, {placement}", opts, placement)
                 for name, opts in variants for placement in args.placement]
-    cases = [(c, n, name, opts, args.force_drive, placement, args.tolerance) for c in args.c
+    cases = [(c, n, name, opts, force(c), placement, args.tolerance) for c in args.c
              for name, opts, placement in variants for n in args.n]
     with ProcessPoolExecutor(args.workers) as pool:
         results = {(c, n, name): r for c, n, name, _, r in pool.map(_case, cases)}
-    print("| c | treatment | S/dx | K / S^2 | K / K_FE - 1 | spread | simulated ms | wall s | order |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    print("| c | treatment | drive | S/dx | K / S^2 | K / K_FE - 1 | spread | simulated ms | wall s "
+          "| order |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for c in args.c:
         for name, _, _ in variants:
             prev = None
             for n in args.n:
                 k, sp, t, w = results[(c, n, name)]
                 e = k / k_fe(c) - 1.0
-                print(f"| {c} | {name} | {n} | {k:.5e} | {100 * e:+.3f} % | {100 * sp:.3f} % | "
+                drive = "force" if force(c) else "rate"
+                print(f"| {c} | {name} | {drive} | {n} | {k:.5e} | {100 * e:+.3f} % | {100 * sp:.3f} % | "
                       f"{1e3 * t:.2f} | {w:.1f} | {observed_order(prev, n, e)} |", flush=True)
                 prev = (n, e)
 

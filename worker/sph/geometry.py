@@ -4,11 +4,9 @@ Fluid particles sit on a square lattice ``((i + o) dx, (j + o) dx)`` in the pore
 wall particles on the same lattice fill the solid to ``wall_depth_factor * h`` below its
 surface (deeper solid is left empty: no fluid particle can see it). ``dx`` is adjusted so
 that a cell (``S``, or the channel gap) holds a whole number of spacings. The offset ``o`` is
-1/2 (sites at the lattice cells' centres) except in an array with the fitted walls whose
-throats are narrower than :data:`REGISTER_THROATS_BELOW` spacings, where :func:`lattice_offset`
-chooses it so that the throat's outermost fluid layer keeps out of the band of distances
-from the grain where a throat a few spacings wide loses accuracy (docs/sph-validation.md,
-"Lattice registration").
+1/2 (sites at the lattice cells' centres) except in an array with the fitted walls, where
+:func:`lattice_offset` staggers it to 1/4 so that the two walls of every throat are crossed by
+the lattice half a spacing apart in phase (docs/sph-validation.md, "The staggered lattice").
 
 Signed distance ``sd`` to the solid surface (> 0 in the pore) is analytic for both
 geometries; the solver uses it for the no-slip extrapolation into the walls.
@@ -67,44 +65,28 @@ def surface_normal(x: float, y: float, gtype: int, gp: np.ndarray) -> tuple[floa
     return (0.0, -1.0) if yy - H < Ly - yy else (0.0, 1.0)
 
 
-#: Throats (``S - D``) narrower than this many spacings get the lattice registered to them;
-#: at 10 spacings and wider the two registrations' K differ by under 0.5 % (measured at
-#: S/dx = 30-80), so the cell-centred lattice is kept there.
-REGISTER_THROATS_BELOW = 10.0
-#: Distances from the grain's surface, in spacings, where the throat's outermost fluid layer
-#: costs accuracy in a narrow throat: K of the square array is up to 3 % (S/dx = 60) or 7 %
-#: (S/dx = 40) high with the layer there, and within 1.4 % and 2.0 % with it outside
-#: (docs/sph-validation.md; measured with the second-order wall fit; with the third-order
-#: one the band still costs 0.1-0.5 % at S/dx = 60). The band is half a spacing wide, so
-#: exactly one of the two symmetric registrations keeps the layer out of it.
-NEAR_WALL_BAND = (0.15, 0.65)
-
-
-def outer_layer_gap(n_cell: int, radius_spacings: float, offset: float) -> float:
-    """Distance, in spacings, from a grain's surface to the nearest fluid site on the line
-    through the grain centres, for a cell of ``n_cell`` spacings, a grain of radius
-    ``radius_spacings`` and lattice sites at ``(i + offset) dx``; in ``(0, 1]``."""
-    first = (offset - 0.5 * n_cell - radius_spacings) % 1.0  # site offsets from the centre: k + a
-    return 1.0 if first == 0.0 else first
+#: The lattice offset of an array with the fitted walls: sites at ``(i + 1/4) dx``.
+#: K's error from the near-wall layers (the wall fit's and the flux sum's) depends on the
+#: phase at which the lattice crosses a wall, the distance from the surface to the first
+#: fluid site in spacings, periodic with one spacing. The cell's mirror through a throat's
+#: middle maps sites at ``(i + o) dx`` to ``(i + 1 - o) dx``, so on a symmetric lattice
+#: (``o`` = 0 or 1/2) both walls of a throat sit at the same phase and their errors add,
+#: with a size that depends on where that phase falls (over 20-fold at c = 0.64, S/dx = 60).
+#: At ``o = 1/4`` the two walls sit half a spacing apart in phase, so the errors' first
+#: harmonic in the phase cancels between them in every throat, at every resolution (for the
+#: lattice sum's leading boundary term, ``B2(t) + B2(t + 1/2) = B2(2 t) / 2``). Measured:
+#: docs/sph-validation.md, "The staggered lattice".
+STAGGERED_OFFSET = 0.25
 
 
 def lattice_offset(cfg: SPHConfig) -> float:
-    """The lattice's site offset ``o`` (sites at ``(i + o) dx``): 1/2 unless the array's throats
-    are narrower than :data:`REGISTER_THROATS_BELOW` spacings and the cell-centred lattice puts
-    their outermost fluid layer inside :data:`NEAR_WALL_BAND`; then 0 (sites at the lattice
-    nodes, half a spacing over, which moves that layer by half a spacing, out of the band).
-    Only with ``wall_condition = "surface"``, the treatment the band was measured with: the
-    paper's condition puts its no-slip at the wall particles, so it gains nothing from it
-    (at S/dx = 40 the paper's geometry is 5.0 % off cell-centred and 7.6 % registered)."""
+    """The lattice's site offset ``o`` (sites at ``(i + o) dx``): :data:`STAGGERED_OFFSET` in
+    an array with the fitted walls, else 1/2. Only with ``wall_condition = "surface"``: the
+    paper's condition puts its no-slip at the wall particles, not on the surface, so the
+    phase of the surface against the lattice is not what sets its error."""
     if cfg.geometry != "array" or cfg.wall_condition != "surface":
         return 0.5
-    dx = cfg.dx_effective
-    n_cell = round(cfg.S / dx)
-    r = 0.5 * cfg.D / dx
-    if n_cell - 2.0 * r >= REGISTER_THROATS_BELOW:
-        return 0.5
-    low, high = NEAR_WALL_BAND
-    return 0.0 if low < outer_layer_gap(n_cell, r, 0.5) < high else 0.5
+    return STAGGERED_OFFSET
 
 
 @dataclass
@@ -229,7 +211,7 @@ def build_geometry(cfg: SPHConfig) -> Geometry:
     xs = ((ii + offset) * dx).ravel()
     ys = ((jj + offset) * dx).ravel()
     sd = np.array([signed_distance(float(a), float(b), gtype, gp) for a, b in zip(xs, ys)])
-    fluid = sd > 1e-9 * dx  # a site on the surface (the registered lattice can put one there) is wall
+    fluid = sd > 1e-9 * dx  # a site on the surface is wall
     wall = (~fluid) & (sd > -depth)
     keep = fluid | wall
     kind = np.where(fluid, KIND_FLUID, KIND_WALL).astype(np.int8)[keep]

@@ -4,12 +4,7 @@ import numpy as np
 import pytest
 
 from worker.sph.config import SPHConfig, dimensionless_groups, gebart_square, warnings_for
-from worker.sph.geometry import (
-    NEAR_WALL_BAND,
-    REGISTER_THROATS_BELOW,
-    build_geometry,
-    signed_distance,
-)
+from worker.sph.geometry import STAGGERED_OFFSET, build_geometry, signed_distance
 from worker.sph.kernel import KIND_FLUID, KIND_WALL
 
 
@@ -83,28 +78,34 @@ def test_table3_example_parses():
     assert cfg.rho0 == 1e3 and cfg.Cr == 0.3 and cfg.c == 0.2 and cfg.nx == 4
 
 
+def _throat_gaps(g, S: float) -> tuple[float, float]:
+    """The gaps, in spacings, from the two walls of the throat above the grain (its top and,
+    through the periodic edge, its bottom) to the nearest fluid site, along the column of
+    sites nearest the line through the grain centres, measured from the built particles."""
+    col = (g.kind == KIND_FLUID) & (np.abs(g.x - S / 2) == np.abs(g.x - S / 2).min())
+    sd = np.array([signed_distance(a, b, g.gtype, g.gparams) for a, b in zip(g.x[col], g.y[col])])
+    above = g.y[col] > S / 2
+    return float(sd[above].min()) / g.dx, float(sd[~above].min()) / g.dx
+
+
 @pytest.mark.parametrize("n", [30, 45, 60, 80])
-def test_lattice_registration_keeps_the_throat_layer_out_of_the_band(n):
-    """The throat's outermost fluid layer, measured from the built particles (the column of
-    sites nearest the line through the grain centres), is outside ``NEAR_WALL_BAND`` in every
-    throat narrower than ``REGISTER_THROATS_BELOW`` spacings, and the wider ones (and every
-    run with the paper's wall condition) keep the cell-centred lattice. Some of the narrow
-    cases must have needed the move, so the test fails if the registration is never used."""
+def test_staggered_lattice_puts_a_throats_walls_half_a_spacing_apart_in_phase(n):
+    """With the fitted walls the lattice crosses the two walls of every throat half a spacing
+    apart in phase (geometry.STAGGERED_OFFSET), so their phase-dependent errors do not add.
+    The column measured is a quarter spacing off the centre line, where the surface is not
+    quite level: the phases differ from 1/2 by under 5e-4 at these S/dx (measured), bound
+    5e-3. With the paper's wall condition the lattice stays cell-centred and the two walls
+    sit at the same phase (to round-off)."""
     S = 2.5e-4
-    low, high = NEAR_WALL_BAND
-    moved = 0
-    for c in np.linspace(0.45, 0.65, 21):
+    for c in np.linspace(0.1, 0.65, 23):
         cfg = SPHConfig(D=S * math.sqrt(4 * c / math.pi), S=S, nx=1, ny=1, dx=S / n,
                         deposition=False, wall_condition="surface")
         g = build_geometry(cfg)
+        assert g.lattice_offset == STAGGERED_OFFSET
+        top, bottom = _throat_gaps(g, S)
+        assert abs((top - bottom) % 1.0 - 0.5) < 5e-3, (c, top, bottom)
         cfg.wall_condition = "paper"                # its no-slip is at the wall particles
-        assert build_geometry(cfg).lattice_offset == 0.5
-        column = (g.kind == KIND_FLUID) & (np.abs(g.x - S / 2) <= 0.5 * g.dx + 1e-12) \
-            & (g.y > S / 2)
-        gap = float((g.y[column] - S / 2 - cfg.D / 2).min()) / g.dx
-        if S / g.dx * (1 - cfg.D / S) < REGISTER_THROATS_BELOW:
-            assert not low < gap < high, (c, gap, g.lattice_offset)
-            moved += g.lattice_offset == 0.0
-        else:
-            assert g.lattice_offset == 0.5
-    assert moved >= 1, moved
+        g = build_geometry(cfg)
+        assert g.lattice_offset == 0.5
+        top, bottom = _throat_gaps(g, S)
+        assert abs(top - bottom) < 1e-9, (c, top, bottom)

@@ -12,9 +12,9 @@ from worker.sph.geometry import build_geometry
 from worker.sph.integrator import Solver, State
 from worker.sph.kernel import KIND_DEPOSIT, KIND_FLUID, KIND_WALL
 
-#: K / S^2 at c = 0.6 and 0.65 from validation/stokes_fe.py (Taylor-Hood P2/P1, converged
-#: to ~1e-6 and ~7e-6 relative).
-K_FE = {0.6: 5.670307e-04, 0.65: 2.454073e-04}
+#: K / S^2 at c = 0.6, 0.64 and 0.65 from validation/stokes_fe.py (Taylor-Hood P2/P1,
+#: converged to ~1e-6, 4e-7 (n = 64 against 128) and ~7e-6 relative).
+K_FE = {0.6: 5.670307e-04, 0.64: 2.961977e-04, 0.65: 2.454073e-04}
 NEW = {"wall_condition": "surface", "density_diffusion": "antuono"}
 
 
@@ -69,9 +69,9 @@ def _array_error(n: int, c: float = 0.6, t_end: float = 6e-3, **options) -> floa
 
 
 def test_narrow_throat_coarse_and_converging():
-    """c = 0.6: the throat is 0.126 S wide, 5.0 spacings at S/dx = 40, 7.6 at 60 (both
-    registered, see below). Measured (6 ms, 6 decay times of the slowest acoustic mode):
-    +0.52 % at 40 and +0.15 % at 60 (observed order 3.0); the second-order fit of before
+    """c = 0.6: the throat is 0.126 S wide, 5.0 spacings at S/dx = 40, 7.6 at 60, on the
+    staggered lattice (below). Measured (6 ms, 6 decay times of the slowest acoustic mode):
+    +0.60 % at 40 and +0.18 % at 60 (observed order 3.0); the second-order fit of before
     2026-12-23 gave +1.21 % at 30 and +0.52 % at 60 here (its error followed where the
     lattice fell more than the spacing), the paper's treatment +19 % at 40 and +8.5 % at 60.
     Bounds: 1.2 % at 40 and 0.4 % at 60 (about twice the measured, and under the second-order
@@ -84,21 +84,18 @@ def test_narrow_throat_coarse_and_converging():
     assert abs(e60) < 0.45 * abs(e40), (e40, e60)
 
 
-def test_lattice_registered_to_a_narrow_throat(monkeypatch):
-    """c = 0.65 at S/dx = 60, the throat 5.4 spacings wide: the cell-centred lattice puts the
-    outermost fluid layer 0.21 dx from the grains, in the band where K reads high; registered,
-    the layer is 0.71 dx off. Measured with this 6 ms run: +0.82 % cell-centred, +0.34 %
-    registered (+2.97 and +1.37 % with the second-order fit). Bounds: 0.8 % registered, and
-    cell-centred at least 0.25 % above it, so the test fails if the registration stops
-    mattering or stops working."""
-    g = build_geometry(SPHConfig(D=2.5e-4 * math.sqrt(4 * 0.65 / math.pi), S=2.5e-4, nx=1,
-                                 ny=1, dx=2.5e-4 / 60, **NEW))
-    assert g.lattice_offset == 0.0
-    registered = _array_error(60, c=0.65, **NEW)
-    monkeypatch.setattr(geometry, "lattice_offset", lambda cfg: 0.5)
-    cell_centred = _array_error(60, c=0.65, **NEW)
-    assert abs(registered) < 0.008, registered
-    assert cell_centred > registered + 0.0025, (cell_centred, registered)
+def test_staggered_lattice_error_does_not_follow_where_the_lattice_falls():
+    """c = 0.64, throats of 5.6-6.0 spacings at S/dx = 58, 60 and 62: moving the spacing by
+    a few per cent moves where the lattice crosses the throat's walls. On the staggered
+    lattice (geometry.STAGGERED_OFFSET) the two walls' phase errors do not add, and these 6 ms
+    runs measured +0.311, +0.342 and +0.353 % (spread 0.04 %); on the symmetric lattices
+    +0.572, +0.735, +0.495 % (cell-centred, spread 0.24 %) and +0.636, +0.192, +0.048 %
+    (nodes, spread 0.59 %). Bounds: spread under 0.15 % and each under 0.6 %; a symmetric
+    lattice fails the first."""
+    assert geometry.lattice_offset(SPHConfig(**NEW)) == geometry.STAGGERED_OFFSET
+    errors = [_array_error(n, c=0.64, **NEW) for n in (58, 60, 62)]
+    assert max(errors) - min(errors) < 0.0015, errors
+    assert max(abs(e) for e in errors) < 0.006, errors
 
 
 def test_finite_element_reference_matches_sangani_acrivos():
