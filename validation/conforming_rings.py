@@ -4,20 +4,20 @@
         [--n 60 120] [--channel]
 
 With the fitted walls the square array's K at S/dx = 60 depends on where the lattice falls
-across a narrow throat (docs/sph-validation.md, "Lattice registration"), so an order read from
-two resolutions measures that placement. This script tests whether a layout with no lattice
-across the throat removes the dependence: concentric rings about the grain's centre, the
-first fluid ring ``gap`` ring spacings from the surface and the first wall ring ``1 - gap``
-below it, the ring spacing ``dr`` (about dx) chosen so that the rings of neighbouring grains
-meet the cell's edge half a spacing apart, ``4 round(2 pi r / 4 dx)`` particles a ring
-(so the layout keeps the cell's mirror symmetries); the cell's corners, outside the
-inscribed circle, keep the cell-centred lattice. Every particle's volume is its share of
-its annulus (rings) or of the corners' area (lattice), and its mass ``rho0`` times that. The
-solver itself runs unchanged: its operators are consistent on any particle set, and the fitted
-walls use the exact distance to the surface. Each case runs the steady recipe of
-``validation/sph_walls.py`` and prints K / K_FE - 1. (The table in docs/sph-validation.md,
-"Third-order wall fit", was measured with the second-order wall fit of that day; the script
-runs the solver as it is.)
+across a narrow throat (docs/sph-validation.md, "Lattice registration" and "The staggered
+lattice"), so an order read from two resolutions measures that placement. This script tests
+whether a layout with no lattice across the throat removes the dependence: concentric rings
+about the grain's centre, the first fluid ring ``gap`` ring spacings from the surface and
+the first wall ring ``1 - gap`` below it, the ring spacing ``dr`` (about dx) chosen so that
+the rings of neighbouring grains meet the cell's edge half a spacing apart, ``4 round(2 pi r
+/ 4 dx)`` particles a ring (so the layout keeps the cell's mirror symmetries); the cell's
+corners, outside the inscribed circle, keep the cell-centred lattice. Every particle's
+volume is its share of its annulus (rings) or of the corners' area (lattice), and its mass
+``rho0`` times that. The solver itself runs unchanged: its operators are consistent on any
+particle set, and the fitted walls use the exact distance to the surface. Each case runs the
+steady recipe of ``validation/sph_walls.py`` and prints K / K_FE - 1. (The table in
+docs/sph-validation.md, "Third-order wall fit", was measured with the second-order wall fit
+of that day; the script runs the solver as it is.)
 
 ``--channel``: the same gap in plane Poiseuille (rows at ``(k + gap) dr`` from each plate,
 the spacing across chosen so the channel holds them): the largest velocity error against the

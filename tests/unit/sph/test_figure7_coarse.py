@@ -7,11 +7,11 @@ one spacing from a deposit, so the stall width in spacings, not in S, is what th
 fixes), in steady mode with t_end 4 S/U as the ceiling. Measured on this configuration
 (2026-12-18, Courant 0.5, sealed pores joining the deposit, attachment time 0.1 S/U): steady
 at t U/S = 2.02, K/K_init 0.260 at the end, fit K_fin/K_init 0.274 and tau 1.32 S/U, onsets
-0.36 and 0.72 S/U; on the lattice registered to the throats (geometry.lattice_offset,
-2026-12-23), K/K_init 0.256 at the end. With the attachment time at 0.25 S/U: steady at
-2.35-3.60 over four replicates whose capture draws differ, K/K_init 0.246-0.294 at the end,
-tau 1.94-2.27 S/U: the bounds below are several such spreads wide.
-"""
+0.36 and 0.72 S/U; re-measured on 2026-12-23, K/K_init 0.256 at the end (the run uses the
+paper's wall condition, so its lattice is the cell-centred one throughout). With the
+attachment time at 0.25 S/U: steady at 2.35-3.60 over four replicates whose capture draws
+differ, K/K_init 0.246-0.294 at the end, tau 1.94-2.27 S/U: the bounds below are several
+such spreads wide."""
 
 from __future__ import annotations
 
