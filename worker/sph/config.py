@@ -419,7 +419,7 @@ def dimensionless_groups(cfg: SPHConfig, U: float | None = None) -> dict[str, fl
 #: Narrowest throat, in particle spacings, below which a run is warned that K is not resolved:
 #: with the fitted walls and the staggered lattice (geometry.lattice_offset) every fraction
 #: to 0.65 is within 0.5 % at S/dx = 60 (throats of 5.4 spacings and wider); throats of
-#: 2.7-4.5 spacings (S/dx = 30-50) were measured 0.4-1.8 % off.
+#: 2.7-4.5 spacings (S/dx = 30-50) were measured 0.4-1.9 % off.
 THROAT_SPACINGS_MIN = 5.0
 
 
