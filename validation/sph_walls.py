@@ -91,7 +91,7 @@ def sph_permeability(c: float, n: int, S: float = 2.5e-4, force_drive: bool = Fa
         "integrator": "verlet", "drive": "rate", "U": k_fe(c) * S * S * 1e-2 / 1e-6,
         "stop_when_steady": True, "steady_tolerance": tolerance}
     cfg = SPHConfig(D=D, S=S, nx=1, ny=1, dx=S / n, deposition=False, inject=False,
-                    t_end=max(1e-2, 10.0 * t_relax) if recipe else max(2e-2, 25.0 * t_relax),
+                    t_end=max(2e-2, 25.0 * t_relax) if force_drive else max(1e-2, 10.0 * t_relax),
                     series_every=10, **recipe, **options)
     if not force_drive:
         cfg.c = 0.99 * cfg.matched_sound_speed()
