@@ -22,6 +22,9 @@ Variants, side by side, each on 1 and 2 threads:
   acoustic step equals the viscous one (``SPHConfig.matched_sound_speed``, less 1 %: the
   largest c that costs no steps, which moves the acoustic modes far above the flow's own
   time scale).
+* ``after, pair``: the same on two lattices at once (``lattice_pair``, as the preset and the
+  example file run it): K is the mean of the lattices offset dx/8 and 3dx/8, at twice the
+  particles.
 
 Then the deposition demo (``examples/sph/deposition_demo.toml``) before (the midpoint
 integrator at Courant 0.3 with the rules every step, as the file stood) and as shipped
@@ -50,6 +53,7 @@ VARIANTS = {
               "integrator": "verlet", "drive": "rate", "U": K_REF_MORRIS * S * S * G / NU,
               "c_matched": True},
 }
+VARIANTS["after, pair"] = {**VARIANTS["after"], "lattice_pair": True}
 DEMO_VARIANTS = {
     "before": {"integrator": "midpoint", "Cr": 0.3, "deposition_every": 1},
     "shipped": {},
@@ -59,7 +63,7 @@ CHILD = r"""
 import json, math, sys, time
 import numba
 from worker.sph.config import SPHConfig
-from worker.sph.geometry import build_geometry
+from worker.sph.geometry import build_geometry, lattice_offsets
 from worker.sph.integrator import Solver, State
 args = json.loads(sys.argv[1])
 numba.set_num_threads(args["threads"])
@@ -71,28 +75,36 @@ def make(n):
                     t_end=1.0, **opts)
     if matched:
         cfg.c = 0.99 * cfg.matched_sound_speed()
-    g = build_geometry(cfg)
-    return cfg, g, Solver(cfg, g, State.initial(cfg, g))
-cfg, g, s = make(20)          # compile (or load from the cache) on a small case first
+    solvers = []
+    for offset in lattice_offsets(cfg):     # two with lattice_pair: K is their mean
+        g = build_geometry(cfg, offset)
+        solvers.append(Solver(cfg, g, State.initial(cfg, g)))
+    return cfg, solvers
+cfg, solvers = make(20)       # compile (or load from the cache) on a small case first
 for _ in range(3):
-    s.step()
-cfg, g, s = make(args["n"])
+    for s in solvers:
+        s.step()
+cfg, solvers = make(args["n"])
 ref = args["K_ref"] * S * S
-n_steps = math.ceil(args["t_max"] / s.dt)
+dt = solvers[0].dt
+n_steps = math.ceil(args["t_max"] / dt)
 t0 = time.perf_counter()
 samples = []
 for k in range(1, n_steps + 1):
-    s.step()
+    for s in solvers:
+        s.step()
     if k % 10 == 0:
-        K = s.superficial_velocity() * cfg.mu / (cfg.rho0 * s.drive.g)
-        samples.append((time.perf_counter() - t0, k * s.dt, K / ref - 1.0))
+        K = sum(s.superficial_velocity() * cfg.mu / (cfg.rho0 * s.drive.g)
+                for s in solvers) / len(solvers)
+        samples.append((time.perf_counter() - t0, k * dt, K / ref - 1.0))
 wall = time.perf_counter() - t0
 reached = None
 for i in range(len(samples) - 1, -1, -1):
     if abs(samples[i][2]) > 0.01:
         break
     reached = samples[i]
-print(json.dumps({"n": g.n_total, "threads": args["threads"], "dt": s.dt, "steps": n_steps,
+print(json.dumps({"n": sum(s.geom.n_total for s in solvers), "threads": args["threads"],
+                  "dt": dt, "steps": n_steps,
                   "wall_s": wall, "final_error": samples[-1][2],
                   "reached_wall_s": None if reached is None else reached[0],
                   "reached_t": None if reached is None else reached[1]}))

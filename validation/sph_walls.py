@@ -30,8 +30,10 @@ of the errors there. ``--rate-drive``: the recipe at every fraction.
 
 ``--placement``: the lattice placements to run, ``shipped`` (the solver's own choice,
 ``geometry.lattice_offset``: staggered, sites at ``(i + 1/4) dx``, with the fitted walls),
-``cell`` (sites at cell centres, ``(i + 1/2) dx``) and ``nodes`` (sites at ``i dx``), the two
-symmetric lattices (docs/sph-validation.md, "The staggered lattice").
+``pair`` (``lattice_pair``: the mean of the lattices at ``(i + 1/8) dx`` and ``(i + 3/8) dx``,
+as the steady-permeability preset runs), ``cell`` (sites at cell centres, ``(i + 1/2) dx``)
+and ``nodes`` (sites at ``i dx``), the two symmetric lattices (docs/sph-validation.md, "The
+staggered lattice", "The lattice pair").
 
 ``--scatter k``: instead of each ``S/dx = n`` alone, the spacing counts ``n - k ... n + k``
 on each of the ``--placement`` lattices, so the error's spread over where the lattice falls
@@ -71,7 +73,7 @@ def k_fe(c: float) -> float:
 
 
 #: Site offsets of the placements ``--placement`` names (None: the solver's own choice).
-PLACEMENTS = {"shipped": None, "cell": 0.5, "nodes": 0.0}
+PLACEMENTS = {"shipped": None, "pair": None, "cell": 0.5, "nodes": 0.0}
 _SHIPPED_OFFSET = geometry.lattice_offset
 
 #: Fractions below this run under the constant force unless ``--rate-drive`` (see above).
@@ -113,6 +115,8 @@ def _case(args: tuple[float, int, str, dict, bool, str, float]
           ) -> tuple[float, int, str, str, tuple]:
     c, n, name, opts, force, placement, tolerance = args
     _place(placement)
+    if placement == "pair":
+        opts = {**opts, "lattice_pair": True}
     result = sph_permeability(c, n, force_drive=force, tolerance=tolerance, **opts)
     print(f"  done: c {c}, S/dx {n}, {name}: K/K_FE - 1 = {100 * (result[0] / k_fe(c) - 1):+.3f} %"
           f" ({result[3]:.0f} s)", file=sys.stderr, flush=True)

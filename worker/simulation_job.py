@@ -21,7 +21,7 @@ from backend.db.tables import Job, Simulation, SimulationSnapshot
 from worker.job_lifecycle import JobCancelled, JobContext
 from worker.sph.checkpoint import load_checkpoint
 from worker.sph.config import SPHConfig
-from worker.sph.diagnostics import SeriesRecorder
+from worker.sph.diagnostics import SeriesMean, SeriesRecorder
 from worker.sph.kernel import KIND_DEPOSIT
 from worker.sph.postprocess import fit_single_cell
 from worker.sph.simulation import json_safe, run
@@ -91,7 +91,7 @@ class RunReporter:
     def should_cancel(self) -> bool:
         return self.ctx.heartbeat is not None and self.ctx.heartbeat.cancel_requested
 
-    def on_chunk(self, recorder: SeriesRecorder | Recorder3D) -> bool:
+    def on_chunk(self, recorder: SeriesRecorder | SeriesMean | Recorder3D) -> bool:
         now = time.monotonic()
         if now - self.last_series >= self.series_every:
             self.last_series = now

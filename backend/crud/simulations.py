@@ -115,35 +115,38 @@ def _estimate(session: Session, settings: Settings, parameters: dict[str, Any]) 
         raise ParameterLimitError("t_end", f"t_end = {parameters['t_end']} s is longer than "
                                   f"this installation accepts", f"<= {settings.sph_max_t_end_s}")
     dx = cfg.dx_effective
+    offsets = geometry2d.lattice_offsets(cfg)   # a paired run steps two lattices
     if cfg.geometry == "array":
-        lattice = (cfg.nx * cfg.S / dx) * (cfg.ny * cfg.S / dx)
+        lattice = (cfg.nx * cfg.S / dx) * (cfg.ny * cfg.S / dx) * len(offsets)
     else:
         lattice = (cfg.channel_length / dx) * (cfg.channel_width / dx + 3 * cfg.h_factor)
     if lattice > 2 * settings.sph_max_particles:  # refuse before laying out a huge lattice
         raise _too_many(math.ceil(lattice), settings)
     try:
-        geometry = geometry2d.build_geometry(cfg)
+        geometries = [geometry2d.build_geometry(cfg, offset) for offset in offsets]
     except ValueError as exc:   # e.g. a domain smaller than three kernel supports
         raise ParameterLimitError("dx", str(exc), "a domain of at least three kernel supports "
                                   "(h = h_factor dx) across: a finer dx or more cells") from None
-    if geometry.n_total > settings.sph_max_particles:
-        raise _too_many(geometry.n_total, settings)
+    n_total = sum(g.n_total for g in geometries)
+    n_fluid = sum(g.n_fluid for g in geometries)
+    if n_total > settings.sph_max_particles:
+        raise _too_many(n_total, settings)
     dt = cfg.time_step()
     if not dt > 1e-300:  # Cr or dt so small that the step underflows
         raise ParameterLimitError("dt" if cfg.dt is not None else "Cr",
                                   f"the time step {dt:.3g} s is too small to run",
                                   "a time step of at least 1e-300 s")
     steps = (cfg.spinup_time + cfg.t_end) / dt  # a tiny dt may overflow to inf
-    if not math.isfinite(steps) or steps * geometry.n_total > settings.sph_max_particle_steps:
+    if not math.isfinite(steps) or steps * n_total > settings.sph_max_particle_steps:
         raise ParameterLimitError(
             "dt" if cfg.dt is not None else "t_end",
-            f"the run needs about {steps:.3g} steps of {dt:.3g} s for {geometry.n_total} "
+            f"the run needs about {steps:.3g} steps of {dt:.3g} s for {n_total} "
             "particles, more than this installation accepts",
             f"<= {settings.sph_max_particle_steps:.3g} particle-steps: a larger dt, a shorter "
             "t_end or a coarser dx")
     _spinup, n_steps = cfg.step_counts(dt)
     measured = measured_throughput(session)
-    cost = Cost(n_particles=geometry.n_total, n_fluid=geometry.n_fluid, n_steps=n_steps, dt=dt,
+    cost = Cost(n_particles=n_total, n_fluid=n_fluid, n_steps=n_steps, dt=dt,
                 throughput=measured or settings.sph_throughput * cfg.threads,
                 throughput_source="median of recent runs" if measured else "configured")
     if cost.particle_steps > settings.sph_max_particle_steps:

@@ -333,6 +333,26 @@ def test_the_shipped_steady_permeability_file_is_accepted_as_it_is(client) -> No
     assert p["stop_when_steady"] is True and p["deposition"] is False
 
 
+def test_a_paired_run_is_costed_for_both_lattices(client) -> None:
+    """``lattice_pair`` steps two lattices: the estimate counts both (the lattices at dx/8
+    and 3dx/8 hold different numbers of particles), and a pair where it does not apply is a
+    422 that names the field."""
+    from worker.sph.geometry import PAIR_OFFSETS, build_geometry
+    from worker.sph.presets import steady_permeability
+
+    cfg = steady_permeability()
+    paired = cfg.to_dict()
+    single = {**paired, "lattice_pair": False}
+    counts = [build_geometry(cfg, offset).n_total for offset in PAIR_OFFSETS]
+    for parameters, expected in ((paired, sum(counts)), (single, build_geometry(cfg).n_total)):
+        response = client.post("/api/v1/simulations/estimate", json={"parameters": parameters})
+        assert response.status_code == 200, response.text
+        assert response.json()["estimate"]["n_particles"] == expected
+    bad = client.post("/api/v1/simulations/estimate",
+                      json={"parameters": {**paired, "deposition": True}})
+    assert bad.status_code == 422 and "lattice_pair" in bad.text, bad.text
+
+
 def test_the_estimate_works_for_groups(client) -> None:
     from worker.sph.similarity import SimilaritySpec
 

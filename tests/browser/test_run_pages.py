@@ -98,6 +98,8 @@ def test_the_steady_permeability_preset_is_one_click_away(open_page, api) -> Non
         assert page.get_by_label(name, exact=True).input_value() == steady[name], name
     assert page.get_by_label("stop_when_steady", exact=True).is_checked()
     assert not page.get_by_label("deposition", exact=True).is_checked()
+    assert page.get_by_label("lattice_pair", exact=True).is_checked() == steady["lattice_pair"]
+    assert steady["lattice_pair"] is True
     assert page.locator("#run-name").input_value() == "Steady permeability"
     _wait_estimate(page, _estimate(api, steady)["n_particles"])
     assert "steady permeability of one cell as it is" in page.locator("#run-form-status").inner_text()
@@ -313,6 +315,32 @@ def test_submit_a_small_run_watch_it_finish_and_move_the_slider(open_page, api, 
 
 
 @pytest.mark.timeout(300)
+def test_a_paired_run_says_its_k_is_the_two_lattices_mean(open_page, api, live_worker,
+                                                          settle) -> None:
+    """A steady permeability on two lattices (S/dx = 25, a few seconds): the run page's K
+    status gives the mean K and the lattices' half-difference, as the summary has them."""
+    sim = _submit(api, wall_condition="surface", density_diffusion="antuono", deposition=False,
+                  inject=False, drive="rate", Re=0.01, t_end=2e-2, stop_when_steady=True,
+                  steady_tolerance=0.005, lattice_pair=True)
+    done = _wait_final(api, sim["id"])
+    assert done["status"] == "succeeded", done["error"]
+    bp = open_page("viewer", WIDE)
+    bp.console.allow_http(409, "/cell-fit")  # no deposits: the cell fit may not be possible
+    bp.goto(f"/runs/{sim['id']}")
+    bp.wait_state("ready")
+    page = bp.page
+    page.wait_for_function("() => /lattices/.test(document.getElementById('k-status').textContent)")
+    text = page.locator("#k-status").inner_text()
+    pair = done["summary"]["lattice_pair"]
+    share = 100 * pair["K_relative_half_difference"]
+    assert "the mean of two lattices offset dx/8 and 3dx/8" in text, text
+    shown = re.search(r"K = ([0-9.e+-]+) m², the mean", text)
+    assert shown and float(shown.group(1)) == pytest.approx(done["summary"]["K_final"], rel=1e-4)
+    assert re.search(r"differ by ±([0-9.e+-]+) %", text), text
+    assert float(re.search(r"differ by ±([0-9.e+-]+) %", text).group(1)) == pytest.approx(
+        share, rel=0.01, abs=0.005)
+
+
 def test_cancel_a_longer_run(open_page, api, live_worker, settle) -> None:
     sim = _submit(api, t_end=2.0)
     bp = open_page("staff", WIDE)

@@ -167,6 +167,28 @@ def test_a_sweep_is_shared_by_two_workers(client, queue) -> None:
     assert {n.split("@")[0] for n in nodes} == {"left", "right"}, nodes
 
 
+def test_a_paired_lattice_run_through_the_api_on_the_real_worker(client, queue) -> None:
+    """A steady permeability on two lattices (``lattice_pair``, S/dx = 25): the worker steps
+    both, stores their mean series with its K_half_difference column, and the summary gives
+    each lattice's K, whose mean is the run's; the run's particle count is both lattices'."""
+    queue["start"]("pair")
+    sim = submit(client, wall_condition="surface", density_diffusion="antuono",
+                 deposition=False, inject=False, drive="rate", Re=0.01, t_end=2e-2,
+                 stop_when_steady=True, steady_tolerance=0.005, lattice_pair=True)
+    final = wait_for(client, sim["id"], lambda s: s["status"] in FINAL, timeout_s=180)
+    assert final["status"] == "succeeded", final["error"]
+    summary = final["summary"]
+    assert summary["steady"]["reached"]
+    pair = summary["lattice_pair"]
+    assert pair["offsets"] == [0.125, 0.375]
+    assert summary["K_final"] == pytest.approx(sum(pair["K_final"]) / 2, rel=1e-12)
+    assert final["n_particles"] == sum(g["n_total"] for g in pair["geometry"])
+    series = client.get(f"/api/v1/simulations/{sim['id']}/series").json()["data"]
+    assert series["K"][-1] == pytest.approx(summary["K_final"], rel=1e-12)
+    assert series["K_half_difference"][-1] == pytest.approx(pair["K_half_difference"],
+                                                            rel=1e-12)
+
+
 def test_a_3d_run_through_the_api_on_the_real_worker(client, queue) -> None:
     """A coarse simple-cubic cell (c = 0.125, 10 spacings per side, about 1,000 particles)
     in steady mode, on a real worker: it stops levelled off, and its K, as Zick and Homsy's

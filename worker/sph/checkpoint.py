@@ -5,7 +5,9 @@ velocity-Verlet integrator, and ``changed_at``), ``step``, the series so
 far, ``K_init`` (NaN if not set), the index of the next snapshot, deposit counters, and the
 configuration as JSON (``config_json``), checked on restart so that a checkpoint is only
 continued with the physics it was made with. Written to a temporary name and renamed, so a
-crash mid-write never leaves a truncated checkpoint under the final name.
+crash mid-write never leaves a truncated checkpoint under the final name. A paired run
+(``lattice_pair``) keeps its second lattice's state and extras in the same file, under the
+prefix :data:`PARTNER_PREFIX`.
 """
 
 from __future__ import annotations
@@ -31,7 +33,9 @@ LEGACY_DEFAULTS = {"integrator": "midpoint", "deposit_min_age": 0.0, "recapture_
                    "drive": "force", "U": None, "Re": None, "drive_response_time": None,
                    "g_max": None, "capture_time": None, "capture_relax_time": 0.0,
                    "enclosed_share": 0.0, "deposit_pair_viscosity": "arithmetic",
-                   "seal_pockets": False}
+                   "seal_pockets": False, "lattice_pair": False}
+#: Key prefix of a paired run's second lattice (its arrays, and its extras after ``extra_``).
+PARTNER_PREFIX = "partner_"
 
 
 def write_checkpoint(path: Path, arrays: dict[str, np.ndarray], step: int,
@@ -62,12 +66,29 @@ def read_checkpoint(path: Path, names: tuple[str, ...]
     return arrays, step, extra, config
 
 
-def save_checkpoint(path: Path, state: State, extra: dict[str, Any], config: dict) -> None:
-    write_checkpoint(path, state.arrays(), state.step, extra, config)
+def save_checkpoint(path: Path, state: State, extra: dict[str, Any], config: dict,
+                    partner: tuple[State, dict[str, Any]] | None = None) -> None:
+    """One state and its extras; ``partner``: a paired run's second lattice, stored beside
+    them under :data:`PARTNER_PREFIX` (both lattices are at the same step)."""
+    arrays, extra = state.arrays(), dict(extra)
+    if partner is not None:
+        arrays.update({PARTNER_PREFIX + k: v for k, v in partner[0].arrays().items()})
+        extra.update({PARTNER_PREFIX + k: v for k, v in partner[1].items()})
+    write_checkpoint(path, arrays, state.step, extra, config)
 
 
-def load_checkpoint(path: Path) -> tuple[State, dict[str, Any], dict]:
-    arrays, step, extra, config = read_checkpoint(path, STATE_ARRAYS + OPTIONAL_ARRAYS)
+def load_checkpoint(path: Path, prefix: str = "") -> tuple[State, dict[str, Any], dict]:
+    """The state, extras and configuration (with :data:`LEGACY_DEFAULTS` for fields added
+    since); ``prefix = PARTNER_PREFIX``: a paired run's second lattice (KeyError without one)."""
+    names = tuple(prefix + k for k in STATE_ARRAYS + OPTIONAL_ARRAYS)
+    arrays, step, extra, config = read_checkpoint(path, names)
+    if prefix:
+        if prefix + STATE_ARRAYS[0] not in arrays:
+            raise KeyError(f"{path.name} holds no second lattice (no {prefix}* arrays)")
+        extra = {k[len(prefix):]: v for k, v in extra.items() if k.startswith(prefix)}
+    else:
+        extra = {k: v for k, v in extra.items() if not k.startswith(PARTNER_PREFIX)}
+    arrays = {k[len(prefix):]: v for k, v in arrays.items()}
     return State(**arrays, step=step), extra, {**LEGACY_DEFAULTS, **config}
 
 

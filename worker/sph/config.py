@@ -100,6 +100,7 @@ class SPHConfig:
     wall_condition: str = "paper"    # "surface": no-slip on the grain surface (walls.py); "paper"
     fit_deposit_surfaces: bool = True  # wall_condition "surface": deposits get the fitted no-slip
     wall_extrapolation_cap: float = 3.0
+    lattice_pair: bool = False       # step two lattices (offsets 1/8, 3/8 dx) and report K's mean
     wall_iterations: int = 3         # Jacobi sweeps of the wall pressure condition per stage
 
     # ------------------------------------------------------------------------------------
@@ -163,6 +164,13 @@ class SPHConfig:
         if self.wall_condition not in WALL_CONDITIONS:
             raise ValueError(f"wall_condition must be one of {WALL_CONDITIONS}, "
                              f"got {self.wall_condition!r}")
+        if self.lattice_pair and not (self.geometry == "array"
+                                      and self.wall_condition == "surface"
+                                      and not self.deposition):
+            raise ValueError("lattice_pair needs geometry 'array', wall_condition 'surface' "
+                             "and deposition off (it averages the permeability of one "
+                             f"geometry), got geometry {self.geometry!r}, wall_condition "
+                             f"{self.wall_condition!r}, deposition {self.deposition}")
         if self.density_diffusion not in DENSITY_DIFFUSIONS:
             raise ValueError(f"density_diffusion must be one of {DENSITY_DIFFUSIONS}, "
                              f"got {self.density_diffusion!r}")

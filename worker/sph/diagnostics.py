@@ -144,3 +144,57 @@ class SeriesRecorder:
         self.rows = [tuple(float(v) for v in r) for r in arr.reshape(-1, width)]
         self.K_init = K_init
         self.U_init = U_init
+
+
+#: Columns a paired run's series takes the larger member's value of (the rest: the mean).
+MAXIMUM_COLUMNS = ("max_density_error", "mach")
+
+
+class SeriesMean:
+    """A paired run's series (``SPHConfig.lattice_pair``): its two lattices' samples, row by
+    row (both step in lock-step, so their rows share ``t``), averaged; the maxima of
+    :data:`MAXIMUM_COLUMNS`; ``K_ratio`` from the mean ``K`` and the mean ``K_init``; and one
+    column more, ``K_half_difference``, ``|K_a - K_b| / 2``, the phase error left between the
+    lattices (docs/sph-validation.md, "The lattice pair")."""
+
+    def __init__(self, a: SeriesRecorder, b: SeriesRecorder) -> None:
+        self.members = (a, b)
+        self.columns = a.columns + ("K_half_difference",)
+        self.n_cells = a.n_cells
+        self.cell_length = a.cell_length
+        self._maximum = [a.columns.index(c) for c in MAXIMUM_COLUMNS]
+        self._K, self._ratio = a.columns.index("K"), a.columns.index("K_ratio")
+
+    @property
+    def K_init(self) -> float | None:
+        a, b = (m.K_init for m in self.members)
+        return None if a is None or b is None else 0.5 * (a + b)
+
+    @property
+    def U_init(self) -> float | None:
+        a, b = (m.U_init for m in self.members)
+        return None if a is None or b is None else 0.5 * (a + b)
+
+    @property
+    def U_ref(self) -> float | None:
+        return self.members[0].U_target if self.members[0].U_target is not None else self.U_init
+
+    @property
+    def rows(self) -> list[tuple[float, ...]]:
+        arr = self.as_array()
+        return [tuple(r) for r in arr.tolist()]
+
+    def as_array(self) -> np.ndarray:
+        a, b = (m.as_array() for m in self.members)
+        n = min(a.shape[0], b.shape[0])
+        a, b = a[:n], b[:n]
+        mean = 0.5 * (a + b)
+        mean[:, self._maximum] = np.maximum(a[:, self._maximum], b[:, self._maximum])
+        k_init = self.K_init
+        mean[:, self._ratio] = mean[:, self._K] / k_init if k_init else np.nan
+        half = 0.5 * np.abs(a[:, self._K] - b[:, self._K])
+        return np.hstack([mean, half[:, None]])
+
+    def as_dict(self) -> dict[str, np.ndarray]:
+        arr = self.as_array()
+        return {c: arr[:, k] for k, c in enumerate(self.columns)}

@@ -78,6 +78,15 @@ def surface_normal(x: float, y: float, gtype: int, gp: np.ndarray) -> tuple[floa
 #: docs/sph-validation.md, "The staggered lattice".
 STAGGERED_OFFSET = 0.25
 
+#: The two lattices of a paired run (``SPHConfig.lattice_pair``): sites at ``(i + 1/8) dx``
+#: and ``(i + 3/8) dx``. Their throat walls sit at phases ``t +- 3/8`` and ``t +- 1/8``; the
+#: phase error's harmonic ``k`` enters a run as ``cos(2 pi k d)`` for walls at ``t +- d``, and
+#: ``cos(3 pi k / 4) + cos(pi k / 4) = 0`` for ``k = 1, 2, 3``: the mean of the two runs'
+#: K keeps only harmonics 4 and up. The single staggered lattice cancels the odd harmonics
+#: but not the second, which is what holds the order at c = 0.645 to 1.48 (docs/sph-validation.md,
+#: "The lattice pair").
+PAIR_OFFSETS = (0.125, 0.375)
+
 
 def lattice_offset(cfg: SPHConfig) -> float:
     """The lattice's site offset ``o`` (sites at ``(i + o) dx``): :data:`STAGGERED_OFFSET` in
@@ -87,6 +96,12 @@ def lattice_offset(cfg: SPHConfig) -> float:
     if cfg.geometry != "array" or cfg.wall_condition != "surface":
         return 0.5
     return STAGGERED_OFFSET
+
+
+def lattice_offsets(cfg: SPHConfig) -> tuple[float, ...]:
+    """The offsets of the lattices a run steps: :data:`PAIR_OFFSETS` for a paired run, else
+    the one of :func:`lattice_offset`."""
+    return PAIR_OFFSETS if cfg.lattice_pair else (lattice_offset(cfg),)
 
 
 @dataclass
@@ -195,8 +210,10 @@ def solid_layout(cfg: SPHConfig) -> SolidLayout:
     return SolidLayout(cfg.geometry, d.Lx, d.Ly, [], [Plate(float(d.gparams[0]), d.Ly)])
 
 
-def build_geometry(cfg: SPHConfig) -> Geometry:
-    """Lay the lattice, classify sites as fluid / wall / empty and return the particles."""
+def build_geometry(cfg: SPHConfig, offset: float | None = None) -> Geometry:
+    """Lay the lattice, classify sites as fluid / wall / empty and return the particles;
+    ``offset``: the lattice's site offset (default :func:`lattice_offset`; a paired run's
+    members pass theirs, :data:`PAIR_OFFSETS`)."""
     cfg.validate()
     dx = cfg.dx_effective
     h = cfg.h
@@ -206,7 +223,8 @@ def build_geometry(cfg: SPHConfig) -> Geometry:
     if min(Lx, Ly) < 3.0 * h * (1.0 + cfg.skin_factor):
         raise ValueError(f"domain {Lx:.3g} x {Ly:.3g} m is smaller than 3 kernel supports "
                          f"({3 * h:.3g} m): refine dx or enlarge the domain")
-    offset = lattice_offset(cfg)
+    if offset is None:
+        offset = lattice_offset(cfg)
     ii, jj = np.meshgrid(np.arange(Nx), np.arange(Ny), indexing="xy")
     xs = ((ii + offset) * dx).ravel()
     ys = ((jj + offset) * dx).ravel()

@@ -130,6 +130,11 @@ PARAMETERS: dict[str, Parameter] = {
                                       "their nearest fluid (off: deposits at rest, v = 0)"),
     "wall_extrapolation_cap": Parameter("", "cap of the wall velocity extrapolation "
                                         "(wall_condition paper)", gt=0, le=100),
+    "lattice_pair": Parameter("", "step the geometry on two lattices at once, offset dx/8 "
+                              "and 3dx/8, and report the mean K (the lattice-phase error's "
+                              "first three harmonics cancel; twice the cost; an array with "
+                              "wall_condition surface and no deposition); summary.json's "
+                              "lattice_pair gives each lattice's K"),
     "wall_iterations": Parameter("", "sweeps of the wall pressure condition per stage",
                                  ge=1, le=20),
     # run control: set by the service for runs through the API, by the user on the CLI

@@ -40,7 +40,7 @@ def steady_permeability() -> SPHConfig:
         geometry="array", D=2.0e-4, S=2.5e-4, nx=1, ny=1, dx=2.5e-4 / 60, drive="rate",
         Re=0.01, c=0.28, integrator="verlet", wall_condition="surface",
         density_diffusion="antuono", deposition=False, inject=False, t_end=5.0e-3,
-        stop_when_steady=True, steady_tolerance=0.005, series_every=20)
+        stop_when_steady=True, steady_tolerance=0.005, series_every=20, lattice_pair=True)
 
 
 def similarity_toml(spec: SimilaritySpec, header: list[str]) -> str:
@@ -79,7 +79,9 @@ def presets() -> dict[str, Preset]:
         "steady_permeability": Preset(
             "steady_permeability", "Steady permeability of one cell",
             "One cell of the paper's array (D = 200 um, S = 250 um, S/dx = 60) in Stokes flow "
-            "at a constant Darcy velocity, stopped once K has levelled off to 0.5 % (a few "
-            "seconds of CPU; within 0.5 % of the finite-element value).",
+            "at a constant Darcy velocity, stopped once K has levelled off to 0.5 %; K is the "
+            "mean of two lattices offset dx/8 and 3dx/8, which cancels most of the error "
+            "from where the lattice falls (some seconds of CPU; within 0.5 % of the "
+            "finite-element value).",
             None, steady_permeability()),
     }

@@ -58,7 +58,7 @@ PASS_THROUGH = ("nx", "ny", "h_factor", "Cr", "integrator", "delta", "shift_A", 
                 "drive_response_time", "capture_relax_time", "viscous_coefficient",
                 "deposition_every", "stop_when_steady", "steady_tolerance", "steady_window",
                 "wall_extrapolation_cap", "wall_condition", "density_diffusion",
-                "fit_deposit_surfaces")
+                "fit_deposit_surfaces", "lattice_pair")
 
 
 def spec_from_mapping(cls: Any, data: dict[str, Any], pass_through: tuple[str, ...],

@@ -8,6 +8,11 @@ it and produces the same series, snapshots and final state as an uninterrupted r
 
 Times in the series and snapshots are injection times: ``t = 0`` when injection starts, after
 ``spinup_time`` of flow establishment (negative during the spin-up).
+
+A paired run (``lattice_pair``) steps two lattices of the same geometry in lock-step, offset
+by ``dx/8`` and ``3 dx/8`` (:data:`~worker.sph.geometry.PAIR_OFFSETS`): its series is their
+mean (:class:`~worker.sph.diagnostics.SeriesMean`), steady mode judges that mean, its
+snapshots are the first lattice's, and one checkpoint holds both states.
 """
 
 from __future__ import annotations
@@ -23,10 +28,10 @@ from typing import TYPE_CHECKING, Any
 import numba
 import numpy as np
 
-from worker.sph.checkpoint import load_checkpoint, physics_mismatch, save_checkpoint
+from worker.sph.checkpoint import PARTNER_PREFIX, load_checkpoint, physics_mismatch, save_checkpoint
 from worker.sph.config import SPHConfig, dimensionless_groups, gebart_square, warnings_for
-from worker.sph.diagnostics import SeriesRecorder
-from worker.sph.geometry import build_geometry
+from worker.sph.diagnostics import SeriesMean, SeriesRecorder
+from worker.sph.geometry import PAIR_OFFSETS, build_geometry
 from worker.sph.integrator import Solver, State
 from worker.sph.kernel import KIND_DEPOSIT, KIND_FLUID
 from worker.sph.similarity import config_from_file
@@ -38,8 +43,8 @@ if TYPE_CHECKING:
 
 ProgressCallback = Callable[[float, float, float], None]
 CancelCheck = Callable[[], bool]
-#: Called after every chunk with the series recorder; returns True to checkpoint now.
-ChunkHook = Callable[[SeriesRecorder], bool]
+#: Called after every chunk with the series so far; returns True to checkpoint now.
+ChunkHook = Callable[[SeriesRecorder | SeriesMean], bool]
 
 
 class RunUnstable(RuntimeError):
@@ -91,7 +96,7 @@ def cell_onsets(series: dict[str, np.ndarray], n_cells: int,
     return out
 
 
-def run_summary(cfg: SPHConfig, geom, solver: Solver, recorder: SeriesRecorder,
+def run_summary(cfg: SPHConfig, geom, solver: Solver, recorder: SeriesRecorder | SeriesMean,
                 series: dict[str, np.ndarray]) -> dict[str, Any]:
     """The run's numbers: groups, drive, extremes of density and Mach, deposits per cell."""
     state = solver.state
@@ -164,10 +169,10 @@ class _Run:
     """One run's solver and outputs: the steps the time loop of :func:`run` calls (sampling,
     snapshots, checkpoints, restore, the steady verdict), each a method of its own."""
 
-    def __init__(self, cfg: SPHConfig, out: Path | None) -> None:
+    def __init__(self, cfg: SPHConfig, out: Path | None, offset: float | None = None) -> None:
         self.cfg = cfg
         self.out = out
-        self.geom = build_geometry(cfg)
+        self.geom = build_geometry(cfg, offset)
         self.recorder = SeriesRecorder(
             cfg.mu, cfg.rho0, cfg.c, self.geom.Lx * self.geom.Ly,
             cell_length=cfg.S if cfg.geometry == "array" else self.geom.Lx,
@@ -180,12 +185,26 @@ class _Run:
         self.verdict: SteadyVerdict | None = None
         self.solver: Solver
 
+    @property
+    def series(self) -> SeriesRecorder | SeriesMean:
+        """The series the run reports (and steady mode judges)."""
+        return self.recorder
+
+    @property
+    def n_particles(self) -> int:
+        """Particles stepped per step (the speed figures' count)."""
+        return self.geom.n_total
+
     def start(self) -> None:
         """A fresh run: the initial state, its sample and the snapshots due at t = 0."""
-        self.solver = Solver(self.cfg, self.geom, State.initial(self.cfg, self.geom))
-        self.arm_steady()
+        self.set_up(State.initial(self.cfg, self.geom))
         self.sample()
         self.take_snapshots()
+
+    def set_up(self, state: State) -> None:
+        """The solver on ``state``, and steady mode's criterion with it."""
+        self.solver = Solver(self.cfg, self.geom, state)
+        self.arm_steady()
 
     def restore(self, checkpoint: Path) -> None:
         """Continue from ``checkpoint``: state, series so far, snapshot cursor, counters, drive."""
@@ -193,6 +212,10 @@ class _Run:
         bad = physics_mismatch(saved_cfg, self.cfg.to_dict())
         if bad:
             raise ValueError(f"checkpoint was made with different physics: {bad}")
+        self.resume(state, extra)
+
+    def resume(self, state: State, extra: dict[str, Any]) -> None:
+        """Continue from a checkpointed ``state`` and its ``extra`` (see :meth:`checkpoint`)."""
         if state.x.size != self.geom.n_total:
             raise ValueError("checkpoint particle count does not match the geometry")
         k_init = float(extra["K_init"])
@@ -200,8 +223,8 @@ class _Run:
         self.recorder.load(extra["series"], None if math.isnan(k_init) else k_init,
                            None if math.isnan(u_init) else u_init)
         self.next_snap = int(extra["next_snapshot"])
-        solver = self.solver = Solver(self.cfg, self.geom, state)
-        self.arm_steady()
+        self.set_up(state)
+        solver = self.solver
         (solver.deposits_made, solver.deposits_released, solver.deposits_enclosed,
          solver.deposits_sealed) = (*(int(v) for v in extra["counters"]), 0, 0, 0)[:4]
         if extra.get("drive") is not None:
@@ -213,17 +236,25 @@ class _Run:
         if self.out is None or (self.checkpoints and
                                 self.checkpoints[-1].stem == f"ckpt_{step:09d}"):
             return
-        solver, recorder = self.solver, self.recorder
         path = self.out / "checkpoints" / f"ckpt_{step:09d}.npz"
-        save_checkpoint(path, solver.state, {
+        save_checkpoint(path, self.solver.state, self.checkpoint_extra(), self.cfg.to_dict(),
+                        partner=self.checkpoint_partner())
+        self.checkpoints.append(path)
+
+    def checkpoint_extra(self) -> dict[str, Any]:
+        """What :meth:`resume` needs besides the state: series, K_init, cursor, counters, drive."""
+        solver, recorder = self.solver, self.recorder
+        return {
             "series": recorder.as_array(), "K_init": _nan_if_none(recorder.K_init),
             "U_init": _nan_if_none(recorder.U_init),
             "next_snapshot": self.next_snap,
             "counters": np.array([solver.deposits_made, solver.deposits_released,
                                   solver.deposits_enclosed, solver.deposits_sealed]),
-            "drive": solver.drive.state_array()},
-            self.cfg.to_dict())
-        self.checkpoints.append(path)
+            "drive": solver.drive.state_array()}
+
+    def checkpoint_partner(self) -> tuple[State, dict[str, Any]] | None:
+        """A paired run's second lattice for the checkpoint (None: a single lattice)."""
+        return None
 
     def dimensionless(self, t: float) -> float:
         u_ref = self.recorder.U_ref
@@ -269,18 +300,22 @@ class _Run:
         """Steady mode's verdict on the series so far (always False outside steady mode)."""
         if self.steady is None or not self.solver.injection_time > 0:
             return False
-        columns = self.recorder.columns
-        self.verdict = self.steady.judge_rows(self.recorder.rows, columns.index("t"),
+        series = self.series
+        columns = series.columns
+        self.verdict = self.steady.judge_rows(series.rows, columns.index("t"),
                                               columns.index("K"), columns.index("deposits"))
         return self.verdict.levelled
+
+    def step_once(self) -> None:
+        self.record_k_init()
+        self.solver.step()
 
     def advance(self, chunk_end: int) -> bool:
         """Step to ``chunk_end`` with the outputs due on the way; True when steady mode stops."""
         cfg, solver = self.cfg, self.solver
         state = solver.state
         while state.step < chunk_end:
-            self.record_k_init()
-            solver.step()
+            self.step_once()
             stopped = False
             if state.step % cfg.series_every == 0 or state.step == solver.n_steps:
                 self.sample()
@@ -309,12 +344,12 @@ class _Run:
 
     def result(self, status: str, stopped_steady: bool, wall: float, steps_done: int) -> RunResult:
         """Summary (with the steady verdict and the speed), written with the series."""
-        cfg, solver, recorder = self.cfg, self.solver, self.recorder
+        cfg, solver, recorder = self.cfg, self.solver, self.series
         series_arr = recorder.as_array()
         series = recorder.as_dict()
         summary = run_summary(cfg, self.geom, solver, recorder, series)
         verdict = self.verdict
-        n = self.geom.n_total
+        n = self.n_particles
         summary.update({
             "status": status,
             "steady": None if self.steady is None else {
@@ -329,6 +364,7 @@ class _Run:
             "wall_time_s": wall,
             "particle_steps_per_second": steps_done * n / wall if wall > 0 else None,
         })
+        summary.update(self.pair_summary())
         if self.out is not None:
             self.out.mkdir(parents=True, exist_ok=True)
             write_series(self.out, series_arr, recorder.columns)
@@ -336,6 +372,68 @@ class _Run:
         return RunResult(status=status, series=series, summary=summary, state=solver.state,
                          out_dir=self.out, checkpoints=self.checkpoints,
                          snapshots=self.snapshots)
+
+    def pair_summary(self) -> dict[str, Any]:
+        """A paired run's own summary entries (none for a single lattice)."""
+        return {}
+
+
+class _PairRun(_Run):
+    """A paired run (``lattice_pair``): this run's lattice, offset :data:`PAIR_OFFSETS` [0],
+    writes the snapshots and checkpoints; its partner, offset [1], steps with it, sample for
+    sample; the series, steady mode and summary use their mean (:class:`SeriesMean`)."""
+
+    def __init__(self, cfg: SPHConfig, out: Path | None) -> None:
+        super().__init__(cfg, out, PAIR_OFFSETS[0])
+        self.partner = _Run(cfg, None, PAIR_OFFSETS[1])
+        self.mean = SeriesMean(self.recorder, self.partner.recorder)
+
+    @property
+    def series(self) -> SeriesMean:
+        return self.mean
+
+    @property
+    def n_particles(self) -> int:
+        return self.geom.n_total + self.partner.geom.n_total
+
+    def start(self) -> None:
+        self.partner.set_up(State.initial(self.cfg, self.partner.geom))
+        super().start()
+
+    def restore(self, checkpoint: Path) -> None:
+        super().restore(checkpoint)
+        state, extra, _ = load_checkpoint(checkpoint, PARTNER_PREFIX)
+        self.partner.resume(state, extra)
+
+    def checkpoint_partner(self) -> tuple[State, dict[str, Any]]:
+        return self.partner.solver.state, self.partner.checkpoint_extra()
+
+    def step_once(self) -> None:
+        self.partner.step_once()
+        super().step_once()
+
+    def sample(self) -> None:
+        self.partner.sample()
+        super().sample()
+
+    def check_finite(self) -> None:
+        self.partner.check_finite()
+        super().check_finite()
+
+    def pair_summary(self) -> dict[str, Any]:
+        members = (self, self.partner)
+        finals = [float(m.recorder.rows[-1][1]) if m.recorder.rows else None for m in members]
+        known = [k for k in finals if k is not None]
+        half = 0.5 * abs(known[0] - known[1]) if len(known) == 2 else None
+        mean = 0.5 * (known[0] + known[1]) if len(known) == 2 else None
+        return {"lattice_pair": {
+            "offsets": list(PAIR_OFFSETS),
+            "K_final": finals,
+            "K_init": [m.recorder.K_init for m in members],
+            "K_half_difference": half,
+            "K_relative_half_difference": half / abs(mean) if half is not None and mean
+            else None,
+            "geometry": [m.geom.summary() for m in members]}}
 
 
 def run(config: SPHConfig | dict | str | Path, out_dir: str | Path | None = None, *,
@@ -357,7 +455,8 @@ def run(config: SPHConfig | dict | str | Path, out_dir: str | Path | None = None
     # numba.config sets NUMBA_NUM_THREADS from the environment at run time (_EnvReloader): no stub
     max_threads = numba.config.NUMBA_NUM_THREADS  # type: ignore[attr-defined]
     numba.set_num_threads(max(1, min(cfg.threads, max_threads)))
-    job = _Run(cfg, Path(out_dir) if out_dir is not None else None)
+    job = (_PairRun if cfg.lattice_pair else _Run)(cfg, Path(out_dir) if out_dir is not None
+                                                    else None)
     if restart_from is None:
         job.start()
     else:
@@ -375,13 +474,13 @@ def run(config: SPHConfig | dict | str | Path, out_dir: str | Path | None = None
         steps_done += steps_chunk
         job.check_finite()
         elapsed = time.perf_counter() - t_chunk
-        rate = steps_chunk * job.geom.n_total / elapsed if elapsed > 0 else float("inf")
+        rate = steps_chunk * job.n_particles / elapsed if elapsed > 0 else float("inf")
         if progress is not None:
             progress(1.0 if stopped_steady else state.step / solver.n_steps,
                      solver.injection_time, rate)
         if stopped_steady:
             break
-        if on_chunk is not None and on_chunk(job.recorder) and state.step < solver.n_steps:
+        if on_chunk is not None and on_chunk(job.series) and state.step < solver.n_steps:
             job.checkpoint()
         if should_cancel is not None and state.step < solver.n_steps and should_cancel():
             status = "cancelled"

@@ -63,7 +63,7 @@ export async function drawK(page) {
   ui.kPlot.dataset.axis = ui.timeAxis.value;
   await draw(ui.kPlot, traces, kLayout(t, k, ts));
   const soFar = FINAL.has(page.sim.status) ? "" : " so far (updated while the run goes)";
-  ui.kStatus.set(`${page.series?.n_samples ?? 0} samples${soFar}.${steadyNote(page, ts)}`);
+  ui.kStatus.set(`${page.series?.n_samples ?? 0} samples${soFar}.${steadyNote(page, ts)}${pairNote(page)}`);
   await drawCells(page, t, ts);
 }
 
@@ -87,6 +87,15 @@ function kLayout(t, k, ts) {
     yaxis: { title: { text: "K/K_init" }, rangemode: "tozero" },
     annotations: anyK ? [] : [{ text: empty, showarrow: false, xref: "paper", yref: "paper", x: 0.5, y: 0.5 }],
   };
+}
+
+/** A paired run (lattice_pair): K is the two lattices' mean; their half-difference is the
+ *  lattice-placement error left in each. */
+function pairNote(page) {
+  const pair = page.sim.summary?.lattice_pair;
+  const k = page.sim.summary?.K_final;
+  if (!pair || k == null || pair.K_relative_half_difference == null) return "";
+  return ` K = ${fmt(k, 5)} m², the mean of two lattices offset dx/8 and 3dx/8 (they differ by ±${fmt(100 * pair.K_relative_half_difference, 2)} %).`;
 }
 
 /** Steady mode's outcome: where the run stopped, or that it reached t_end still moving. */
