@@ -7,7 +7,8 @@
 (``GET /api/v1/simulations/{id}/config.toml``) is such a file. Writes ``summary.json``,
 ``series.csv``/``.npz``, snapshots and checkpoints to ``OUT`` (default: ``CONFIG``'s name
 without suffix, beside it) and draws a progress bar on stderr; ``--steady`` stops the run
-once K has levelled off (:mod:`~worker.sph.steady`, ``t_end`` the ceiling).
+once K has levelled off (:mod:`~worker.sph.steady`, ``t_end`` the ceiling);
+``--lattice-pair`` steps two lattices and reports their mean K (``SPHConfig.lattice_pair``).
 ``python -m worker.sph fit OUT`` fits (15) to a run. ``python -m worker.sph run3d CONFIG
 [-o OUT]`` runs a 3-D run on a sphere pack from a ``[sph3d]`` file or from a deposition
 run's groups under ``[similarity3d]`` (:mod:`~worker.sph.run3d`; e.g.
@@ -47,6 +48,9 @@ def main(argv: list[str] | None = None) -> int:
                        metavar="TOL", help="stop once K has levelled off (steady mode; TOL: "
                        "the spread over the trailing window, default the file's or 0.01); "
                        "t_end is the ceiling")
+    p_run.add_argument("--lattice-pair", action="store_true",
+                       help="step two lattices (offsets dx/8, 3dx/8) and report their mean K "
+                       "(an array with the fitted walls and no deposition; twice the cost)")
     p_fit = sub.add_parser("fit", help="fit the single-cell model (15) to a run folder")
     p_fit.add_argument("out", type=Path)
     p_3d = sub.add_parser("run3d", help="3-D run on a sphere pack: steady permeability or "
@@ -73,6 +77,9 @@ def main(argv: list[str] | None = None) -> int:
         cfg.stop_when_steady = True
         if args.steady > 0:
             cfg.steady_tolerance = args.steady
+    if args.lattice_pair:
+        cfg.lattice_pair = True
+    if args.steady is not None or args.lattice_pair:
         cfg.validate()
     out = args.out if args.out is not None else args.config.with_suffix("")
     result = run(cfg, out, restart_from=args.restart,
@@ -89,6 +96,11 @@ def main(argv: list[str] | None = None) -> int:
               f"{st['window']:g} of the run)" if st["reached"] else
               f"not levelled off by t_end (K spread {st['K_spread']:.3g}, drift "
               f"{st['K_drift']:.3g}; tolerance {st['tolerance']:g})")
+    if "lattice_pair" in s:
+        pair = s["lattice_pair"]
+        print(f"lattice pair: K_final is the mean of {pair['K_final'][0]:.5g} (offset dx/8) "
+              f"and {pair['K_final'][1]:.5g} m2 (3dx/8), which differ by "
+              f"+-{100 * pair['K_relative_half_difference']:.3g} %")
     for w in s["warnings"]:
         print("warning:", w)
     if args.fit:

@@ -307,6 +307,7 @@ class _Run:
         return self.verdict.levelled
 
     def step_once(self) -> None:
+        """One step (K_init first, when the spin-up has just ended)."""
         self.record_k_init()
         self.solver.step()
 
@@ -422,17 +423,15 @@ class _PairRun(_Run):
 
     def pair_summary(self) -> dict[str, Any]:
         members = (self, self.partner)
-        finals = [float(m.recorder.rows[-1][1]) if m.recorder.rows else None for m in members]
-        known = [k for k in finals if k is not None]
-        half = 0.5 * abs(known[0] - known[1]) if len(known) == 2 else None
-        mean = 0.5 * (known[0] + known[1]) if len(known) == 2 else None
+        k = self.recorder.columns.index("K")
+        a, b = (float(m.recorder.rows[-1][k]) for m in members)   # sampled from the start
+        half = 0.5 * abs(a - b)
         return {"lattice_pair": {
             "offsets": list(PAIR_OFFSETS),
-            "K_final": finals,
+            "K_final": [a, b],
             "K_init": [m.recorder.K_init for m in members],
             "K_half_difference": half,
-            "K_relative_half_difference": half / abs(mean) if half is not None and mean
-            else None,
+            "K_relative_half_difference": half / abs(0.5 * (a + b)) if a + b != 0 else None,
             "geometry": [m.geom.summary() for m in members]}}
 
 

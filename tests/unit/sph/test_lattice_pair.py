@@ -1,6 +1,7 @@
 """The paired run (``lattice_pair``): two lattices of one geometry stepped together, reported
 as their mean; its series, steady verdict, checkpoints, restart and refusals."""
 
+import json
 import math
 
 import numpy as np
@@ -119,3 +120,21 @@ def test_lattice_pair_is_refused_where_it_does_not_apply(over, named):
     with pytest.raises(ValueError, match="lattice_pair needs") as err:
         SPHConfig.from_dict({**coarse().to_dict(), **over})
     assert named in str(err.value)
+
+
+def test_the_cli_runs_a_pair_and_says_so(tmp_path, capsys):
+    from worker.sph.cli import main
+
+    cfg = coarse(lattice_pair=False)
+    path = tmp_path / "cell.json"
+    path.write_text(json.dumps(cfg.to_dict()))
+    assert main(["run", str(path), "-o", str(tmp_path / "out"), "--no-progress",
+                 "--lattice-pair"]) == 0
+    text = capsys.readouterr().out
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    a, b = summary["lattice_pair"]["K_final"]
+    assert f"mean of {a:.5g} (offset dx/8) and {b:.5g} m2 (3dx/8)" in text, text
+    with pytest.raises(ValueError, match="lattice_pair needs"):
+        bad = tmp_path / "bad.json"
+        bad.write_text(json.dumps({**cfg.to_dict(), "deposition": True}))
+        main(["run", str(bad), "--no-progress", "--lattice-pair"])

@@ -98,6 +98,20 @@ def test_staggered_lattice_error_does_not_follow_where_the_lattice_falls():
     assert max(abs(e) for e in errors) < 0.006, errors
 
 
+def test_lattice_pair_at_the_narrowest_fraction_converges():
+    """c = 0.65, the issue's narrowest fraction (throats of 3.8 and 5.6 spacings at S/dx = 40
+    and 60), on the lattice pair (``lattice_pair``: the mean of the lattices at dx/8 and
+    3dx/8, which the steady-permeability preset runs). Measured (6 ms): +0.928 % at 40 and
+    +0.400 % at 60, an observed order of 2.07. Bounds: 1.5 % at 40, 0.6 % at 60 (the
+    measured plus half again), and the error at 60 under 0.544 of that at 40, i.e. an
+    observed order of at least 1.5."""
+    e40 = _array_error(40, c=0.65, lattice_pair=True, **NEW)
+    e60 = _array_error(60, c=0.65, lattice_pair=True, **NEW)
+    assert abs(e40) < 0.015, e40
+    assert abs(e60) < 0.006, e60
+    assert abs(e60) < (40 / 60) ** 1.5 * abs(e40), (e40, e60)
+
+
 def test_finite_element_reference_matches_sangani_acrivos():
     """The validation reference itself, on a coarse mesh (n = 16, 1,275 unknowns): at
     c = 0.5 Sangani and Acrivos' F / (mu U) = 532.55 gives K / a^2 = 2 pi / 532.55 =
