@@ -1,7 +1,8 @@
 """SPH square-array permeability against the finite-element reference, by wall treatment.
 
     PYTHONPATH=. python validation/sph_walls.py [--n 60 120] [--c 0.1 0.3 ...] [--old]
-        [--force-drive | --rate-drive] [--workers 2] [--h-factor 3] [--placement shipped cell nodes]
+        [--force-drive | --rate-drive] [--workers 2] [--h-factor 3]
+        [--placement pair shipped cell nodes]
         [--tolerance 1e-5] [--scatter 4]
 
 For each solid fraction ``c`` and resolution ``S/dx`` prints ``K_SPH / K_FE - 1`` with the
@@ -28,12 +29,12 @@ cells the recipe's rate drive has a slow closed-loop tail (docs/sph-validation.m
 "Placement scatter", point 5) and its runs end at the ceiling a few 0.01 % short, the size
 of the errors there. ``--rate-drive``: the recipe at every fraction.
 
-``--placement``: the lattice placements to run, ``shipped`` (the solver's own choice,
+``--placement``: the lattice placements to run (default ``pair``): ``pair``
+(``lattice_pair``: the mean of the lattices at ``(i + 1/8) dx`` and ``(i + 3/8) dx``, as the
+steady-permeability preset runs), ``shipped`` (the solver's own choice for a single lattice,
 ``geometry.lattice_offset``: staggered, sites at ``(i + 1/4) dx``, with the fitted walls),
-``pair`` (``lattice_pair``: the mean of the lattices at ``(i + 1/8) dx`` and ``(i + 3/8) dx``,
-as the steady-permeability preset runs), ``cell`` (sites at cell centres, ``(i + 1/2) dx``)
-and ``nodes`` (sites at ``i dx``), the two symmetric lattices (docs/sph-validation.md, "The
-staggered lattice", "The lattice pair").
+``cell`` (sites at cell centres, ``(i + 1/2) dx``) and ``nodes`` (sites at ``i dx``), the
+two symmetric lattices (docs/sph-validation.md, "The staggered lattice", "The lattice pair").
 
 ``--scatter k``: instead of each ``S/dx = n`` alone, the spacing counts ``n - k ... n + k``
 on each of the ``--placement`` lattices, so the error's spread over where the lattice falls
@@ -166,8 +167,9 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=1, help="cases run side by side")
     ap.add_argument("--h-factor", type=float, default=None,
                     help="kernel radius h / dx instead of the solver's default 2.5")
-    ap.add_argument("--placement", nargs="+", choices=sorted(PLACEMENTS), default=["shipped"],
-                    help="lattice placements to run (default: the solver's own)")
+    ap.add_argument("--placement", nargs="+", choices=sorted(PLACEMENTS), default=["pair"],
+                    help="lattice placements to run (default: the pair, as the "
+                    "steady-permeability preset runs; shipped: one staggered lattice)")
     ap.add_argument("--tolerance", type=float, default=1e-5,
                     help="steady mode's tolerance (the recipe's; default 1e-5)")
     ap.add_argument("--scatter", type=int, default=0, metavar="K",
