@@ -78,7 +78,10 @@ PLACEMENTS = {"shipped": None, "pair": None, "cell": 0.5, "nodes": 0.0}
 _SHIPPED_OFFSET = geometry.lattice_offset
 
 #: Fractions below this run under the constant force unless ``--rate-drive`` (see above).
-FORCE_BELOW = 0.5
+#: 0.53, not 0.5: at c = 0.5-0.51 the recipe's 10 ms ceiling still leaves K about 0.01 % off
+#: the force drive's steady value, the size of the S/dx = 120 error, which pulls the pair's
+#: order from 1.9-2.1 down to 1.5-1.6 (docs/sph-validation.md, "The lattice pair").
+FORCE_BELOW = 0.53
 
 NEW = {"wall_condition": "surface", "density_diffusion": "antuono"}
 OLD = {"wall_condition": "paper", "density_diffusion": "molteni"}
