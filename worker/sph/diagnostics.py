@@ -164,6 +164,10 @@ class SeriesMean:
         self.cell_length = a.cell_length
         self._maximum = [a.columns.index(c) for c in MAXIMUM_COLUMNS]
         self._K, self._ratio = a.columns.index("K"), a.columns.index("K_ratio")
+        # The mean rows so far, extended as the members sample (steady mode asks at every
+        # sample): the members' row lists they were made from, so a reload starts afresh.
+        self._done = np.empty((0, len(self.columns)))
+        self._made_from: tuple[list, list] = (a.rows, b.rows)
 
     @property
     def K_init(self) -> float | None:
@@ -185,13 +189,24 @@ class SeriesMean:
         return [tuple(r) for r in arr.tolist()]
 
     def as_array(self) -> np.ndarray:
-        a, b = (m.as_array() for m in self.members)
-        n = min(a.shape[0], b.shape[0])
-        a, b = a[:n], b[:n]
+        a, b = self.members
+        if self._made_from[0] is not a.rows or self._made_from[1] is not b.rows:
+            self._done = np.empty((0, len(self.columns)))
+            self._made_from = (a.rows, b.rows)
+        start, n = self._done.shape[0], min(len(a.rows), len(b.rows))
+        if n > start:
+            self._done = np.vstack([self._done, self._mean_of(a.rows[start:n], b.rows[start:n])])
+        out = self._done.copy()
+        k_init = self.K_init           # K_ratio: set once the spin-up ends, for all rows
+        out[:, self._ratio] = out[:, self._K] / k_init if k_init else np.nan
+        return out
+
+    def _mean_of(self, rows_a: list, rows_b: list) -> np.ndarray:
+        width = len(self.members[0].columns)
+        a = np.array(rows_a, dtype=float).reshape(-1, width)
+        b = np.array(rows_b, dtype=float).reshape(-1, width)
         mean = 0.5 * (a + b)
         mean[:, self._maximum] = np.maximum(a[:, self._maximum], b[:, self._maximum])
-        k_init = self.K_init
-        mean[:, self._ratio] = mean[:, self._K] / k_init if k_init else np.nan
         half = 0.5 * np.abs(a[:, self._K] - b[:, self._K])
         return np.hstack([mean, half[:, None]])
 

@@ -300,11 +300,14 @@ class _Run:
         """Steady mode's verdict on the series so far (always False outside steady mode)."""
         if self.steady is None or not self.solver.injection_time > 0:
             return False
-        series = self.series
-        columns = series.columns
-        self.verdict = self.steady.judge_rows(series.rows, columns.index("t"),
-                                              columns.index("K"), columns.index("deposits"))
+        self.verdict = self.judge(self.steady)
         return self.verdict.levelled
+
+    def judge(self, steady: SteadyCriterion) -> SteadyVerdict:
+        """``steady``'s verdict on the series so far (converting only its window)."""
+        columns = self.recorder.columns
+        return steady.judge_rows(self.recorder.rows, columns.index("t"), columns.index("K"),
+                                 columns.index("deposits"))
 
     def step_once(self) -> None:
         """One step (K_init first, when the spin-up has just ended)."""
@@ -408,6 +411,10 @@ class _PairRun(_Run):
 
     def checkpoint_partner(self) -> tuple[State, dict[str, Any]]:
         return self.partner.solver.state, self.partner.checkpoint_extra()
+
+    def judge(self, steady: SteadyCriterion) -> SteadyVerdict:
+        series = self.mean.as_dict()        # extended sample by sample, not rebuilt
+        return steady.judge(series["t"], series["K"], series["deposits"])
 
     def step_once(self) -> None:
         self.partner.step_once()
