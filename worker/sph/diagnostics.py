@@ -165,7 +165,7 @@ class SeriesMean:
         self._maximum = [a.columns.index(c) for c in MAXIMUM_COLUMNS]
         self._K, self._ratio = a.columns.index("K"), a.columns.index("K_ratio")
         # The mean rows so far, extended as the members sample (steady mode asks at every
-        # sample): the members' row lists they were made from, so a reload starts afresh.
+        # sample), and the members' row lists they came from: a reload starts them afresh.
         self._done = np.empty((0, len(self.columns)))
         self._made_from: tuple[list, list] = (a.rows, b.rows)
 
