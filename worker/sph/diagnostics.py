@@ -183,11 +183,6 @@ class SeriesMean:
     def U_ref(self) -> float | None:
         return self.members[0].U_target if self.members[0].U_target is not None else self.U_init
 
-    @property
-    def rows(self) -> list[tuple[float, ...]]:
-        arr = self.as_array()
-        return [tuple(r) for r in arr.tolist()]
-
     def as_array(self) -> np.ndarray:
         a, b = self.members
         if self._made_from[0] is not a.rows or self._made_from[1] is not b.rows:

@@ -82,9 +82,9 @@ STAGGERED_OFFSET = 0.25
 #: and ``(i + 3/8) dx``. Their throat walls sit at phases ``t +- 3/8`` and ``t +- 1/8``; the
 #: phase error's harmonic ``k`` enters a run as ``cos(2 pi k d)`` for walls at ``t +- d``, and
 #: ``cos(3 pi k / 4) + cos(pi k / 4) = 0`` for every ``k`` not a multiple of 4: the mean of
-#: the two runs' K keeps only harmonics 4, 8, .... The single staggered lattice cancels the odd harmonics
-#: but not the second, which is what holds its order at c = 0.645 to 1.48 and at 0.648 to
-#: 1.01 (docs/sph-validation.md, "The lattice pair").
+#: the two runs' K keeps only harmonics 4, 8, .... The single staggered lattice cancels the
+#: odd harmonics but not the second, which is what holds its order at c = 0.645 to 1.48 and
+#: at 0.648 to 1.01 (docs/sph-validation.md, "The lattice pair").
 PAIR_OFFSETS = (0.125, 0.375)
 
 
